@@ -1,0 +1,14 @@
+"""Thin rclpy nodes of ccdmp_ros.
+
+* :mod:`ccdmp_ros.nodes.leader_tracker` -- node ``leader_tracker``: one tracked leader pose
+  from prioritised partner pose topics.
+* :mod:`ccdmp_ros.nodes.ccdmp_node` -- node ``ccdmp``: steps a CCDMP model at a fixed rate on
+  the node's ROS clock and publishes the follower's goal pose.
+* :mod:`ccdmp_ros.nodes.ccdmp_learner` -- node ``ccdmp_learner``: fits models from bags and
+  records demonstrations.
+* :mod:`ccdmp_ros.nodes.common` -- what they share: described and validated parameters, QoS
+  profiles, the spin loop.
+
+All numerics live in the core (:mod:`ccdmp_ros.ccdmp`, :mod:`ccdmp_ros.jobs`); all message
+conversions in :mod:`msg_adapters`. Each module runs as ``python -m ccdmp_ros.nodes.<name>``.
+"""

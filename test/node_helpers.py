@@ -1,0 +1,201 @@
+"""Test helpers for the node tests: isolated rclpy contexts, node subprocesses, service calls.
+
+Every helper keeps DDS on localhost (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``), on the
+test's own ``ROS_DOMAIN_ID`` and logs into a temporary ``ROS_LOG_DIR``.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import rclpy
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter import Parameter
+from std_srvs.srv import Trigger
+
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ccdmp-test-log-"))
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def ros_env(domain_id: int, **extra) -> dict:
+    """Environment for a node subprocess on ``domain_id`` (localhost only, own log dir)."""
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-node-log-")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+def _param_arg(name: str, value) -> str:
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ",".join(_yaml_scalar(v) for v in value) + "]"
+    else:
+        text = _yaml_scalar(value)
+    return f"{name}:={text}"
+
+
+def _yaml_scalar(v) -> str:
+    if isinstance(v, str):
+        return "'" + v.replace("'", "''") + "'" if v == "" or ":" in v or v[0] in "[{" else v
+    return repr(v)
+
+
+def start_node_process(module: str, domain_id: int, params: dict | None = None,
+                       params_file: str | None = None) -> subprocess.Popen:
+    """Start ``python -m ccdmp_ros.nodes.<module> --ros-args -p ...`` as a subprocess.
+
+    stdout and stderr go to a temporary file (read with :func:`process_output`).
+    """
+    cmd = [sys.executable, "-m", f"ccdmp_ros.nodes.{module}", "--ros-args"]
+    if params_file:
+        cmd += ["--params-file", params_file]
+    for k, v in (params or {}).items():
+        cmd += ["-p", _param_arg(k, v)]
+    log = tempfile.NamedTemporaryFile(prefix=f"{module}-", suffix=".log", delete=False)
+    proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT,
+                            cwd=REPO)
+    proc.log_path = log.name  # type: ignore[attr-defined]
+    return proc
+
+
+def process_output(proc) -> str:
+    """Everything the node subprocess printed so far."""
+    with open(proc.log_path, encoding="utf-8", errors="replace") as f:
+        return f.read()
+
+
+def stop_process(proc, timeout: float = 10.0) -> int:
+    """SIGINT the process (as Ctrl-C does) and wait; SIGKILL it if it does not exit."""
+    if proc.poll() is None:
+        proc.send_signal(2)
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    return proc.returncode
+
+
+class RosHarness:
+    """An isolated rclpy context on one domain with a probe node spun in a thread.
+
+    Parameters
+    ----------
+    domain_id : int
+        ROS_DOMAIN_ID of this context.
+
+    Attributes
+    ----------
+    context : rclpy.context.Context
+    node : rclpy.node.Node
+        Probe node ``test_probe`` for publishers, subscriptions and clients.
+    executor : SingleThreadedExecutor
+    """
+
+    def __init__(self, domain_id: int, spin: bool = True):
+        self.context = Context()
+        rclpy.init(context=self.context, domain_id=domain_id)
+        self.domain_id = domain_id
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.node = rclpy.create_node("test_probe", context=self.context)
+        self.executor.add_node(self.node)
+        self._nodes = [self.node]
+        self._stop = threading.Event()
+        self._thread = None
+        if spin:
+            self._thread = threading.Thread(target=self._spin, daemon=True)
+            self._thread.start()
+
+    def _spin(self):
+        try:
+            while self.context.ok() and not self._stop.is_set():
+                self.executor.spin_once(timeout_sec=0.05)
+        except Exception:  # noqa: BLE001 - shutdown races end the loop
+            pass
+
+    def add_node(self, node):
+        """Spin ``node`` too (it must use this harness's context)."""
+        self.executor.add_node(node)
+        self._nodes.append(node)
+        return node
+
+    def close(self):
+        """Stop spinning, destroy all nodes, shut the context down."""
+        self._stop.set()
+        self.executor.shutdown()
+        if self._thread is not None:
+            self._thread.join(timeout=5)
+        for n in self._nodes:
+            close = getattr(n, "close", None)
+            if close is not None:
+                close()
+            n.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    # ---------------------------------------------------------------- helpers
+    @staticmethod
+    def wait_for(predicate, timeout: float = 10.0, period: float = 0.01) -> bool:
+        """Poll ``predicate()`` until it is true or ``timeout`` s passed; return its last value."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            time.sleep(period)
+        return bool(predicate())
+
+    def wait_for_service(self, name: str, srv_type=Trigger, timeout: float = 15.0):
+        """A client of ``name``, after the service is available (AssertionError if it is not)."""
+        client = self.node.create_client(srv_type, name)
+        assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
+        return client
+
+    def trigger(self, name: str, timeout: float = 60.0):
+        """Call the std_srvs/Trigger service ``name``; return the response."""
+        client = self.wait_for_service(name)
+        future = client.call_async(Trigger.Request())
+        assert self.wait_for(future.done, timeout), f"{name} did not answer in {timeout} s"
+        self.node.destroy_client(client)
+        return future.result()
+
+    def set_params(self, node_name: str, values: dict, timeout: float = 15.0):
+        """Set parameters of a remote node through its parameter service; return results."""
+        client = self.wait_for_service(f"/{node_name}/set_parameters", SetParameters, timeout)
+        req = SetParameters.Request()
+        req.parameters = [
+            ParameterMsg(name=k, value=Parameter(k, value=v).get_parameter_value())
+            for k, v in values.items()
+        ]
+        future = client.call_async(req)
+        assert self.wait_for(future.done, timeout), "set_parameters did not answer"
+        self.node.destroy_client(client)
+        return future.result().results
+
+    def get_params(self, node_name: str, names, timeout: float = 15.0):
+        """Get parameter values of a remote node (python values)."""
+        client = self.wait_for_service(f"/{node_name}/get_parameters", GetParameters, timeout)
+        future = client.call_async(GetParameters.Request(names=list(names)))
+        assert self.wait_for(future.done, timeout), "get_parameters did not answer"
+        self.node.destroy_client(client)
+        return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value
+                for n, v in zip(names, future.result().values)]
