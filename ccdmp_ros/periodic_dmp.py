@@ -1,0 +1,154 @@
+"""Periodic DMP: von Mises kernels, an anchor point, amplitude and frequency.
+
+Transformation system of Eq. 1 with a periodic canonical system ``tau dphi/dt = 1``,
+``tau = 1 / (2 pi f)``::
+
+    tau dv/dt = K (g - y) - D v + r f(phi),     tau dy/dt = v
+    f(phi) = sum_i Psi_i(phi) w_i / sum_i Psi_i(phi),  Psi_i = exp(h (cos(phi - c_i) - 1))
+
+``g`` is the anchor (the centre of the pattern), ``r`` the amplitude factor: because Eq. 1 is
+linear in ``z = y - g``, the steady pattern around the anchor scales exactly by ``r``.
+The frequency ``f`` is the canonical clock's rate, so changing it (or the temporal factor ratio)
+changes how fast the pattern is drawn and not its shape.
+"""
+import math
+
+import numpy as np
+
+from ccdmp_ros import transformation
+from ccdmp_ros.basis import TABLE_RESOLUTION, ridge_weights, von_mises_features
+from ccdmp_ros.canonical_clock import PERIODIC
+from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.primitive import Primitive, check_vector
+
+TWO_PI = 2.0 * math.pi
+
+
+class PeriodicDMP(Primitive):
+    """A periodic movement primitive of any dimension.
+
+    Parameters
+    ----------
+    weights : ndarray (n_basis, dim)
+    anchor : ndarray (dim,)
+    period : float
+        Seconds per cycle (1 / frequency).
+    start, start_velocity : ndarray (dim,)
+        A state on the learned limit cycle at phase 0 (dy/dt in units per second), where a
+        reset starts by default so that the pattern has no transient.
+    K : float
+    amplitude_rows : slice, optional
+        Dimensions the amplitude factor acts on (default all; a pose scales only its position).
+    """
+
+    kind = PERIODIC
+    time_scale = TWO_PI
+
+    def __init__(self, weights, anchor, period, start, start_velocity, K=transformation.DEFAULT_K,
+                 amplitude_rows=None):
+        super().__init__(weights, anchor, period, K)
+        self.demo_start = check_vector("start", start, self.dim)
+        self.demo_start_velocity = check_vector("start velocity", start_velocity, self.dim)
+        self.amplitude_rows = amplitude_rows
+
+    @property
+    def frequency(self):
+        return 1.0 / self.duration
+
+    @property
+    def anchor(self):
+        return self.attractor
+
+    def features(self, s):
+        return von_mises_features(TWO_PI * np.asarray(s, dtype=float), self.n_basis)
+
+    def _table_span(self):
+        return 1.0
+
+    def _table_index(self, s):
+        return (s % 1.0) * TABLE_RESOLUTION
+
+    def _table_indices(self, s):
+        return (np.asarray(s) % 1.0) * TABLE_RESOLUTION
+
+    def _apply_scaling(self):
+        rows = slice(0, self.dim) if getattr(self, "amplitude_rows", None) is None else self.amplitude_rows
+        A = np.eye(self.dim)
+        A[rows, rows] *= self.amplitude
+        self._scaled = self._table @ (A @ self.scaling).T
+        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
+        self._last_index = self._scaled.shape[0] - 1.0
+
+    def forcing(self, s):
+        rows = slice(0, self.dim) if self.amplitude_rows is None else self.amplitude_rows
+        A = np.eye(self.dim)
+        A[rows, rows] *= self.amplitude
+        return (self.features(s) @ self.weights) @ (A @ self.scaling).T
+
+    def set_amplitude(self, r):
+        """Scale the pattern around the anchor by ``r`` (> 0) from now on."""
+        if not (math.isfinite(r) and r > 0):
+            raise CCDMPError(f"amplitude must be finite and positive, got {r!r}")
+        self.amplitude = float(r)
+        self._apply_scaling()
+        self._refresh_force()
+
+    def set_anchor(self, anchor):
+        """Move the anchor; the pattern is drawn around the new one after a short transient."""
+        anchor = check_vector("anchor", anchor, self.dim)
+        self.attractor = anchor.copy()
+        self._B[4] = anchor
+
+    def _start(self, y0=None, dy0=None):
+        if y0 is None:
+            # the limit-cycle state at phase 0, with the current amplitude
+            rows = slice(0, self.dim) if self.amplitude_rows is None else self.amplitude_rows
+            z = self.demo_start - self.attractor
+            dz = self.demo_start_velocity.copy()
+            z[rows] *= self.amplitude
+            dz[rows] *= self.amplitude
+            y0 = self.attractor + z
+            dy0 = dz
+        y0 = check_vector("start", y0, self.dim)
+        dy0 = np.zeros(self.dim) if dy0 is None else check_vector("start velocity", dy0, self.dim)
+        self.set_state(0.0, y0, dy0)
+
+    def done(self, s):
+        """A periodic primitive never finishes."""
+        return False
+
+    @classmethod
+    def fit(cls, t, y, dy, ddy, frequency, n_basis=30, K=transformation.DEFAULT_K, phase0=0.0,
+            anchor=None, amplitude_rows=None, regularization=1e-9):
+        """Learn from an evenly sampled demonstration of several periods.
+
+        Every sample contributes at its phase ``phi = phase0 + 2 pi f (t - t0)``, so the weights
+        are the least-squares average over all periods; the targets invert Eq. 1,
+        ``F = tau^2 ddy - K (g - y) + D tau dy`` with ``tau = 1 / (2 pi f)``; the anchor is the
+        mean of the demonstration unless given.
+        """
+        t = np.asarray(t, dtype=float)
+        y = np.asarray(y, dtype=float)
+        if not (math.isfinite(frequency) and frequency > 0):
+            raise CCDMPError(f"frequency must be finite and positive, got {frequency!r}")
+        if y.shape[0] < n_basis:
+            raise CCDMPError(f"demonstration has {y.shape[0]} samples, fewer than the {n_basis} basis functions")
+        g = y.mean(axis=0) if anchor is None else np.asarray(anchor, dtype=float)
+        tau = 1.0 / (TWO_PI * frequency)
+        D = 2.0 * math.sqrt(K)
+        F = tau * tau * ddy - K * (g - y) + D * tau * dy
+        phi = phase0 + TWO_PI * frequency * (t - t[0])
+        W = ridge_weights(von_mises_features(phi, n_basis), F, regularization)
+        # the limit-cycle state at phase 0 (the first sample at that phase of the fitted cycle)
+        model = cls(W, g, 1.0 / frequency, y[0], dy[0], K=K, amplitude_rows=amplitude_rows)
+        model._set_limit_cycle_start()
+        return model
+
+    def _set_limit_cycle_start(self):
+        """Find the periodic steady state (phase 0) by running the linear system a few cycles."""
+        n = TABLE_RESOLUTION
+        s = np.arange(0, 3 * n + 1) / n
+        F = self._table[np.arange(s.size) % n]
+        z, dz = transformation.rollout(self.K, TWO_PI / n, np.zeros(self.dim), np.zeros(self.dim), F)
+        self.demo_start = z[-1] + self.attractor
+        self.demo_start_velocity = dz[-1] * TWO_PI / self.duration

@@ -1,0 +1,228 @@
+"""What the discrete and periodic DMPs share: an exactly integrated Eq. 1 with a tabulated force.
+
+A primitive lives in its own *internal time* ``theta`` (demonstration durations for a discrete
+primitive, radians of phase for a periodic one); the canonical clock hands it progress ``s`` and
+``theta = time_scale * s``. Its state is kept as ``z = y - g`` (distance to the goal or anchor) and
+``z' = dz/dtheta``, preallocated, so that :meth:`Primitive.advance_to` allocates no arrays.
+"""
+import math
+
+import numpy as np
+
+from ccdmp_ros import transformation
+from ccdmp_ros.basis import TABLE_RESOLUTION
+from ccdmp_ros.canonical_clock import CanonicalClock
+from ccdmp_ros.errors import CCDMPError
+
+
+def check_vector(name, value, dim):
+    """A finite float vector of length ``dim`` or a :class:`CCDMPError`."""
+    v = np.asarray(value, dtype=float)
+    if v.shape != (dim,):
+        raise CCDMPError(f"{name}: expected shape ({dim},), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise CCDMPError(f"{name}: contains NaN or Inf")
+    return v
+
+
+class Primitive:
+    """Base of :class:`~ccdmp_ros.discrete_dmp.DiscreteDMP` and
+    :class:`~ccdmp_ros.periodic_dmp.PeriodicDMP`; not used on its own.
+
+    Subclasses set ``kind``, ``time_scale`` and implement ``features`` and ``_table_index``.
+    """
+
+    kind = None
+    time_scale = 1.0
+
+    def __init__(self, weights, attractor, duration, K=transformation.DEFAULT_K):
+        self.weights = np.array(weights, dtype=float)
+        if self.weights.ndim != 2 or self.weights.shape[0] < 1:
+            raise CCDMPError(f"weights: expected shape (n_basis, dim), got {self.weights.shape}")
+        if not np.all(np.isfinite(self.weights)):
+            raise CCDMPError("weights: contain NaN or Inf")
+        self.n_basis, self.dim = self.weights.shape
+        self.attractor = check_vector("goal/anchor", attractor, self.dim)
+        if not (math.isfinite(duration) and duration > 0):
+            raise CCDMPError(f"duration/period must be finite and positive, got {duration!r}")
+        if not (math.isfinite(K) and K > 0):
+            raise CCDMPError(f"K must be finite and positive, got {K!r}")
+        self.duration = float(duration)
+        self.K = float(K)
+        self.D = 2.0 * math.sqrt(self.K)  # critical damping
+        self.scaling = np.eye(self.dim)
+        self.amplitude = 1.0
+        # Online state in one buffer, rows: y_A, dy_A, F_a, F_b, g, y_B, dy_B (dy = dy/dt at the
+        # base rate). Steps alternate between reading rows 0-4 and writing rows 5-6, and reading
+        # rows 2-6 and writing rows 0-1, with the new forcing sample written over the older one:
+        # one matrix product per step, no copies, no allocation.
+        self._B = np.zeros((7, self.dim))
+        self._B[4] = self.attractor
+        self._coeffs = (np.zeros((2, 5)), np.zeros((2, 5)))
+        self._src = (self._B[0:5], self._B[2:7])
+        self._dst = (self._B[5:7], self._B[0:2])
+        self._new_force = (self._B[3], self._B[2])
+        self._out_y = (self._B[5], self._B[0])
+        self._out_dy = (self._B[6], self._B[1])
+        self._parity = 0
+        self._interp = np.zeros(2)
+        self._wraps = self.kind == "periodic"
+        self._h = -1.0
+        self._s = 0.0
+        self.y = self._B[0]
+        self.dy = self._B[1]
+        self._clock = None
+        self._rebuild_table()
+
+    # --- forcing term ------------------------------------------------------------------------
+    def features(self, s):
+        """Kernel features (n, n_basis) at progress ``s`` (n,)."""
+        raise NotImplementedError
+
+    def _table_index(self, s):
+        """Float index into the forcing table for progress ``s`` (a float)."""
+        raise NotImplementedError
+
+    def _table_indices(self, s):
+        """Float indices into the forcing table for progress values ``s`` (ndarray)."""
+        raise NotImplementedError
+
+    def _table_span(self):
+        raise NotImplementedError
+
+    def _rebuild_table(self):
+        n = int(round(self._table_span() * TABLE_RESOLUTION)) + 1
+        s = np.linspace(0.0, self._table_span(), n)
+        self._table = self.features(s) @ self.weights
+        self._apply_scaling()
+
+    def _apply_scaling(self):
+        self._scaled = self._table @ (self.amplitude * self.scaling).T
+        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
+        self._last_index = self._scaled.shape[0] - 1.0
+
+    def forcing(self, s):
+        """Scaled forcing term ``scale * f`` at progress ``s`` (n,), evaluated from the kernels."""
+        return (self.features(np.asarray(s, dtype=float)) @ self.weights) @ (self.amplitude * self.scaling).T
+
+    def _forcing_into(self, s, out):
+        x = self._table_index(s)
+        i = int(x)
+        np.multiply(self._dscaled[i], x - i, out=out)
+        out += self._scaled[i]
+
+    # --- online integration ------------------------------------------------------------------
+    def _set_coefficients(self, h):
+        C = transformation.step_coefficients(self.K, h)
+        k = self.time_scale / self.duration  # d theta / dt at the base rate
+        # (y, dy/dt) form of C: y - g = z, dy/dt = k z'
+        row_y = (C[0, 0], C[0, 1] / k, C[0, 2], C[0, 3], 1.0 - C[0, 0])
+        row_dy = (k * C[1, 0], C[1, 1], k * C[1, 2], k * C[1, 3], -k * C[1, 0])
+        even, odd = self._coeffs
+        # even steps read [y, dy, F_prev, F_new, g]; odd steps read [F_new, F_prev, g, y, dy]
+        for r, row in enumerate((row_y, row_dy)):
+            even[r, :] = row
+            odd[r, :] = (row[3], row[2], row[4], row[0], row[1])
+        self._h = h
+
+    def _state_rows(self):
+        p = self._parity
+        return (self._B[0], self._B[1]) if p == 0 else (self._B[5], self._B[6])
+
+    def set_state(self, s, y, dy):
+        """Place the primitive at progress ``s`` with position ``y`` and velocity ``dy/dt``."""
+        self._s = float(s)
+        self._parity = 0
+        self._B[0] = y
+        self._B[1] = dy
+        self._B[4] = self.attractor
+        self._forcing_into(self._s, self._B[2])
+        self.y, self.dy = self._B[0], self._B[1]
+
+    def _refresh_force(self):
+        """Re-evaluate the current forcing sample after a change of scaling or amplitude."""
+        row = self._B[2] if self._parity == 0 else self._B[3]
+        self._forcing_into(self._s, row)
+
+    def advance_to(self, s):
+        """Integrate exactly to progress ``s`` (>= the current one); return ``(y, dy/dt)``.
+
+        ``dy/dt`` is for the base rate (1 / duration); an owner that runs the clock at another
+        rate multiplies it by its rate factor. The returned arrays are views of the primitive's
+        state and change with the next call.
+        """
+        h = (s - self._s) * self.time_scale
+        if h > 0.0:
+            if h != self._h:
+                self._set_coefficients(h)
+            p = self._parity
+            # forcing sample: linear interpolation in the table as a 2-row product (inlined: hot path)
+            x = s * TABLE_RESOLUTION
+            if self._wraps:
+                x %= TABLE_RESOLUTION
+            if x < self._last_index:
+                i = int(x)
+                w = self._interp
+                w[1] = x - i
+                w[0] = 1.0 - w[1]
+                np.dot(w, self._scaled[i:i + 2], out=self._new_force[p])
+            else:
+                self._forcing_into(s, self._new_force[p])
+            np.dot(self._coeffs[p], self._src[p], out=self._dst[p])
+            self.y = self._out_y[p]
+            self.dy = self._out_dy[p]
+            self._parity = 1 - p
+            self._s = s
+        return self.y, self.dy
+
+    def rollout_progress(self, s):
+        """Offline: states at an even grid of progress values ``s`` (n,) from the current state.
+
+        Uses the linearity of Eq. 1 (an IIR filter, :func:`transformation.rollout`).
+        Returns ``y`` (n, dim) and ``dy/dt`` (n, dim) at the base rate; the online state is left
+        unchanged.
+        """
+        s = np.asarray(s, dtype=float)
+        if s.ndim != 1 or s.size < 1:
+            raise CCDMPError("rollout: progress must be a non-empty 1-D array")
+        if s.size > 1:
+            h = np.diff(s)
+            if np.any(h <= 0) or np.ptp(h) > 1e-9 * max(1.0, float(h.mean())):
+                raise CCDMPError("rollout: progress must be strictly increasing and evenly spaced")
+        if abs(s[0] - self._s) > 1e-12:
+            raise CCDMPError(f"rollout: must start at the current progress {self._s}")
+        F = self._forcing_table_at(s)
+        h = float(s[1] - s[0]) * self.time_scale if s.size > 1 else 1.0
+        k = self.time_scale / self.duration
+        z, dz = transformation.rollout(self.K, h, self.y - self.attractor, self.dy / k, F)
+        return z + self.attractor, dz * k
+
+    def _forcing_table_at(self, s):
+        x = self._table_indices(s)
+        i = x.astype(int)
+        return self._scaled[i] + self._dscaled[i] * (x - i)[:, None]
+
+    # --- standalone use with its own one-dimensional clock --------------------------------------
+    def reset(self, t0=0.0, y0=None, dy0=None):
+        """Start the primitive at time ``t0`` (s) from ``y0`` (default: the demonstration's start)."""
+        self._clock = CanonicalClock([self.kind], [1.0 / self.duration])
+        self._clock.reset(t0)
+        self._start(y0, dy0)
+
+    def step(self, t):
+        """Advance the canonical clock to time ``t`` (s) and return ``(y, dy/dt)``.
+
+        The same meaning as :meth:`ccdmp_ros.ccdmp.CCDMP.step`, with the world as the leader.
+        """
+        if self._clock is None:
+            self.reset(t)
+        s = self._clock.advance(t)[0]
+        return self.advance_to(s)
+
+    def rollout(self, t):
+        """Offline trajectory at an even time grid ``t`` (n,) starting at the last reset/step time."""
+        if self._clock is None:
+            self.reset(t[0])
+        t = np.asarray(t, dtype=float)
+        s = self._clock.progress[0] + (t - self._clock.time) / self.duration
+        return self.rollout_progress(s)

@@ -1,0 +1,193 @@
+"""Unit quaternions in ROS order ``(x, y, z, w)``, vectorised over leading axes.
+
+Every function accepts arrays of shape ``(..., 4)`` (quaternions) or ``(..., 3)`` (rotation
+vectors, axis times angle in radians) and broadcasts. The scalar helpers at the end work on
+plain Python floats; the online ``step`` paths use them because they allocate no arrays.
+"""
+import math
+
+import numpy as np
+
+from ccdmp_ros.errors import CCDMPError
+
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def normalize(q, what="quaternion"):
+    """Return unit quaternions; refuse zero, NaN or Inf ones with :class:`CCDMPError`."""
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1] != 4:
+        raise CCDMPError(f"{what}: expected 4 components (x, y, z, w), got shape {q.shape}")
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    bad = ~np.isfinite(n[..., 0]) | (n[..., 0] < 1e-9)
+    if np.any(bad):
+        idx = int(np.flatnonzero(bad.ravel())[0])
+        raise CCDMPError(f"{what}: zero, NaN or Inf quaternion at index {idx}")
+    return q / n
+
+
+def multiply(a, b):
+    """Hamilton product ``a * b`` (apply ``b`` first, then ``a``)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ax, ay, az, aw = np.moveaxis(a, -1, 0)
+    bx, by, bz, bw = np.moveaxis(b, -1, 0)
+    return np.stack([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ], axis=-1)
+
+
+def conjugate(q):
+    """Inverse of a unit quaternion."""
+    q = np.array(q, dtype=float)
+    q[..., :3] *= -1.0
+    return q
+
+
+def rotate(q, v):
+    """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    u = q[..., :3]
+    w = q[..., 3:4]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def to_matrix(q):
+    """Rotation matrices (..., 3, 3) of unit quaternions."""
+    q = np.asarray(q, dtype=float)
+    x, y, z, w = np.moveaxis(q, -1, 0)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def log(q):
+    """Rotation vector (axis * angle) of unit quaternions, angle in [0, pi].
+
+    The double cover is resolved by taking the shortest rotation (``w >= 0``).
+    """
+    q = np.asarray(q, dtype=float)
+    q = np.where(q[..., 3:4] < 0.0, -q, q)
+    v = q[..., :3]
+    s = np.linalg.norm(v, axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    # angle / sin(angle / 2) -> 2 as s -> 0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return k * v
+
+
+def exp(r):
+    """Unit quaternions of rotation vectors ``r`` (..., 3)."""
+    r = np.asarray(r, dtype=float)
+    angle = np.linalg.norm(r, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(angle > 1e-12, np.sin(half) / np.where(angle > 1e-12, angle, 1.0), 0.5)
+    return np.concatenate([k * r, np.cos(half)], axis=-1)
+
+
+def make_continuous(q):
+    """Flip signs along axis 0 so that consecutive quaternions are in the same hemisphere."""
+    q = np.array(q, dtype=float)
+    dots = np.sum(q[1:] * q[:-1], axis=-1)
+    flips = np.cumprod(np.where(dots < 0.0, -1.0, 1.0))
+    q[1:] *= flips[:, None]
+    return q
+
+
+def slerp(t_new, t, q):
+    """Spherical linear interpolation of a quaternion trajectory ``q(t)`` at times ``t_new``.
+
+    Times outside ``[t[0], t[-1]]`` are clamped to the end samples.
+    """
+    q = make_continuous(normalize(q))
+    t_new = np.clip(np.asarray(t_new, dtype=float), t[0], t[-1])
+    i = np.clip(np.searchsorted(t, t_new, side="right") - 1, 0, len(t) - 2)
+    dt = t[i + 1] - t[i]
+    s = ((t_new - t[i]) / dt)[:, None]
+    q0 = q[i]
+    rel = log(multiply(conjugate(q0), q[i + 1]))
+    return multiply(q0, exp(s * rel))
+
+
+def angular_velocity(t, q):
+    """World-frame angular velocity (N, 3) of a quaternion trajectory by central differences."""
+    q = make_continuous(q)
+    w = np.zeros((len(t), 3))
+    if len(t) < 2:
+        return w
+    # omega = 2 * log(q_{k+1} q_{k-1}^*) / (t_{k+1} - t_{k-1})
+    qa = np.concatenate([q[:1], q[:-2], q[-2:-1]])
+    qb = np.concatenate([q[1:2], q[2:], q[-1:]])
+    ta = np.concatenate([t[:1], t[:-2], t[-2:-1]])
+    tb = np.concatenate([t[1:2], t[2:], t[-1:]])
+    return log(multiply(qb, conjugate(qa))) / (tb - ta)[:, None]
+
+
+def rotation_between(a, b):
+    """Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 2).
+
+    The rotation acts in the plane spanned by ``a`` and ``b`` and leaves its orthogonal
+    complement fixed. For antiparallel vectors the plane is completed with the coordinate axis
+    least aligned with ``a`` (a rotation by pi, never a reflection).
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    d = a.size
+    ua = a / np.linalg.norm(a)
+    ub = b / np.linalg.norm(b)
+    if d == 1:
+        return np.array([[1.0 if ua[0] * ub[0] > 0 else -1.0]])
+    c = float(np.clip(ua @ ub, -1.0, 1.0))
+    w = ub - c * ua
+    nw = np.linalg.norm(w)
+    if nw < 1e-12:
+        if c > 0:
+            return np.eye(d)
+        e = np.zeros(d)
+        e[int(np.argmin(np.abs(ua)))] = 1.0
+        w = e - (e @ ua) * ua
+        nw = np.linalg.norm(w)
+    w /= nw
+    s = math.sqrt(max(0.0, 1.0 - c * c))
+    # R = I + s (w a^T - a w^T) + (c - 1)(a a^T + w w^T)
+    return (np.eye(d) + s * (np.outer(w, ua) - np.outer(ua, w))
+            + (c - 1.0) * (np.outer(ua, ua) + np.outer(w, w)))
+
+
+# ---- scalar helpers for the online step (Python floats, no array allocation) -------------
+
+def mul_scalar(ax, ay, az, aw, bx, by, bz, bw):
+    """Hamilton product on floats; returns a 4-tuple (x, y, z, w)."""
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def exp_scalar(rx, ry, rz):
+    """Quaternion of a rotation vector, on floats."""
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-12:
+        return 0.5 * rx, 0.5 * ry, 0.5 * rz, 1.0
+    k = math.sin(0.5 * angle) / angle
+    return k * rx, k * ry, k * rz, math.cos(0.5 * angle)
+
+
+def log_scalar(x, y, z, w):
+    """Rotation vector of a unit quaternion, on floats (shortest rotation)."""
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return 2.0 * x, 2.0 * y, 2.0 * z
+    k = 2.0 * math.atan2(s, w) / s
+    return k * x, k * y, k * z
