@@ -66,6 +66,7 @@ class Primitive:
         self._out_dy = (self._B[6], self._B[1])
         self._parity = 0
         self._interp = np.zeros(2)
+        self._gain = None  # optional per-sample gain of the forcing term (amplitude profile)
         self._wraps = self.kind == "periodic"
         self._h = -1.0
         self._s = 0.0
@@ -139,6 +140,14 @@ class Primitive:
         self._forcing_into(self._s, self._B[2])
         self.y, self.dy = self._B[0], self._B[1]
 
+    def set_gain(self, gain, rows=None):
+        """Multiply the forcing samples from now on by ``gain`` on ``rows`` (default: the
+        primitive's amplitude rows, else all). Used for an amplitude that varies over time."""
+        if self._gain is None:
+            self._gain = np.ones(self.dim)
+        rows = getattr(self, "amplitude_rows", None) if rows is None else rows
+        self._gain[slice(0, self.dim) if rows is None else rows] = gain
+
     def _refresh_force(self):
         """Re-evaluate the current forcing sample after a change of scaling or amplitude."""
         row = self._B[2] if self._parity == 0 else self._B[3]
@@ -168,6 +177,8 @@ class Primitive:
                 np.dot(w, self._scaled[i:i + 2], out=self._new_force[p])
             else:
                 self._forcing_into(s, self._new_force[p])
+            if self._gain is not None:
+                np.multiply(self._new_force[p], self._gain, out=self._new_force[p])
             np.dot(self._coeffs[p], self._src[p], out=self._dst[p])
             self.y = self._out_y[p]
             self.dy = self._out_dy[p]

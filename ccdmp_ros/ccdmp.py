@@ -1,0 +1,389 @@
+"""Coordinate Change DMP: the follower's primitive runs in the leader's moving frame (Eq. 5-9).
+
+Eq. 9 propagates the follower's state after expressing it in the leader's frame: with
+``y^L = R^L_G y^G`` and ``v^L = R^L_G v^G``, one step of Eq. 9 is exactly one step of the plain
+transformation system (Eq. 1) on ``(y^L, v^L)`` with the local goal ``g^L`` and the local force
+``f^L``, after which the global state is recovered with the leader's *new* pose. This class keeps
+the follower's state in leader coordinates and composes it with the leader's current pose::
+
+    p_follower = p_leader + R_leader p_local,     q_follower = q_leader * q_local
+
+so, whatever the leader does, the follower's trajectory seen from the leader is the learned local
+one, and a leader that only translates superposes its motion on it (Sec. III-C). The follower's
+orientation in the leader's frame (``q_local``) goes beyond the paper, which leaves it to future
+work. The exact integration of :mod:`ccdmp_ros.transformation` replaces the paper's Euler step.
+
+Levels form a chain: level 0 is the leader in the world (a primitive, or an observed agent whose
+pose is passed to :meth:`CCDMP.step`), every next level runs in the frame of the one before
+(surface motion -> path on the surface -> wiping pattern). All levels share one multi-dimensional
+canonical clock; the *temporal factor ratio* (Fig. 6) is the last level's clock rate relative to
+the demonstration's, so a larger ratio draws proportionally more periodic cycles over the same
+leader motion (and a discrete follower finishes its local motion sooner).
+"""
+import math
+
+import numpy as np
+
+from ccdmp_ros import quaternion as quat
+from ccdmp_ros.canonical_clock import CanonicalClock
+from ccdmp_ros.errors import CCDMPError
+
+MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
+
+
+class AmplitudeProfile:
+    """Amplitude gain of a periodic follower over its leader's progress (from the decomposition)."""
+
+    def __init__(self, progress, gain):
+        self.progress = np.asarray(progress, dtype=float)
+        self.gain = np.asarray(gain, dtype=float)
+        if self.progress.ndim != 1 or self.progress.shape != self.gain.shape or self.progress.size < 1:
+            raise CCDMPError("amplitude profile: progress and gain must be 1-D arrays of the same length")
+        if not (np.all(np.isfinite(self.gain)) and np.all(self.gain > 0)):
+            raise CCDMPError("amplitude profile: gains must be finite and positive")
+        if self.progress.size > 1 and np.any(np.diff(self.progress) <= 0):
+            raise CCDMPError("amplitude profile: progress must be strictly increasing")
+
+    def __call__(self, s):
+        return float(np.interp(s, self.progress, self.gain))
+
+
+class Level:
+    """One link of the chain: a pose primitive (or ``None`` for an observed leader)."""
+
+    def __init__(self, primitive, observed=False, demo_duration=None, amplitude_profile=None, name=None):
+        self.primitive = primitive
+        self.observed = bool(observed)
+        if primitive is None and not observed:
+            raise CCDMPError("a level without a primitive must be an observed leader")
+        self.kind = primitive.kind if primitive is not None else "discrete"
+        self.duration = primitive.duration if primitive is not None else float(demo_duration)
+        self.amplitude_profile = amplitude_profile
+        self.name = name
+
+
+class CCDMP:
+    """A leader and one or more followers, each in the frame of the one before.
+
+    Parameters
+    ----------
+    levels : list of Level
+        ``levels[0]`` is the leader in the world frame; the last one is the follower whose pose
+        :meth:`step` returns.
+    """
+
+    def __init__(self, levels):
+        if len(levels) < 2:
+            raise CCDMPError("a CCDMP needs a leader and at least one follower")
+        for lv in levels[1:]:
+            if lv.primitive is None:
+                raise CCDMPError("only the first level (the leader) can be an observed agent")
+        self.levels = levels
+        self.mode = "-".join(lv.kind for lv in levels)
+        self.clock = CanonicalClock([lv.kind for lv in levels], [1.0 / lv.duration for lv in levels])
+        self.temporal_factor_ratio = 1.0
+        self.amplitude_scale = 1.0
+        n = len(levels)
+        self._poses = np.zeros((n, 7))
+        self._poses[:, 6] = 1.0
+        self._twists = np.zeros((n, 6))
+        self.pose = self._poses[-1]
+        self.twist = self._twists[-1]
+        self._phase = np.zeros(3)
+        self._last_leader = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+        self._last_leader_time = None
+        self._started = False
+
+    # --- properties --------------------------------------------------------------------------
+    @property
+    def leader(self):
+        return self.levels[0]
+
+    @property
+    def follower(self):
+        return self.levels[-1]
+
+    @property
+    def leader_is_observed(self):
+        """True when the leader must be given to :meth:`step` (it is an observed agent)."""
+        return self.levels[0].observed
+
+    @property
+    def leader_pose(self):
+        """The leader's pose (7,) used by the last step."""
+        return self._poses[0]
+
+    @property
+    def phase(self):
+        """Canonical clock state (3,): leader phase, follower phase, seconds since the start."""
+        c = self.clock
+        self._phase[0] = c.phase(0)
+        self._phase[1] = c.phase(len(self.levels) - 1)
+        self._phase[2] = c.elapsed
+        return self._phase
+
+    # --- configuration -----------------------------------------------------------------------
+    def set_temporal_factor_ratio(self, ratio, t=None):
+        """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now)."""
+        if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
+            raise CCDMPError(f"temporal factor ratio must be finite and positive, got {ratio!r}")
+        self.temporal_factor_ratio = float(ratio)
+        self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t)
+
+    def set_amplitude_scale(self, scale, t=None):
+        """Scale the periodic follower's amplitude around its anchor (Fig. 6)."""
+        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+            raise CCDMPError(f"amplitude scale must be finite and positive, got {scale!r}")
+        self.amplitude_scale = float(scale)
+        self._apply_amplitude()
+
+    def _apply_amplitude(self):
+        lv = self.levels[-1]
+        if lv.kind == "periodic":
+            lv.primitive.primitive.set_amplitude(self.amplitude_scale)
+            if lv.amplitude_profile is not None:
+                lv.primitive.primitive.set_gain(lv.amplitude_profile(self.clock.progress[0]))
+
+    def set_leader_goal(self, position):
+        """Move the leader primitive's goal (discrete) or anchor (periodic) position (3,)."""
+        if self.levels[0].primitive is None:
+            raise CCDMPError("the leader is an observed agent: it has no goal to move")
+        p = np.asarray(position, dtype=float)
+        if p.shape != (3,) or not np.all(np.isfinite(p)):
+            raise CCDMPError(f"leader goal: expected 3 finite numbers, got {position!r}")
+        self.levels[0].primitive.set_goal_position(p)
+
+    # --- running -------------------------------------------------------------------------------
+    def _check_leader(self, leader_pose):
+        if leader_pose is None:
+            raise CCDMPError("this CCDMP's leader is an observed agent: step needs leader_pose")
+        try:
+            if len(leader_pose) != 7:
+                raise TypeError
+            x, y, z, qx, qy, qz, qw = (leader_pose.tolist() if isinstance(leader_pose, np.ndarray)
+                                       else [float(v) for v in leader_pose])
+        except (TypeError, ValueError):
+            raise CCDMPError("leader pose: expected 7 numbers x, y, z, qx, qy, qz, qw") from None
+        n = qx * qx + qy * qy + qz * qz + qw * qw
+        total = x + y + z + n
+        if not math.isfinite(total):
+            raise CCDMPError("leader pose: contains NaN or Inf")
+        if n < 1e-18:
+            raise CCDMPError("leader pose: zero quaternion")
+        return 1.0 / math.sqrt(n)
+
+    def reset(self, t0, follower_start=None, leader_pose=None):
+        """Start the canonical clock at ``t0`` (s).
+
+        Parameters
+        ----------
+        follower_start : array (7,), optional
+            The follower's global start pose; default: the demonstration's start in the leader's
+            frame.
+        leader_pose : array (7,), optional
+            The leader's current pose; required when the leader is observed.
+        """
+        if not math.isfinite(t0):
+            raise CCDMPError(f"reset time must be finite, got {t0!r}")
+        self.clock.reset(t0)
+        if self.temporal_factor_ratio != 1.0:
+            self.clock.set_rate_factor(len(self.levels) - 1, self.temporal_factor_ratio, t0)
+        self._apply_amplitude()
+        lv0 = self.levels[0]
+        if lv0.observed or leader_pose is not None:
+            if leader_pose is None:
+                raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
+            k = self._check_leader(leader_pose)
+            self._poses[0, :3] = leader_pose[:3]
+            self._poses[0, 3:] = np.asarray(leader_pose[3:], dtype=float) * k
+            self._twists[0] = 0.0
+            if lv0.primitive is not None and not lv0.observed:
+                lv0.primitive.start(self._poses[0])
+        else:
+            p, tw = lv0.primitive.start()
+            self._poses[0] = p
+            self._twists[0] = tw
+        self._last_leader[:] = self._poses[0]
+        self._last_leader_time = float(t0)
+        # intermediate levels from their demonstrated starts
+        for i in range(1, len(self.levels)):
+            prim = self.levels[i].primitive
+            if i == len(self.levels) - 1 and follower_start is not None:
+                local = self.to_frame(self._poses[i - 1], np.asarray(follower_start, dtype=float))
+                prim.start(local)
+            else:
+                prim.start()
+            self._compose(i, prim.pose, prim.twist)
+        self._started = True
+        return self.pose, self.twist
+
+    @staticmethod
+    def to_frame(frame_pose, pose):
+        """Express a global ``pose`` (7,) in the frame whose global pose is ``frame_pose`` (7,)."""
+        qf = quat.normalize(frame_pose[3:], "frame orientation")
+        qi = quat.conjugate(qf)
+        q = quat.normalize(pose[3:], "pose orientation")
+        return np.concatenate([quat.rotate(qi, pose[:3] - frame_pose[:3]), quat.multiply(qi, q)])
+
+    def _compose(self, i, local_pose, local_twist):
+        """Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats."""
+        px, py, pz, qx, qy, qz, qw = self._poses[i - 1].tolist()
+        vx, vy, vz, wx, wy, wz = self._twists[i - 1].tolist()
+        lx, ly, lz, lqx, lqy, lqz, lqw = local_pose.tolist()
+        ax, ay, az, bx, by, bz = local_twist.tolist()
+        # R l = l + w t + u x t with t = 2 u x l (u, w: the quaternion's vector and scalar parts)
+        tx, ty, tz = 2.0 * (qy * lz - qz * ly), 2.0 * (qz * lx - qx * lz), 2.0 * (qx * ly - qy * lx)
+        rx = lx + qw * tx + (qy * tz - qz * ty)
+        ry = ly + qw * ty + (qz * tx - qx * tz)
+        rz = lz + qw * tz + (qx * ty - qy * tx)
+        ox, oy, oz, ow = quat.mul_scalar(qx, qy, qz, qw, lqx, lqy, lqz, lqw)
+        self._poses[i] = (px + rx, py + ry, pz + rz, ox, oy, oz, ow)
+        # v = v_p + w_p x (R l) + R v_l,   w = w_p + R w_l
+        tx, ty, tz = 2.0 * (qy * az - qz * ay), 2.0 * (qz * ax - qx * az), 2.0 * (qx * ay - qy * ax)
+        vlx = ax + qw * tx + (qy * tz - qz * ty)
+        vly = ay + qw * ty + (qz * tx - qx * tz)
+        vlz = az + qw * tz + (qx * ty - qy * tx)
+        tx, ty, tz = 2.0 * (qy * bz - qz * by), 2.0 * (qz * bx - qx * bz), 2.0 * (qx * by - qy * bx)
+        wlx = bx + qw * tx + (qy * tz - qz * ty)
+        wly = by + qw * ty + (qz * tx - qx * tz)
+        wlz = bz + qw * tz + (qx * ty - qy * tx)
+        self._twists[i] = (vx + (wy * rz - wz * ry) + vlx, vy + (wz * rx - wx * rz) + vly,
+                           vz + (wx * ry - wy * rx) + vlz, wx + wlx, wy + wly, wz + wlz)
+
+    def step(self, t, leader_pose=None):
+        """Advance the canonical clock to time ``t`` (s) and return the follower's state.
+
+        Parameters
+        ----------
+        t : float
+            Time in seconds, not before the previous one (elapsed time drives the clock).
+        leader_pose : array (7,), optional
+            The leader's current global pose (x, y, z, qx, qy, qz, qw); required when the leader
+            is an observed agent, ignored otherwise.
+
+        Returns
+        -------
+        pose : ndarray (7,)
+            The follower's global pose.
+        twist : ndarray (6,)
+            Its global linear and angular velocity (m/s, rad/s).
+            Both are views of preallocated arrays, overwritten by the next step.
+        """
+        if not self._started:
+            self.reset(t, leader_pose=leader_pose)
+        prog = self.clock.advance(t)
+        factors = self.clock.rate_factors
+        lv0 = self.levels[0]
+        if lv0.observed:
+            self._observe_leader(t, leader_pose)
+        else:
+            p, tw = lv0.primitive.advance_to(prog[0], factors[0])
+            self._poses[0] = p
+            self._twists[0] = tw
+        last = len(self.levels) - 1
+        for i in range(1, last + 1):
+            lv = self.levels[i]
+            if lv.amplitude_profile is not None:
+                lv.primitive.primitive.set_gain(lv.amplitude_profile(prog[0]))
+            p, tw = lv.primitive.advance_to(prog[i], factors[i])
+            self._compose(i, p, tw)
+        return self.pose, self.twist
+
+    def _observe_leader(self, t, leader_pose):
+        k = self._check_leader(leader_pose)
+        x, y, z, qx, qy, qz, qw = (leader_pose.tolist() if isinstance(leader_pose, np.ndarray)
+                                   else [float(v) for v in leader_pose])
+        qx, qy, qz, qw = qx * k, qy * k, qz * k, qw * k
+        self._poses[0] = (x, y, z, qx, qy, qz, qw)
+        dt = t - self._last_leader_time
+        if dt > 1e-9:
+            # the observed leader's velocity by a backward difference
+            lx, ly, lz, lqx, lqy, lqz, lqw = self._last_leader.tolist()
+            inv = 1.0 / dt
+            dx, dy, dz, dw = quat.mul_scalar(qx, qy, qz, qw, -lqx, -lqy, -lqz, lqw)
+            rx, ry, rz = quat.log_scalar(dx, dy, dz, dw)
+            self._twists[0] = ((x - lx) * inv, (y - ly) * inv, (z - lz) * inv, rx * inv, ry * inv, rz * inv)
+            self._last_leader[:] = self._poses[0]
+            self._last_leader_time = t
+
+    def pause(self, t):
+        """Freeze the canonical clock at time ``t`` (the follower keeps following the leader)."""
+        self.clock.pause(t)
+
+    def resume(self, t):
+        """Let the canonical clock run again from ``t``."""
+        self.clock.resume(t)
+
+    # --- offline --------------------------------------------------------------------------------
+    def rollout(self, t, leader_poses=None, follower_start=None):
+        """Offline trajectory at an even time grid ``t`` (n,) starting with a reset at ``t[0]``.
+
+        Parameters
+        ----------
+        t : ndarray (n,)
+        leader_poses : ndarray (n, 7), optional
+            The leader's global poses at ``t`` (required for an observed leader); without, the
+            leader primitive generates them.
+        follower_start : ndarray (7,), optional
+
+        Returns
+        -------
+        follower : ndarray (n, 7)
+        leader : ndarray (n, 7)
+        levels : list of ndarray (n, 7)
+            The global pose of every level.
+
+        Uses the linearity of every primitive (:meth:`Primitive.rollout_progress`); the
+        composition is vectorised. The online state is left at the start.
+        """
+        t = np.asarray(t, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise CCDMPError("rollout: need at least 2 times")
+        dt = np.diff(t)
+        if np.any(dt <= 0) or np.ptp(dt) > 1e-9 * max(1.0, float(dt.mean())):
+            raise CCDMPError("rollout: times must be strictly increasing and evenly spaced")
+        if leader_poses is not None:
+            leader_poses = np.asarray(leader_poses, dtype=float)
+            if leader_poses.shape != (t.size, 7):
+                raise CCDMPError(f"rollout: leader poses must have shape ({t.size}, 7), got {leader_poses.shape}")
+            leader_poses = np.hstack([leader_poses[:, :3], quat.normalize(leader_poses[:, 3:], "leader poses")])
+            self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
+        else:
+            if self.levels[0].primitive is None:
+                raise CCDMPError("rollout: the leader is an observed agent; give its poses")
+            self.reset(t[0], follower_start=follower_start)
+        rates = np.array(self.clock.rates) * np.array(self.clock.rate_factors)
+        el = t - t[0]
+        poses = []
+        if leader_poses is None:
+            lp, _ = self.levels[0].primitive.rollout_progress(rates[0] * el)
+        else:
+            lp = leader_poses
+        poses.append(lp)
+        for i in range(1, len(self.levels)):
+            lv = self.levels[i]
+            prim = lv.primitive
+            if lv.amplitude_profile is not None:
+                local = self._rollout_with_profile(lv, rates[0] * el, rates[i] * el)
+            else:
+                local, _ = prim.rollout_progress(rates[i] * el)
+            parent = poses[-1]
+            g = np.empty_like(local)
+            g[:, :3] = parent[:, :3] + quat.rotate(parent[:, 3:], local[:, :3])
+            g[:, 3:] = quat.multiply(parent[:, 3:], local[:, 3:])
+            poses.append(g)
+        self.reset(t[0], follower_start=follower_start,
+                   leader_pose=None if leader_poses is None else leader_poses[0])
+        return poses[-1], poses[0], poses
+
+    @staticmethod
+    def _rollout_with_profile(lv, leader_progress, progress):
+        # The amplitude gain varies with the leader's progress and enters the forcing term
+        # sample by sample, which breaks the filter form: step online (one step per sample).
+        out = np.empty((progress.size, 7))
+        prim = lv.primitive
+        for k in range(progress.size):
+            prim.primitive.set_gain(lv.amplitude_profile(leader_progress[k]))
+            p, _ = prim.advance_to(progress[k])
+            out[k] = p
+        return out

@@ -1,0 +1,174 @@
+"""A pose primitive: position and orientation in one linear DMP of six dimensions.
+
+The paper's leader DMP encodes six dimensions, three for the position and three for the
+orientation (Eq. 7). The orientation dimensions here are the rotation vector of the orientation
+relative to a reference quaternion ``q_ref`` (the goal of a discrete primitive, the mean of a
+periodic one)::
+
+    r = log(q * q_ref^-1),      q = exp(r) * q_ref
+
+Driving ``r`` with Eq. 1 towards ``0`` is the log-map orientation DMP of Koutras and Doulgeri
+(2020): the quaternion is always obtained through the exponential map, so it stays exactly on the
+unit sphere; the system stays linear, so it keeps the exact integration and the filter rollout;
+and it converges to ``q_ref`` from any orientation less than pi away. The spatial scaling of a
+discrete pose primitive acts on the position only; the amplitude of a periodic one on the position
+only.
+"""
+import math
+
+import numpy as np
+
+from ccdmp_ros import quaternion as quat
+from ccdmp_ros.discrete_dmp import DiscreteDMP
+from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.periodic_dmp import PeriodicDMP
+
+POSITION = slice(0, 3)
+
+
+def mean_quaternion(q):
+    """Average orientation of unit quaternions (n, 4): the principal eigenvector of sum q q^T."""
+    M = q.T @ q
+    w, v = np.linalg.eigh(M)
+    m = v[:, -1]
+    return m if m[3] >= 0 else -m
+
+
+def poses_to_state(poses, q_ref):
+    """Six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7)."""
+    r = quat.log(quat.multiply(poses[:, 3:], quat.conjugate(q_ref)))
+    return np.hstack([poses[:, :3], r])
+
+
+def states_to_poses(y, q_ref):
+    """Poses (n, 7) of states (n, 6)."""
+    return np.hstack([y[:, :3], quat.multiply(quat.exp(y[:, 3:]), q_ref)])
+
+
+def angular_velocity_of(r, dr):
+    """World angular velocity of ``q = exp(r) q_ref`` given ``dr/dt``: ``J_l(r) dr``, on floats.
+
+    ``J_l(r) = I + (1 - cos a)/a^2 [r]x + (a - sin a)/a^3 [r]x^2`` is the left Jacobian of SO(3).
+    """
+    rx, ry, rz = r
+    ax, ay, az = dr
+    a2 = rx * rx + ry * ry + rz * rz
+    if a2 < 1e-12:
+        c1, c2 = 0.5, 1.0 / 6.0
+    else:
+        a = math.sqrt(a2)
+        c1 = (1.0 - math.cos(a)) / a2
+        c2 = (a - math.sin(a)) / (a2 * a)
+    # r x dr and r x (r x dr)
+    cx, cy, cz = ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax
+    ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx
+    return ax + c1 * cx + c2 * ccx, ay + c1 * cy + c2 * ccy, az + c1 * cz + c2 * ccz
+
+
+class PosePrimitive:
+    """A discrete or periodic primitive over poses ``(x, y, z, qx, qy, qz, qw)``.
+
+    Parameters
+    ----------
+    primitive : DiscreteDMP or PeriodicDMP
+        Of dimension 6: position, then the rotation vector relative to ``reference``.
+    reference : ndarray (4,)
+        ``q_ref``, unit quaternion (x, y, z, w).
+    """
+
+    def __init__(self, primitive, reference):
+        if primitive.dim != 6:
+            raise CCDMPError(f"pose primitive: expected a 6-dimensional primitive, got {primitive.dim}")
+        self.primitive = primitive
+        self.reference = quat.normalize(reference, "reference orientation")
+        self._ref = tuple(self.reference.tolist())
+        self.kind = primitive.kind
+        self.pose = np.zeros(7)
+        self.twist = np.zeros(6)
+        self.pose_from_state(primitive.y, primitive.dy, 1.0)
+
+    @property
+    def duration(self):
+        return self.primitive.duration
+
+    # --- conversions, on floats for the online path ---------------------------------------------
+    def pose_from_state(self, y, dy, rate_factor):
+        """Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied).
+
+        Scalar math on Python floats (numpy scalars are several times slower); no array is
+        allocated.
+        """
+        y0, y1, y2, r0, r1, r2 = y.tolist()
+        d0, d1, d2, e0, e1, e2 = dy.tolist()
+        qx, qy, qz, qw = quat.exp_scalar(r0, r1, r2)
+        rx, ry, rz, rw = self._ref
+        x, yq, z, w = quat.mul_scalar(qx, qy, qz, qw, rx, ry, rz, rw)
+        self.pose[:] = (y0, y1, y2, x, yq, z, w)
+        wx, wy, wz = angular_velocity_of((r0, r1, r2), (e0, e1, e2))
+        k = rate_factor
+        self.twist[:] = (d0 * k, d1 * k, d2 * k, wx * k, wy * k, wz * k)
+        return self.pose, self.twist
+
+    def state_from_pose(self, pose):
+        """The six-dimensional state of a pose (7,)."""
+        pose = np.asarray(pose, dtype=float)
+        q = quat.normalize(pose[3:], "pose orientation")
+        r = quat.log(quat.multiply(q, quat.conjugate(self.reference)))
+        return np.concatenate([pose[:3], r])
+
+    # --- running ------------------------------------------------------------------------------------
+    def start(self, pose=None):
+        """Start at progress 0 from ``pose`` (default: the demonstration's start)."""
+        y0 = None if pose is None else self.state_from_pose(pose)
+        self.primitive._start(y0)
+        return self.pose_from_state(self.primitive.y, self.primitive.dy, 1.0)
+
+    def advance_to(self, s, rate_factor=1.0):
+        """Integrate to progress ``s``; return views ``(pose, twist)`` in the primitive's frame."""
+        y, dy = self.primitive.advance_to(s)
+        return self.pose_from_state(y, dy, rate_factor)
+
+    def rollout_progress(self, s, rate_factor=1.0):
+        """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s``."""
+        y, dy = self.primitive.rollout_progress(s)
+        poses = states_to_poses(y, self.reference)
+        twist = np.empty((len(s), 6))
+        twist[:, :3] = dy[:, :3] * rate_factor
+        for k in range(len(s)):
+            twist[k, 3:] = angular_velocity_of(y[k, 3:], dy[k, 3:])
+        twist[:, 3:] *= rate_factor
+        return poses, twist
+
+    def set_goal_position(self, position):
+        """Move the goal (discrete) or anchor (periodic) position, keeping the orientation goal."""
+        p = self.primitive
+        g = p.attractor.copy()
+        g[:3] = position
+        if isinstance(p, DiscreteDMP):
+            p.set_goal(g)
+        else:
+            p.set_anchor(g)
+
+    # --- learning -----------------------------------------------------------------------------------
+    @classmethod
+    def fit(cls, kind, t, poses, n_basis, frequency=None, smoothing_window=None, **kwargs):
+        """Learn from an evenly sampled pose trajectory (n, 7).
+
+        ``kind`` is ``"discrete"`` or ``"periodic"`` (which needs ``frequency`` in Hz).
+        """
+        from ccdmp_ros.trajectory import derivatives
+
+        q = quat.make_continuous(poses[:, 3:])
+        ref = q[-1] if kind == "discrete" else mean_quaternion(q)
+        y = poses_to_state(np.hstack([poses[:, :3], q]), ref)
+        dt = float(t[1] - t[0])
+        dy, ddy = derivatives(y, dt, smoothing_window)
+        if kind == "discrete":
+            prim = DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, scaled_rows=POSITION, **kwargs)
+        elif kind == "periodic":
+            if frequency is None:
+                raise CCDMPError("periodic pose primitive: a frequency is needed")
+            prim = PeriodicDMP.fit(t, y, dy, ddy, frequency, n_basis=n_basis, amplitude_rows=POSITION, **kwargs)
+        else:
+            raise CCDMPError(f"unknown primitive kind {kind!r}")
+        return cls(prim, ref)
