@@ -1,0 +1,748 @@
+"""rosbag2 input and output without rclpy, with the ``rosbags`` library.
+
+Bags are read from a rosbag2 folder (with ``metadata.yaml``), or from a single
+``.db3`` (sqlite3) or ``.mcap`` storage file, and written as rosbag2 folders
+(metadata version 9, what ROS 2 Jazzy's ``ros2 bag`` writes and reads) in
+sqlite3 or mcap storage.
+
+Pose topics
+-----------
+:func:`read_pose_topic` reads one ``geometry_msgs/msg/PoseStamped`` topic:
+
+* time is the header stamp of each message; if every stamp on the topic is
+  zero (a publisher that leaves stamps empty), the bag's log (receive) time is
+  used instead;
+* messages are sorted by that time (stable, so equal times keep bag order);
+* **duplicate rule**: after sorting, a message whose time equals the time of
+  the message kept before it is dropped (the first one is kept), so the
+  returned times are strictly increasing; out-of-order messages are therefore
+  reordered, never refused;
+* every message must have the frame id of the first one, a finite position and
+  quaternion, and a quaternion norm of at least ``1e-6``; otherwise the read
+  is refused, naming the message index (0-based, in bag order on that topic);
+* quaternions are normalised.
+
+Raw messages
+------------
+:func:`iter_raw_messages`, :func:`bag_topics` and :class:`RawBagWriter` move
+serialized CDR messages with their type names; ``ccdmp play`` and
+``ccdmp record`` (:mod:`ccdmp_ros.ros_tools`) are built on them.
+
+Every problem is raised as :class:`ccdmp_ros.errors.CCDMPError` with a one-line
+message that names the bag and the problem.
+"""
+
+from __future__ import annotations
+
+import heapq
+import os
+import shutil
+from pathlib import Path
+from typing import Iterator, NamedTuple
+
+import numpy as np
+
+from ccdmp_ros.errors import CCDMPError
+
+__all__ = [
+    "POSE_STAMPED",
+    "STORAGES",
+    "TopicInfo",
+    "RawBagWriter",
+    "bag_topics",
+    "default_qos",
+    "get_typestore",
+    "iter_raw_messages",
+    "parse_source",
+    "read_pose_topic",
+    "write_pose_bag",
+]
+
+POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
+#: Storage plugins that :func:`write_pose_bag` and :class:`RawBagWriter` accept.
+STORAGES = ("sqlite3", "mcap")
+_BAG_FILE_SUFFIXES = (".db3", ".mcap")
+#: rosbag2 metadata version written (ROS 2 Jazzy writes 9).
+BAG_VERSION = 9
+_INFINITE = (9223372036, 854775807)  # rosbag2's "infinite" duration
+
+_TYPESTORE = None
+
+
+class TopicInfo(NamedTuple):
+    """What a bag holds on one topic.
+
+    Attributes
+    ----------
+    msgtype : str
+        Message type, e.g. ``geometry_msgs/msg/PoseStamped``.
+    count : int
+        Number of messages.
+    qos : list
+        Offered QoS profiles recorded for it (``rosbags.interfaces.Qos``).
+    """
+
+    msgtype: str
+    count: int
+    qos: list
+
+
+def get_typestore():
+    """Return the shared ``rosbags`` type store for ROS 2 Jazzy.
+
+    Returns
+    -------
+    rosbags.typesys.store.Typestore
+        The ROS 2 Jazzy store (ROS 2 Humble when the installed ``rosbags`` has
+        no Jazzy store). Types found later (see :class:`RawBagWriter`) are
+        registered into it.
+    """
+    global _TYPESTORE
+    if _TYPESTORE is None:
+        from rosbags.typesys import Stores, get_typestore as _get
+
+        store = getattr(Stores, "ROS2_JAZZY", None) or Stores.ROS2_HUMBLE
+        _TYPESTORE = _get(store)
+    return _TYPESTORE
+
+
+def default_qos(depth: int = 10, transient_local: bool = False, best_effort: bool = False):
+    """Make a rosbags QoS profile to store as a topic's offered profile.
+
+    Parameters
+    ----------
+    depth : int
+        Keep-last history depth.
+    transient_local : bool
+        Durability transient local instead of volatile.
+    best_effort : bool
+        Reliability best effort instead of reliable.
+
+    Returns
+    -------
+    rosbags.interfaces.Qos
+        The profile, with infinite deadline, lifespan and lease duration.
+    """
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    inf = QosTime(*_INFINITE)
+    return Qos(
+        history=QosHistory.KEEP_LAST,
+        depth=int(depth),
+        reliability=QosReliability.BEST_EFFORT if best_effort else QosReliability.RELIABLE,
+        durability=QosDurability.TRANSIENT_LOCAL if transient_local else QosDurability.VOLATILE,
+        deadline=inf,
+        lifespan=inf,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=inf,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+# --------------------------------------------------------------------------- reading
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip() or type(exc).__name__
+    return text.splitlines()[0]
+
+
+def _resolve_bag_path(bag_path) -> Path:
+    """Check that ``bag_path`` can be a bag and return what to open."""
+    path = Path(os.fspath(bag_path))
+    if not path.exists():
+        raise CCDMPError(f"bag {str(path)!r} does not exist")
+    if path.is_dir():
+        if (path / "metadata.yaml").exists():
+            return path
+        files = sorted(p for p in path.iterdir() if p.suffix in _BAG_FILE_SUFFIXES)
+        if len(files) == 1:
+            return files[0]
+        raise CCDMPError(
+            f"bag {str(path)!r} is not a rosbag2 bag: the folder has no metadata.yaml"
+            + (" and several storage files" if files else "")
+        )
+    if path.suffix not in _BAG_FILE_SUFFIXES:
+        raise CCDMPError(
+            f"bag {str(path)!r} is not a rosbag2 bag: expected a folder with metadata.yaml, "
+            "a .db3 or a .mcap file"
+        )
+    return path
+
+
+class _OpenBag:
+    """Context manager opening a rosbags Reader with one-line errors."""
+
+    def __init__(self, bag_path):
+        self.display = str(os.fspath(bag_path))
+        self.path = _resolve_bag_path(bag_path)
+        self.reader = None
+
+    def __enter__(self):
+        from rosbags.rosbag2 import Reader
+
+        try:
+            reader = Reader(self.path)
+            reader.open()
+        except Exception as exc:  # rosbags, sqlite3 and mcap errors alike
+            raise CCDMPError(
+                f"bag {self.display!r} is not a readable rosbag2 bag: {_first_line(exc)}"
+            ) from None
+        self.reader = reader
+        return reader
+
+    def __exit__(self, *exc):
+        try:
+            self.reader.close()
+        except Exception:
+            pass
+        return False
+
+
+def bag_topics(bag_path) -> dict[str, TopicInfo]:
+    """List the topics of a bag.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        rosbag2 folder, ``.db3`` or ``.mcap`` file.
+
+    Returns
+    -------
+    dict of str to TopicInfo
+        Topic name -> (msgtype, message count, offered QoS profiles), in the
+        bag's order.
+
+    Raises
+    ------
+    CCDMPError
+        If the path is missing or not a readable bag.
+    """
+    bag = _OpenBag(bag_path)
+    with bag as reader:
+        return _topics_of(reader)
+
+
+def _topics_of(reader) -> dict[str, TopicInfo]:
+    out: dict[str, TopicInfo] = {}
+    for conn in reader.connections:
+        qos = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
+        if conn.topic in out:
+            prev = out[conn.topic]
+            out[conn.topic] = TopicInfo(prev.msgtype, prev.count + conn.msgcount, prev.qos + qos)
+        else:
+            out[conn.topic] = TopicInfo(conn.msgtype, conn.msgcount, qos)
+    return out
+
+
+def iter_raw_messages(bag_path, topics=None) -> Iterator[tuple[str, str, int, bytes]]:
+    """Iterate over the serialized messages of a bag in log-time order.
+
+    The messages are read and sorted when iteration starts (bags of a
+    demonstration fit in memory); equal log times keep the bag's order.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        rosbag2 folder, ``.db3`` or ``.mcap`` file.
+    topics : iterable of str, optional
+        Only these topics (all if None). Topics the bag lacks are refused.
+
+    Yields
+    ------
+    topic : str
+    msgtype : str
+    timestamp_ns : int
+        Log (receive) time in nanoseconds.
+    rawdata : bytes
+        The CDR-serialized message, as ``rclpy.serialization`` takes it.
+
+    Raises
+    ------
+    CCDMPError
+        If the path is missing or not a readable bag, or a topic is missing.
+    """
+    bag = _OpenBag(bag_path)
+    with bag as reader:
+        conns = reader.connections
+        if topics is not None:
+            wanted = set(topics)
+            present = {c.topic for c in conns}
+            missing = sorted(wanted - present)
+            if missing:
+                raise CCDMPError(
+                    f"bag {bag.display!r} has no topic {missing[0]!r}; "
+                    f"topics: {', '.join(sorted(present)) or 'none'}"
+                )
+            conns = [c for c in conns if c.topic in wanted]
+        if not conns:
+            return
+        try:
+            stream = reader.messages(connections=conns)
+            # rosbags yields per storage file; merge so the order is global log time.
+            items = sorted(
+                ((ts, i, c.topic, c.msgtype, bytes(raw)) for i, (c, ts, raw) in enumerate(stream)),
+                key=lambda item: (item[0], item[1]),
+            )
+        except CCDMPError:
+            raise
+        except Exception as exc:
+            raise CCDMPError(
+                f"bag {bag.display!r} could not be read: {_first_line(exc)}"
+            ) from None
+    for ts, _, topic, msgtype, raw in items:
+        yield topic, msgtype, ts, raw
+
+
+def read_pose_topic(bag_path, topic: str):
+    """Read a ``geometry_msgs/msg/PoseStamped`` topic from a bag.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        rosbag2 folder (sqlite3 or mcap storage), ``.db3`` or ``.mcap`` file.
+    topic : str
+        Topic name, e.g. ``/partner/pose``.
+
+    Returns
+    -------
+    t : numpy.ndarray
+        Shape (N,), seconds, strictly increasing (header stamps, or log time
+        when all stamps are zero; see the module docstring for the sorting and
+        duplicate rule).
+    poses : numpy.ndarray
+        Shape (N, 7): ``x, y, z, qx, qy, qz, qw`` with unit quaternions.
+    frame_id : str
+        The frame id of the messages.
+
+    Raises
+    ------
+    CCDMPError
+        If the path is missing or not a bag, the topic is missing (the message
+        lists the topics there are), has another type, has no messages, or a
+        message has NaN/Inf, a zero quaternion or another frame id (the
+        message names its index).
+    """
+    bag = _OpenBag(bag_path)
+    store = get_typestore()
+    with bag as reader:
+        infos = _topics_of(reader)
+        if topic not in infos:
+            listing = ", ".join(f"{k} ({v.msgtype})" for k, v in infos.items()) or "none"
+            raise CCDMPError(f"bag {bag.display!r} has no topic {topic!r}; topics: {listing}")
+        conns = [c for c in reader.connections if c.topic == topic]
+        types = sorted({c.msgtype for c in conns})
+        if types != [POSE_STAMPED]:
+            raise CCDMPError(
+                f"bag {bag.display!r}: topic {topic!r} has type {', '.join(types)}, "
+                f"expected {POSE_STAMPED}"
+            )
+        stamps = []
+        logtimes = []
+        rows = []
+        frames = []
+        try:
+            for _, ts, raw in reader.messages(connections=conns):
+                msg = store.deserialize_cdr(raw, POSE_STAMPED)
+                st = msg.header.stamp
+                stamps.append(st.sec * 1_000_000_000 + st.nanosec)
+                logtimes.append(ts)
+                p = msg.pose.position
+                q = msg.pose.orientation
+                rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+                frames.append(msg.header.frame_id)
+        except Exception as exc:
+            raise CCDMPError(
+                f"bag {bag.display!r}: topic {topic!r} could not be read: {_first_line(exc)}"
+            ) from None
+    if not rows:
+        raise CCDMPError(f"bag {bag.display!r}: topic {topic!r} has no messages")
+
+    # Bag order is log-time order (several storage files are merged here).
+    logtimes_a = np.asarray(logtimes, dtype=np.int64)
+    order = np.argsort(logtimes_a, kind="stable")
+    poses = np.asarray(rows, dtype=float)[order]
+    stamps_a = np.asarray(stamps, dtype=np.int64)[order]
+    logtimes_a = logtimes_a[order]
+    frames = [frames[i] for i in order]
+
+    frame_id = frames[0]
+    for i, f in enumerate(frames):
+        if f != frame_id:
+            raise CCDMPError(
+                f"bag {bag.display!r}: topic {topic!r} message {i} has frame_id {f!r}, "
+                f"message 0 has {frame_id!r}"
+            )
+    finite = np.isfinite(poses).all(axis=1)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise CCDMPError(f"bag {bag.display!r}: topic {topic!r} message {i} contains NaN or Inf")
+    norms = np.linalg.norm(poses[:, 3:], axis=1)
+    bad = norms < 1e-6
+    if bad.any():
+        i = int(np.argmax(bad))
+        raise CCDMPError(
+            f"bag {bag.display!r}: topic {topic!r} message {i} has a zero quaternion "
+            f"(norm {norms[i]:.3g})"
+        )
+    poses[:, 3:] /= norms[:, None]
+
+    times_ns = logtimes_a if not stamps_a.any() else stamps_a
+    order = np.argsort(times_ns, kind="stable")
+    times_ns = times_ns[order]
+    poses = poses[order]
+    keep = np.ones(len(times_ns), dtype=bool)
+    keep[1:] = times_ns[1:] != times_ns[:-1]
+    times_ns = times_ns[keep]
+    poses = poses[keep]
+    t = (times_ns // 1_000_000_000).astype(float) + (times_ns % 1_000_000_000) * 1e-9
+    return t, np.ascontiguousarray(poses), frame_id
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def _check_storage(storage: str):
+    from rosbags.rosbag2 import StoragePlugin
+
+    if storage not in STORAGES:
+        raise CCDMPError(f"storage {storage!r} is not one of {', '.join(STORAGES)}")
+    return StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+
+
+def _check_new_bag_path(bag_path) -> Path:
+    path = Path(os.fspath(bag_path))
+    if path.exists():
+        raise CCDMPError(f"bag {str(path)!r} exists already; not overwriting it")
+    if not path.parent.exists():
+        raise CCDMPError(f"bag {str(path)!r}: folder {str(path.parent)!r} does not exist")
+    return path
+
+
+def _stamp_ns(t: float) -> int:
+    return int(round(float(t) * 1e9))
+
+
+def _validate_pose_series(topic, series):
+    if not isinstance(topic, str) or not topic.startswith("/"):
+        raise CCDMPError(f"topic {topic!r} must be a string starting with '/'")
+    try:
+        t, poses, frame_id = series
+    except (TypeError, ValueError):
+        raise CCDMPError(f"topic {topic!r}: expected a tuple (t, poses, frame_id)") from None
+    t = np.asarray(t, dtype=float)
+    poses = np.asarray(poses, dtype=float)
+    if t.ndim != 1 or poses.shape != (t.shape[0], 7):
+        raise CCDMPError(
+            f"topic {topic!r}: t has shape {t.shape} and poses {poses.shape}, "
+            "expected (N,) and (N, 7)"
+        )
+    if t.size == 0:
+        raise CCDMPError(f"topic {topic!r}: no samples to write")
+    if not isinstance(frame_id, str):
+        raise CCDMPError(f"topic {topic!r}: frame_id {frame_id!r} is not a string")
+    if not np.isfinite(t).all() or (t < 0).any():
+        i = int(np.argmax(~np.isfinite(t) | (t < 0)))
+        raise CCDMPError(f"topic {topic!r}: time {i} ({float(t[i])!r}) is not a finite time >= 0")
+    if t.size > 1 and not (np.diff(t) > 0).all():
+        i = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise CCDMPError(f"topic {topic!r}: time {i} ({float(t[i])!r}) is not after the one before it")
+    finite = np.isfinite(poses).all(axis=1)
+    if not finite.all():
+        i = int(np.argmin(finite))
+        raise CCDMPError(f"topic {topic!r}: pose {i} contains NaN or Inf")
+    norms = np.linalg.norm(poses[:, 3:], axis=1)
+    if (norms < 1e-6).any():
+        i = int(np.argmax(norms < 1e-6))
+        raise CCDMPError(f"topic {topic!r}: pose {i} has a zero quaternion")
+    ns = np.array([_stamp_ns(x) for x in t], dtype=np.int64)
+    if ns.size > 1 and not (np.diff(ns) > 0).all():
+        i = int(np.argmax(np.diff(ns) <= 0)) + 1
+        raise CCDMPError(f"topic {topic!r}: times {i - 1} and {i} are equal at nanosecond resolution")
+    return ns, poses, frame_id
+
+
+def write_pose_bag(bag_path, topics: dict, storage: str = "sqlite3") -> Path:
+    """Write ``geometry_msgs/msg/PoseStamped`` topics into a new rosbag2 bag.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        Folder to create (must not exist; its parent must).
+    topics : dict
+        ``{topic: (t, poses, frame_id)}`` with ``t`` (N,) seconds >= 0,
+        strictly increasing, and ``poses`` (N, 7) ``x, y, z, qx, qy, qz, qw``.
+        Each message's header stamp and log time are both ``t``; poses are
+        written as given (not normalised).
+    storage : {'sqlite3', 'mcap'}
+        Storage plugin.
+
+    Returns
+    -------
+    pathlib.Path
+        The bag folder.
+
+    Raises
+    ------
+    CCDMPError
+        On bad input (checked before anything is written) or a write failure
+        (the partial bag is removed).
+    """
+    plugin = _check_storage(storage)
+    path = _check_new_bag_path(bag_path)
+    if not isinstance(topics, dict) or not topics:
+        raise CCDMPError("write_pose_bag needs a non-empty dict {topic: (t, poses, frame_id)}")
+    checked = {topic: _validate_pose_series(topic, series) for topic, series in topics.items()}
+
+    from rosbags.rosbag2 import Writer
+
+    store = get_typestore()
+    PoseStamped = store.types[POSE_STAMPED]
+    Header = store.types["std_msgs/msg/Header"]
+    Time = store.types["builtin_interfaces/msg/Time"]
+    Pose = store.types["geometry_msgs/msg/Pose"]
+    Point = store.types["geometry_msgs/msg/Point"]
+    Quaternion = store.types["geometry_msgs/msg/Quaternion"]
+
+    def messages(topic, ns, poses, frame_id):
+        for k in range(len(ns)):
+            p = poses[k]
+            msg = PoseStamped(
+                header=Header(
+                    stamp=Time(sec=int(ns[k] // 1_000_000_000), nanosec=int(ns[k] % 1_000_000_000)),
+                    frame_id=frame_id,
+                ),
+                pose=Pose(
+                    position=Point(x=float(p[0]), y=float(p[1]), z=float(p[2])),
+                    orientation=Quaternion(x=float(p[3]), y=float(p[4]), z=float(p[5]), w=float(p[6])),
+                ),
+            )
+            yield int(ns[k]), topic, msg
+
+    try:
+        writer = Writer(path, version=BAG_VERSION, storage_plugin=plugin)
+        writer.open()
+        try:
+            conns = {
+                topic: writer.add_connection(
+                    topic, POSE_STAMPED, typestore=store, offered_qos_profiles=[default_qos()]
+                )
+                for topic in checked
+            }
+            streams = [messages(topic, *vals) for topic, vals in checked.items()]
+            for ts, topic, msg in heapq.merge(*streams, key=lambda item: item[0]):
+                writer.write(conns[topic], ts, store.serialize_cdr(msg, POSE_STAMPED))
+        finally:
+            writer.close()
+    except Exception as exc:
+        shutil.rmtree(path, ignore_errors=True)
+        raise CCDMPError(f"bag {str(path)!r} could not be written: {_first_line(exc)}") from None
+    return path
+
+
+def _find_msg_definition(msgtype: str) -> str | None:
+    """Find the .msg text of a message type in the ament prefixes."""
+    pkg, _, name = msgtype.partition("/msg/")
+    if not name:
+        return None
+    prefixes = [p for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    import sys
+
+    prefixes.append(sys.prefix)
+    for prefix in prefixes:
+        candidate = Path(prefix) / "share" / pkg / "msg" / f"{name}.msg"
+        if candidate.is_file():
+            return candidate.read_text()
+    return None
+
+
+def _ensure_type(store, msgtype: str, _seen=None) -> None:
+    """Register ``msgtype`` (and what it uses) into ``store`` from the installed .msg files."""
+    if msgtype in store.types:
+        return
+    seen = set() if _seen is None else _seen
+    if msgtype in seen:
+        return
+    seen.add(msgtype)
+    text = _find_msg_definition(msgtype)
+    if text is None:
+        raise CCDMPError(f"message type {msgtype!r} is unknown: no definition found")
+    from rosbags.typesys import get_types_from_msg
+
+    types = get_types_from_msg(text, msgtype)
+
+    def names(obj):
+        if isinstance(obj, str):
+            if "/msg/" in obj:
+                yield obj
+        elif isinstance(obj, (tuple, list)):
+            for item in obj:
+                yield from names(item)
+        elif hasattr(obj, "__iter__") and not isinstance(obj, (bytes, dict)):
+            for item in obj:
+                yield from names(item)
+
+    for dep in set(names(list(types.values()))):
+        if dep != msgtype:
+            _ensure_type(store, dep, seen)
+    store.register(types)
+
+
+class RawBagWriter:
+    """Write serialized (CDR) messages of any type into a new rosbag2 bag.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        Folder to create (must not exist; its parent must).
+    storage : {'sqlite3', 'mcap'}
+        Storage plugin.
+
+    Notes
+    -----
+    Use as a context manager, or call :meth:`close` (which writes
+    ``metadata.yaml``) when done. Topics are added with :meth:`add_topic`
+    before their first :meth:`write`.
+    """
+
+    def __init__(self, bag_path, storage: str = "sqlite3"):
+        from rosbags.rosbag2 import Writer
+
+        plugin = _check_storage(storage)
+        self.path = _check_new_bag_path(bag_path)
+        self._store = get_typestore()
+        self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=plugin)
+        try:
+            self._writer.open()
+        except Exception as exc:
+            raise CCDMPError(f"bag {str(self.path)!r} could not be created: {_first_line(exc)}") from None
+        self._conns: dict[str, object] = {}
+        #: Messages written per topic.
+        self.counts: dict[str, int] = {}
+        self._closed = False
+
+    def add_topic(self, topic: str, msgtype: str, qos=None) -> None:
+        """Declare a topic and its message type.
+
+        Parameters
+        ----------
+        topic : str
+            Topic name.
+        msgtype : str
+            Message type, e.g. ``std_msgs/msg/String``. Its definition comes
+            from the Jazzy type store or the installed ``.msg`` files.
+        qos : list of rosbags.interfaces.Qos, optional
+            Offered QoS profiles to store (default: one reliable, volatile,
+            keep-last 10 profile).
+
+        Raises
+        ------
+        CCDMPError
+            If the topic was added already or the type is unknown.
+        """
+        if topic in self._conns:
+            raise CCDMPError(f"topic {topic!r} was added to bag {str(self.path)!r} already")
+        _ensure_type(self._store, msgtype)
+        try:
+            conn = self._writer.add_connection(
+                topic,
+                msgtype,
+                typestore=self._store,
+                offered_qos_profiles=list(qos) if qos else [default_qos()],
+            )
+        except Exception as exc:
+            raise CCDMPError(f"topic {topic!r} could not be added: {_first_line(exc)}") from None
+        self._conns[topic] = conn
+        self.counts[topic] = 0
+
+    def write(self, topic: str, timestamp_ns: int, rawdata) -> None:
+        """Write one serialized message.
+
+        Parameters
+        ----------
+        topic : str
+            A topic declared with :meth:`add_topic`.
+        timestamp_ns : int
+            Log time in nanoseconds.
+        rawdata : bytes
+            CDR-serialized message.
+        """
+        conn = self._conns.get(topic)
+        if conn is None:
+            raise CCDMPError(f"topic {topic!r} was not added to bag {str(self.path)!r}")
+        self._writer.write(conn, int(timestamp_ns), bytes(rawdata))
+        self.counts[topic] += 1
+
+    def close(self) -> None:
+        """Finish the bag (writes ``metadata.yaml``); safe to call twice."""
+        if not self._closed:
+            self._closed = True
+            self._writer.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+
+# --------------------------------------------------------------------------- sources
+
+
+def _valid_topic_name(topic: str) -> bool:
+    if not topic.startswith("/") or topic.endswith("/") or "//" in topic:
+        return False
+    for token in topic[1:].split("/"):
+        if not token or token[0].isdigit():
+            return False
+        if not all(c.isalnum() or c == "_" for c in token) or not token.isascii():
+            return False
+    return True
+
+
+def parse_source(spec: str):
+    """Tell a pose CSV path from a ``BAG:TOPIC`` source.
+
+    Parameters
+    ----------
+    spec : str
+        ``BAG:TOPIC`` (a rosbag2 folder or ``.db3``/``.mcap`` file, a colon, a
+        topic starting with ``/``; split at the last colon), or a CSV path.
+        An existing file that is not a ``.db3``/``.mcap`` is a CSV file,
+        whatever its name; so is any path ending in ``.csv``.
+
+    Returns
+    -------
+    tuple
+        ``('csv', path)`` or ``('bag', bag_path, topic)``.
+
+    Raises
+    ------
+    CCDMPError
+        If the spec is empty, names a bag without a topic, has an invalid topic
+        name, or is neither form.
+    """
+    if not isinstance(spec, str) or not spec.strip():
+        raise CCDMPError("empty source: expected a pose CSV file or BAG:/TOPIC")
+    if os.path.isfile(spec):
+        if spec.endswith(_BAG_FILE_SUFFIXES):
+            raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
+        return ("csv", spec)
+    head, sep, tail = spec.rpartition(":")
+    if sep and head and tail.startswith("/"):
+        if not _valid_topic_name(tail):
+            raise CCDMPError(f"source {spec!r}: {tail!r} is not a valid ROS topic name")
+        return ("bag", head, tail)
+    if spec.lower().endswith(".csv"):
+        return ("csv", spec)
+    if os.path.isdir(spec) or spec.endswith(_BAG_FILE_SUFFIXES):
+        raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
+    raise CCDMPError(f"source {spec!r} is neither a pose CSV file (.csv) nor BAG:/TOPIC")

@@ -1,0 +1,292 @@
+"""Conversions between ROS 2 messages and numpy arrays.
+
+This package is the only place in ccdmp_ros that reads or writes the fields of
+``geometry_msgs``, ``std_msgs`` and ``builtin_interfaces`` messages. Everything
+else works on plain numpy arrays:
+
+* a pose is a float64 array of shape (7,): ``x, y, z, qx, qy, qz, qw``; the
+  quaternion is in ROS order (x, y, z, w);
+* a time stamp is a float in seconds.
+
+Quaternions are normalised on the way in (message -> array). On the way out
+(array -> message) the values are written as given, so that what a node
+computes is what it publishes.
+
+The message classes are imported lazily, so importing this module costs
+nothing when no ROS message is touched; the functions work with any object
+that has the fields of the ROS message (duck typing), including the message
+classes of ``rosbags``.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+
+import numpy as np
+
+from ccdmp_ros.errors import CCDMPError
+
+__all__ = [
+    "QUATERNION_NORM_MIN",
+    "check_pose",
+    "fill_float64_multi_array",
+    "fill_pose_stamped",
+    "pose_stamped_to_array",
+    "pose_to_pose_stamped",
+    "seconds_to_stamp",
+    "stamp_to_seconds",
+]
+
+#: Quaternion norms below this are refused as "zero" (the orientation is undefined).
+QUATERNION_NORM_MIN = 1e-6
+
+_INT32_MIN = -(2**31)
+_INT32_MAX = 2**31 - 1
+
+
+def stamp_to_seconds(stamp) -> float:
+    """Convert a ``builtin_interfaces/msg/Time`` (or ``Duration``) to seconds.
+
+    Parameters
+    ----------
+    stamp : builtin_interfaces.msg.Time or rclpy.time.Time
+        Anything with ``sec`` and ``nanosec`` fields, or an ``rclpy`` time
+        object with a ``nanoseconds`` attribute.
+
+    Returns
+    -------
+    float
+        ``sec + nanosec * 1e-9``.
+    """
+    if hasattr(stamp, "sec"):
+        return stamp.sec + stamp.nanosec * 1e-9
+    return stamp.nanoseconds * 1e-9
+
+
+def seconds_to_stamp(s: float, out=None):
+    """Convert seconds to a ``builtin_interfaces/msg/Time``.
+
+    Parameters
+    ----------
+    s : float
+        Time in seconds. Must be finite and fit into a signed 32-bit ``sec``.
+    out : builtin_interfaces.msg.Time, optional
+        Message to fill in place (no allocation). A new one is made if None.
+
+    Returns
+    -------
+    builtin_interfaces.msg.Time
+        ``out`` (or the new message), with ``0 <= nanosec < 1e9`` and
+        ``sec = floor(s)``, so negative times are represented as ROS does.
+
+    Raises
+    ------
+    CCDMPError
+        If ``s`` is NaN, infinite or out of the int32 range of ``sec``.
+    """
+    s = float(s)
+    if not math.isfinite(s):
+        raise CCDMPError(f"time stamp {s!r} is not finite")
+    sec = math.floor(s)
+    nanosec = int(round((s - sec) * 1e9))
+    if nanosec >= 1_000_000_000:
+        sec += 1
+        nanosec -= 1_000_000_000
+    if sec < _INT32_MIN or sec > _INT32_MAX:
+        raise CCDMPError(f"time stamp {s!r} s does not fit into a ROS time (int32 seconds)")
+    if out is None:
+        from builtin_interfaces.msg import Time
+
+        out = Time()
+    out.sec = sec
+    out.nanosec = nanosec
+    return out
+
+
+def pose_stamped_to_array(msg, out=None):
+    """Read a ``geometry_msgs/msg/PoseStamped`` into a pose array.
+
+    Parameters
+    ----------
+    msg : geometry_msgs.msg.PoseStamped
+        The message. A plain ``geometry_msgs/msg/Pose`` is accepted too (its
+        stamp is then 0.0).
+    out : numpy.ndarray, optional
+        Float64 array of shape (7,) to fill in place (no allocation).
+
+    Returns
+    -------
+    stamp_s : float
+        Header stamp in seconds.
+    pose : numpy.ndarray
+        Shape (7,): ``x, y, z, qx, qy, qz, qw``. The quaternion is
+        normalised when its norm is at least :data:`QUATERNION_NORM_MIN`;
+        otherwise it is returned as received, so that :func:`check_pose`
+        reports it. NaN and Inf are passed through unchanged.
+    """
+    if hasattr(msg, "header"):
+        stamp_s = stamp_to_seconds(msg.header.stamp)
+        p = msg.pose
+    else:
+        stamp_s = 0.0
+        p = msg
+    if out is None:
+        out = np.empty(7)
+    pos = p.position
+    q = p.orientation
+    qx, qy, qz, qw = q.x, q.y, q.z, q.w
+    out[0] = pos.x
+    out[1] = pos.y
+    out[2] = pos.z
+    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if norm >= QUATERNION_NORM_MIN and math.isfinite(norm):
+        inv = 1.0 / norm
+        qx *= inv
+        qy *= inv
+        qz *= inv
+        qw *= inv
+    out[3] = qx
+    out[4] = qy
+    out[5] = qz
+    out[6] = qw
+    return stamp_s, out
+
+
+def fill_pose_stamped(msg, pose, stamp_s: float, frame_id: str) -> None:
+    """Write a pose array into a ``geometry_msgs/msg/PoseStamped`` in place.
+
+    Allocation-free (no numpy arrays are made); meant for 1 kHz loops that
+    reuse one message.
+
+    Parameters
+    ----------
+    msg : geometry_msgs.msg.PoseStamped
+        Message to overwrite.
+    pose : array_like
+        Shape (7,): ``x, y, z, qx, qy, qz, qw``, written as given.
+    stamp_s : float
+        Header stamp in seconds.
+    frame_id : str
+        Header frame id.
+
+    Raises
+    ------
+    CCDMPError
+        If ``stamp_s`` is not a representable ROS time.
+    """
+    header = msg.header
+    seconds_to_stamp(stamp_s, out=header.stamp)
+    if header.frame_id != frame_id:
+        header.frame_id = frame_id
+    p = msg.pose
+    pos = p.position
+    pos.x = float(pose[0])
+    pos.y = float(pose[1])
+    pos.z = float(pose[2])
+    q = p.orientation
+    q.x = float(pose[3])
+    q.y = float(pose[4])
+    q.z = float(pose[5])
+    q.w = float(pose[6])
+
+
+def pose_to_pose_stamped(pose, stamp_s: float, frame_id: str):
+    """Make a new ``geometry_msgs/msg/PoseStamped`` from a pose array.
+
+    Parameters
+    ----------
+    pose : array_like
+        Shape (7,): ``x, y, z, qx, qy, qz, qw``.
+    stamp_s : float
+        Header stamp in seconds.
+    frame_id : str
+        Header frame id.
+
+    Returns
+    -------
+    geometry_msgs.msg.PoseStamped
+        The new message.
+
+    Raises
+    ------
+    CCDMPError
+        If ``pose`` does not have shape (7,) or the stamp is not representable.
+    """
+    from geometry_msgs.msg import PoseStamped
+
+    arr = np.asarray(pose, dtype=float)
+    if arr.shape != (7,):
+        raise CCDMPError(f"pose has shape {arr.shape}, expected (7,)")
+    msg = PoseStamped()
+    fill_pose_stamped(msg, arr, stamp_s, frame_id)
+    return msg
+
+
+def check_pose(pose) -> str | None:
+    """Tell why a pose must be refused, if it must.
+
+    Parameters
+    ----------
+    pose : array_like
+        Expected shape (7,): ``x, y, z, qx, qy, qz, qw``.
+
+    Returns
+    -------
+    str or None
+        A one-line reason (wrong shape, NaN or Inf, zero or near-zero
+        quaternion norm), or None when the pose is usable.
+    """
+    shape = getattr(pose, "shape", None)
+    if shape is None:
+        try:
+            pose = np.asarray(pose, dtype=float)
+        except (TypeError, ValueError):
+            return "pose is not a numeric array"
+        shape = pose.shape
+    if shape != (7,):
+        return f"pose has shape {tuple(shape)}, expected (7,)"
+    try:
+        vals = [float(v) for v in pose]
+    except (TypeError, ValueError):
+        return "pose is not a numeric array"
+    for i, v in enumerate(vals):
+        if not math.isfinite(v):
+            name = ("x", "y", "z", "qx", "qy", "qz", "qw")[i]
+            return f"pose contains {'NaN' if math.isnan(v) else 'Inf'} (in {name})"
+    norm = math.sqrt(vals[3] ** 2 + vals[4] ** 2 + vals[5] ** 2 + vals[6] ** 2)
+    if norm < QUATERNION_NORM_MIN:
+        return f"quaternion norm {norm:.3g} is zero or near zero"
+    return None
+
+
+def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
+    """Write values into a ``std_msgs/msg/Float64MultiArray`` in place.
+
+    When the message already holds as many values, they are overwritten one
+    by one (no allocation); otherwise the data array is replaced.
+
+    Parameters
+    ----------
+    msg : std_msgs.msg.Float64MultiArray
+        Message to fill.
+    values : array_like
+        1-D values.
+    label : str, optional
+        If given, the layout gets one dimension with this label, the size and
+        the stride of ``values`` (set only when it changes).
+    """
+    n = len(values)
+    data = msg.data
+    if isinstance(data, array.array) and len(data) == n:
+        for i in range(n):
+            data[i] = float(values[i])
+    else:
+        msg.data = array.array("d", (float(v) for v in values))
+    if label is not None:
+        dims = msg.layout.dim
+        if len(dims) != 1 or dims[0].label != label or dims[0].size != n:
+            from std_msgs.msg import MultiArrayDimension
+
+            msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
+            msg.layout.data_offset = 0

@@ -1,0 +1,92 @@
+"""Localhost-only ROS 2 environments for tests.
+
+* :func:`ros_env` gives the environment for a subprocess on its own domain.
+* :func:`ros_domain` (pytest fixture) puts a fresh domain into ``os.environ``
+  for in-process rclpy tests and restores the old values afterwards.
+
+Both set ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (nothing leaves the
+machine), a ``ROS_DOMAIN_ID`` of their own and ``ROS_LOG_DIR`` in a new
+temporary folder.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import tempfile
+
+import pytest
+
+#: Domains these tests use (60-79); spread over processes by pid.
+DOMAIN_BASE = 60
+DOMAIN_COUNT = 20
+_counter = itertools.count()
+
+
+def next_domain_id() -> int:
+    """Return a domain id in 60-79, different for consecutive calls (counter + pid).
+
+    Returns
+    -------
+    int
+        The domain id.
+    """
+    return DOMAIN_BASE + (os.getpid() * 7 + next(_counter)) % DOMAIN_COUNT
+
+
+def ros_env(domain_id: int, **extra) -> dict:
+    """Environment for a ROS 2 subprocess on ``domain_id``, localhost only.
+
+    Parameters
+    ----------
+    domain_id : int
+        ``ROS_DOMAIN_ID`` to use.
+    **extra
+        More variables to set (values are converted with ``str``).
+
+    Returns
+    -------
+    dict
+        A copy of ``os.environ`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
+        ``ROS_DOMAIN_ID`` and ``ROS_LOG_DIR`` (a new temporary folder) set and
+        ``ROS_LOCALHOST_ONLY`` removed.
+    """
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-test-log-")
+    env.pop("ROS_LOCALHOST_ONLY", None)
+    env.pop("ROS_STATIC_PEERS", None)
+    env["PYTHONUNBUFFERED"] = "1"
+    env.update({k: str(v) for k, v in extra.items()})
+    return env
+
+
+_KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "ROS_LOG_DIR", "ROS_LOCALHOST_ONLY")
+
+
+@pytest.fixture
+def ros_domain():
+    """Set a fresh localhost-only ROS domain in ``os.environ`` for one test.
+
+    Yields
+    ------
+    int
+        The domain id (60-79).
+    """
+    old = {k: os.environ.get(k) for k in _KEYS}
+    domain = next_domain_id()
+    env = ros_env(domain)
+    for k in _KEYS:
+        if k in env:
+            os.environ[k] = env[k]
+        else:
+            os.environ.pop(k, None)
+    try:
+        yield domain
+    finally:
+        for k, v in old.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
