@@ -155,8 +155,6 @@ class CCDMP:
 
     # --- running -------------------------------------------------------------------------------
     def _check_leader(self, leader_pose):
-        if leader_pose is None:
-            raise CCDMPError("this CCDMP's leader is an observed agent: step needs leader_pose")
         try:
             if len(leader_pose) != 7:
                 raise TypeError
@@ -181,7 +179,8 @@ class CCDMP:
             The follower's global start pose; default: the demonstration's start in the leader's
             frame.
         leader_pose : array (7,), optional
-            The leader's current pose; required when the leader is observed.
+            The leader's current pose; without it the leader primitive starts at its
+            demonstrated start (required when there is no leader primitive).
         """
         if not math.isfinite(t0):
             raise CCDMPError(f"reset time must be finite, got {t0!r}")
@@ -190,15 +189,13 @@ class CCDMP:
             self.clock.set_rate_factor(len(self.levels) - 1, self.temporal_factor_ratio, t0)
         self._apply_amplitude()
         lv0 = self.levels[0]
-        if lv0.observed or leader_pose is not None:
-            if leader_pose is None:
-                raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
+        if leader_pose is not None:
             k = self._check_leader(leader_pose)
             self._poses[0, :3] = leader_pose[:3]
             self._poses[0, 3:] = np.asarray(leader_pose[3:], dtype=float) * k
             self._twists[0] = 0.0
-            if lv0.primitive is not None and not lv0.observed:
-                lv0.primitive.start(self._poses[0])
+        elif lv0.primitive is None:
+            raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
         else:
             p, tw = lv0.primitive.start()
             self._poses[0] = p
@@ -258,8 +255,8 @@ class CCDMP:
         t : float
             Time in seconds, not before the previous one (elapsed time drives the clock).
         leader_pose : array (7,), optional
-            The leader's current global pose (x, y, z, qx, qy, qz, qw); required when the leader
-            is an observed agent, ignored otherwise.
+            The leader's current global pose (x, y, z, qx, qy, qz, qw); required when the model
+            has no leader primitive. Without it the leader primitive generates the leader.
 
         Returns
         -------
@@ -274,8 +271,10 @@ class CCDMP:
         prog = self.clock.advance(t)
         factors = self.clock.rate_factors
         lv0 = self.levels[0]
-        if lv0.observed:
+        if leader_pose is not None:
             self._observe_leader(t, leader_pose)
+        elif lv0.primitive is None:
+            raise CCDMPError("this CCDMP's leader is an observed agent: step needs leader_pose")
         else:
             p, tw = lv0.primitive.advance_to(prog[0], factors[0])
             self._poses[0] = p
