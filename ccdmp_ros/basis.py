@@ -7,36 +7,45 @@ functions (O(1)); the table is rebuilt only when the weights change.
 import numpy as np
 
 TABLE_RESOLUTION = 2048   # table samples per unit of progress (demonstration or cycle)
-DISCRETE_TABLE_SPAN = 3.0  # discrete tables cover s in [0, 3] (u down to 1e-6), then decay
+
+
+GAUSSIAN_BAND = 13  # kernels evaluated around each sample: +-6 widths, beyond them < 1e-7
+
+
+def gaussian_sigma(n_basis):
+    """Width of the Gaussian kernels in progress units: half their spacing."""
+    return 0.5 / max(n_basis - 1, 1)
+
+
+def gaussian_band(s, n_basis, alpha):
+    """The non-negligible part of Eq. 2's features: kernel indices and values (n, band).
+
+    Kernels are Gaussians in progress ``s = -ln(u) / alpha`` (evenly spaced in time), width half
+    their spacing; the values are ``Psi_i(u) / sum_j Psi_j(u) * u``. Only the ``GAUSSIAN_BAND``
+    kernels nearest to each sample are evaluated (the others are below 1e-7 of the nearest), so
+    the cost per sample does not depend on the number of kernels.
+    """
+    s = np.asarray(s, dtype=float)
+    band = min(GAUSSIAN_BAND, n_basis)
+    spacing = 1.0 / max(n_basis - 1, 1)
+    sigma = gaussian_sigma(n_basis)
+    first = np.clip(np.rint(s / spacing).astype(int) - band // 2, 0, n_basis - band)
+    idx = first[:, None] + np.arange(band)[None, :]
+    d = (s[:, None] - idx * spacing) / sigma
+    # subtract the smallest exponent before exp so that the normalisation never underflows
+    e = -0.5 * d * d
+    e -= e.max(axis=1, keepdims=True)
+    psi = np.exp(e)
+    vals = psi / psi.sum(axis=1, keepdims=True) * np.exp(-alpha * s)[:, None]
+    return idx, vals
 
 
 def gaussian_features(s, n_basis, alpha):
-    """Normalised Gaussian kernels times the phase, Eq. 2: ``Psi_i(u) / sum Psi * u``.
-
-    The kernels are placed evenly in progress ``s = -ln(u) / alpha`` (evenly in time), with a
-    width of half their spacing, so that every part of the movement gets the same resolution.
-
-    Parameters
-    ----------
-    s : ndarray (n,)
-        Progress (0 at the start, 1 at the demonstration's end).
-    n_basis : int
-    alpha : float
-        Decay constant of the canonical system (Eq. 3).
-
-    Returns
-    -------
-    ndarray (n, n_basis)
-    """
-    s = np.asarray(s, dtype=float)[:, None]
-    centers = np.linspace(0.0, 1.0, n_basis)[None, :]
-    sigma = 0.5 / max(n_basis - 1, 1)
-    psi = np.exp(-0.5 * ((s - centers) / sigma) ** 2)
-    total = psi.sum(axis=1, keepdims=True)
-    # Beyond the last kernel the normalisation keeps the last weight (sum never underflows to 0
-    # inside the table span because the distance to the nearest kernel is then the same).
-    total = np.where(total > 1e-300, total, 1e-300)
-    return psi / total * np.exp(-alpha * s)
+    """Dense features (n, n_basis) of Eq. 2 (see :func:`gaussian_band`)."""
+    idx, vals = gaussian_band(s, n_basis, alpha)
+    out = np.zeros((idx.shape[0], n_basis))
+    np.put_along_axis(out, idx, vals, axis=1)
+    return out
 
 
 def von_mises_features(phi, n_basis):

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ccdmp_ros import transformation
-from ccdmp_ros.basis import DISCRETE_TABLE_SPAN, TABLE_RESOLUTION, gaussian_features
+from ccdmp_ros.basis import TABLE_RESOLUTION, gaussian_features, gaussian_sigma
 from ccdmp_ros.canonical_clock import DEFAULT_ALPHA, DISCRETE
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import Primitive, check_vector
@@ -90,20 +90,21 @@ class DiscreteDMP(Primitive):
         self.alpha = float(alpha)
         if not (math.isfinite(self.alpha) and self.alpha > 0):
             raise CCDMPError(f"alpha must be finite and positive, got {alpha!r}")
+        self._span = None
         super().__init__(weights, goal, duration, K)
         self.demo_start = check_vector("start", start, self.dim)
         self.demo_goal = self.attractor.copy()
         self.scaling_mode = scaling
         self.scaled_rows = scaled_rows
         self.start = self.demo_start.copy()
-        self._tail_rate = math.exp(-self.alpha / TABLE_RESOLUTION)
 
-    # forcing table over s in [0, span]; beyond, the last kernel's weight decays with u
+    # The forcing table covers s in [0, 1 + 8 sigma]; beyond, only the last kernel counts
+    # (the next is below 1e-7 of it) and f = w_N u decays exactly with the phase.
     def features(self, s):
         return gaussian_features(s, self.n_basis, self.alpha)
 
     def _table_span(self):
-        return DISCRETE_TABLE_SPAN
+        return 1.0 + 8.0 * gaussian_sigma(self.n_basis)
 
     def _table_index(self, s):
         x = s * TABLE_RESOLUTION
@@ -113,16 +114,17 @@ class DiscreteDMP(Primitive):
         return np.minimum(np.asarray(s) * TABLE_RESOLUTION, self._scaled.shape[0] - 1.0)
 
     def _forcing_into(self, s, out):
-        if s < DISCRETE_TABLE_SPAN:
+        span = self._span
+        if s < span:
             super()._forcing_into(s, out)
         else:
-            np.multiply(self._scaled[-1], math.exp(-self.alpha * (s - DISCRETE_TABLE_SPAN)), out=out)
+            np.multiply(self._scaled[-1], math.exp(-self.alpha * (s - span)), out=out)
 
     def _forcing_table_at(self, s):
         F = super()._forcing_table_at(s)
-        tail = s > DISCRETE_TABLE_SPAN
+        tail = s > self._span
         if np.any(tail):
-            F[tail] = self._scaled[-1] * np.exp(-self.alpha * (s[tail] - DISCRETE_TABLE_SPAN))[:, None]
+            F[tail] = self._scaled[-1] * np.exp(-self.alpha * (s[tail] - self._span))[:, None]
         return F
 
     # --- goal, start and scaling ------------------------------------------------------------
@@ -174,5 +176,7 @@ class DiscreteDMP(Primitive):
         g = y[-1]
         D = 2.0 * math.sqrt(K)
         F = tau * tau * ddy - K * (g - y) + D * tau * dy
+        if n_basis < 2:
+            raise CCDMPError(f"a discrete DMP needs at least 2 basis functions, got {n_basis}")
         W = ridge_weights(gaussian_features(s, n_basis, alpha), F, regularization)
         return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows)

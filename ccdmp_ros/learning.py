@@ -13,7 +13,7 @@ from ccdmp_ros.ccdmp import MODES, CCDMP, AmplitudeProfile, Level
 from ccdmp_ros.decomposition import decompose, dominant_frequency, moving_average
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.pose_dmp import PosePrimitive, mean_quaternion
-from ccdmp_ros.trajectory import check_poses, even_grid, resample_poses
+from ccdmp_ros.trajectory import check_poses, resample_poses
 
 
 def smoothing_window(n):

@@ -71,19 +71,11 @@ class PeriodicDMP(Primitive):
     def _table_indices(self, s):
         return (np.asarray(s) % 1.0) * TABLE_RESOLUTION
 
-    def _apply_scaling(self):
+    def _scale_matrix(self):
         rows = slice(0, self.dim) if getattr(self, "amplitude_rows", None) is None else self.amplitude_rows
         A = np.eye(self.dim)
         A[rows, rows] *= self.amplitude
-        self._scaled = self._table @ (A @ self.scaling).T
-        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
-        self._last_index = self._scaled.shape[0] - 1.0
-
-    def forcing(self, s):
-        rows = slice(0, self.dim) if self.amplitude_rows is None else self.amplitude_rows
-        A = np.eye(self.dim)
-        A[rows, rows] *= self.amplitude
-        return (self.features(s) @ self.weights) @ (A @ self.scaling).T
+        return A @ self.scaling
 
     def set_amplitude(self, r):
         """Scale the pattern around the anchor by ``r`` (> 0) from now on."""
@@ -148,6 +140,7 @@ class PeriodicDMP(Primitive):
         """Find the periodic steady state (phase 0) by running the linear system a few cycles."""
         n = TABLE_RESOLUTION
         s = np.arange(0, 3 * n + 1) / n
+        self._ensure_table()
         F = self._table[np.arange(s.size) % n]
         z, dz = transformation.rollout(self.K, TWO_PI / n, np.zeros(self.dim), np.zeros(self.dim), F)
         self.demo_start = z[-1] + self.attractor

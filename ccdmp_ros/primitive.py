@@ -91,20 +91,41 @@ class Primitive:
     def _table_span(self):
         raise NotImplementedError
 
+    def _table_values(self, s):
+        """Unscaled forcing term at progress ``s`` (n,): (n, dim)."""
+        return self.features(s) @ self.weights
+
     def _rebuild_table(self):
-        n = int(round(self._table_span() * TABLE_RESOLUTION)) + 1
-        s = np.linspace(0.0, self._table_span(), n)
-        self._table = self.features(s) @ self.weights
-        self._apply_scaling()
+        """Forget the forcing table; it is rebuilt when the primitive is next started.
+
+        Fitting computes only the weights; the table is a run-time structure, built once per
+        set of weights (a few hundred microseconds) by :meth:`_ensure_table`.
+        """
+        self._table = None
+        self._scaled = None
+        n = int(np.ceil(self._table_span() * TABLE_RESOLUTION)) + 1
+        self._span = (n - 1) / TABLE_RESOLUTION
+
+    def _ensure_table(self):
+        if self._table is None:
+            n = int(round(self._span * TABLE_RESOLUTION)) + 1
+            self._table = self._table_values(np.arange(n) / TABLE_RESOLUTION)
+            self._apply_scaling()
+
+    def _scale_matrix(self):
+        """The matrix applied to the forcing term: the spatial scaling times the amplitude."""
+        return self.amplitude * self.scaling
 
     def _apply_scaling(self):
-        self._scaled = self._table @ (self.amplitude * self.scaling).T
+        if self._table is None:
+            return
+        self._scaled = self._table @ self._scale_matrix().T
         self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
         self._last_index = self._scaled.shape[0] - 1.0
 
     def forcing(self, s):
         """Scaled forcing term ``scale * f`` at progress ``s`` (n,), evaluated from the kernels."""
-        return (self.features(np.asarray(s, dtype=float)) @ self.weights) @ (self.amplitude * self.scaling).T
+        return self._table_values(np.asarray(s, dtype=float)) @ self._scale_matrix().T
 
     def _forcing_into(self, s, out):
         x = self._table_index(s)
@@ -114,6 +135,7 @@ class Primitive:
 
     # --- online integration ------------------------------------------------------------------
     def _set_coefficients(self, h):
+        self._ensure_table()
         C = transformation.step_coefficients(self.K, h)
         k = self.time_scale / self.duration  # d theta / dt at the base rate
         # (y, dy/dt) form of C: y - g = z, dy/dt = k z'
@@ -132,6 +154,7 @@ class Primitive:
 
     def set_state(self, s, y, dy):
         """Place the primitive at progress ``s`` with position ``y`` and velocity ``dy/dt``."""
+        self._ensure_table()
         self._s = float(s)
         self._parity = 0
         self._B[0] = y
@@ -209,6 +232,7 @@ class Primitive:
         return z + self.attractor, dz * k
 
     def _forcing_table_at(self, s):
+        self._ensure_table()
         x = self._table_indices(s)
         i = x.astype(int)
         return self._scaled[i] + self._dscaled[i] * (x - i)[:, None]

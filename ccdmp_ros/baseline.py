@@ -1,0 +1,71 @@
+"""The baseline the paper compares CCDMP against: a plain DMP chasing a moving goal (Eq. 10).
+
+::
+
+    tau dv/dt = K (g - y) + D (tau dg/dt - v) + S f(u),     tau dy/dt = v
+
+(the paper prints the damping term as ``- K_d (dg/dt - dy/dt)``; the sign that damps, used here,
+makes the system a critically damped PD tracker of the goal when the forcing term has died out).
+The goal is the leader's pose composed with the demonstrated local goal, so the baseline has the
+same information as the CCDMP and differs only in running its force term in the world frame.
+
+In ``y`` the equation is linear with input ``K g + D tau dg/dt + S f``; with the goal known over a
+whole trajectory the rollout is the same IIR filter as every other primitive here.
+"""
+import numpy as np
+
+from ccdmp_ros import quaternion as quat
+from ccdmp_ros import transformation
+from ccdmp_ros.discrete_dmp import DiscreteDMP
+from ccdmp_ros.errors import CCDMPError
+
+
+class MovingGoalDMP:
+    """Eq. 10: a discrete position DMP whose goal follows the leader.
+
+    Parameters
+    ----------
+    dmp : DiscreteDMP
+        Learned from the follower's *global* demonstration (3-D position).
+    local_goal : ndarray (3,)
+        The follower's demonstrated goal in the leader's frame.
+    """
+
+    def __init__(self, dmp, local_goal):
+        if not isinstance(dmp, DiscreteDMP) or dmp.dim != 3:
+            raise CCDMPError("moving-goal baseline: needs a 3-D DiscreteDMP of the follower's position")
+        self.dmp = dmp
+        self.local_goal = np.asarray(local_goal, dtype=float)
+
+    @classmethod
+    def fit(cls, t, follower_positions, leader_poses, n_basis=30, scaling="rotation"):
+        """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
+        from ccdmp_ros.trajectory import derivatives
+
+        dy, ddy = derivatives(follower_positions, float(t[1] - t[0]), max(5, (len(t) // 50) | 1))
+        dmp = DiscreteDMP.fit(t, follower_positions, dy, ddy, n_basis=n_basis, scaling=scaling)
+        L = leader_poses[-1]
+        local_goal = quat.rotate(quat.conjugate(L[3:]), follower_positions[-1] - L[:3])
+        return cls(dmp, local_goal)
+
+    def goals(self, leader_poses):
+        """Global goals (n, 3): the leader's poses composed with the local goal."""
+        return leader_poses[:, :3] + quat.rotate(leader_poses[:, 3:], np.broadcast_to(self.local_goal, (len(leader_poses), 3)))
+
+    def rollout(self, t, leader_poses, start=None):
+        """Follower positions (n, 3) at even times ``t`` while the goal follows ``leader_poses``."""
+        t = np.asarray(t, dtype=float)
+        d = self.dmp
+        tau = d.duration
+        g = self.goals(leader_poses)
+        dg = np.gradient(g, t, axis=0)
+        y0 = d.demo_start if start is None else np.asarray(start, dtype=float)
+        # scaling from the demonstrated start->goal onto the start->initial goal
+        d.reset(t[0], y0)
+        d.set_goal(g[0])
+        s = (t - t[0]) / tau
+        F = d._forcing_table_at(s)
+        # Eq. 10 in normalised time: y'' + D y' + K y = K g + D tau dg/dt + F, from rest at y0
+        u = d.K * g + d.D * tau * dg + F
+        y, _ = transformation.rollout(d.K, float(s[1] - s[0]), y0, np.zeros(3), u)
+        return y
