@@ -5,6 +5,7 @@ The forcing term is evaluated online from a table sampled densely in the primiti
 functions (O(1)); the table is rebuilt only when the weights change.
 """
 import numpy as np
+from scipy.signal import oaconvolve
 
 TABLE_RESOLUTION = 2048   # table samples per unit of progress (demonstration or cycle)
 
@@ -46,6 +47,36 @@ def gaussian_features(s, n_basis, alpha):
     out = np.zeros((idx.shape[0], n_basis))
     np.put_along_axis(out, idx, vals, axis=1)
     return out
+
+
+def gaussian_rows_per_spacing(n_basis):
+    """Rows of a discrete DMP's forcing table per kernel spacing: 48, and at least 1024 per
+    unit of progress (the phase factor ``u`` must be resolved too when there are few kernels)."""
+    return max(48, -(-1024 // max(n_basis - 1, 1)))
+
+
+def gaussian_table(weights, alpha, n_rows):
+    """Eq. 2's forcing term on a fine even grid, by convolution (the table of a discrete DMP).
+
+    With ``R = gaussian_rows_per_spacing(n_basis)`` rows per kernel spacing, kernel ``i`` sits on row
+    ``i R`` and its value on row ``r`` is ``g(r - i R)`` for one fixed sampled Gaussian ``g``. So
+    ``sum_i Psi_i w_i`` is the weights, placed every ``R`` rows, convolved with ``g``, and
+    ``sum_i Psi_i`` the same with ones: two short convolutions instead of ``rows x n_basis``
+    exponentials. Row ``r`` is at progress ``r / (R (n_basis - 1))``.
+    """
+    n_basis, dim = weights.shape
+    R = gaussian_rows_per_spacing(n_basis)
+    half = 8 * R  # the kernel reaches 16 widths (8 spacings): e^-128, negligible
+    k = np.arange(-half, half + 1) / R  # distance in spacings; sigma is half a spacing
+    g = np.exp(-2.0 * k * k)
+    length = max(n_rows, (n_basis - 1) * R + 1)
+    spikes = np.zeros((length + 2 * half, dim + 1))
+    spikes[half:half + (n_basis - 1) * R + 1:R, :dim] = weights
+    spikes[half:half + (n_basis - 1) * R + 1:R, dim] = 1.0
+    conv = oaconvolve(spikes, g[:, None], mode="valid", axes=0)[:n_rows]
+    s = np.arange(n_rows) / (R * max(n_basis - 1, 1))
+    return conv[:, :dim] / conv[:, dim:] * np.exp(-alpha * s)[:, None]
+
 
 
 def von_mises_features(phi, n_basis):

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ccdmp_ros import transformation
-from ccdmp_ros.basis import TABLE_RESOLUTION, gaussian_features, gaussian_sigma
+from ccdmp_ros.basis import gaussian_features, gaussian_rows_per_spacing, gaussian_sigma, gaussian_table
 from ccdmp_ros.canonical_clock import DEFAULT_ALPHA, DISCRETE
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import Primitive, check_vector
@@ -98,20 +98,26 @@ class DiscreteDMP(Primitive):
         self.scaled_rows = scaled_rows
         self.start = self.demo_start.copy()
 
-    # The forcing table covers s in [0, 1 + 8 sigma]; beyond, only the last kernel counts
-    # (the next is below 1e-7 of it) and f = w_N u decays exactly with the phase.
+    # The forcing table covers s in [0, 1 + 6 sigma]; beyond, only the last kernel counts
+    # (the next is below 1e-6 of it) and f = w_N u decays with the phase.
     def features(self, s):
         return gaussian_features(s, self.n_basis, self.alpha)
 
     def _table_span(self):
-        return 1.0 + 8.0 * gaussian_sigma(self.n_basis)
+        return 1.0 + 6.0 * gaussian_sigma(self.n_basis)
+
+    def _table_resolution(self):
+        return gaussian_rows_per_spacing(self.n_basis) * max(self.n_basis - 1, 1)
+
+    def _build_table(self, n):
+        return gaussian_table(self.weights, self.alpha, n)
 
     def _table_index(self, s):
-        x = s * TABLE_RESOLUTION
+        x = s * self._res
         return x if x < self._scaled.shape[0] - 1 else self._scaled.shape[0] - 1.0
 
     def _table_indices(self, s):
-        return np.minimum(np.asarray(s) * TABLE_RESOLUTION, self._scaled.shape[0] - 1.0)
+        return np.minimum(np.asarray(s) * self._res, self._scaled.shape[0] - 1.0)
 
     def _forcing_into(self, s, out):
         span = self._span

@@ -16,7 +16,7 @@ import math
 import numpy as np
 
 from ccdmp_ros import transformation
-from ccdmp_ros.basis import TABLE_RESOLUTION, ridge_weights, von_mises_features
+from ccdmp_ros.basis import ridge_weights, von_mises_features
 from ccdmp_ros.canonical_clock import PERIODIC
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import Primitive, check_vector
@@ -66,10 +66,10 @@ class PeriodicDMP(Primitive):
         return 1.0
 
     def _table_index(self, s):
-        return (s % 1.0) * TABLE_RESOLUTION
+        return (s % 1.0) * self._res
 
     def _table_indices(self, s):
-        return (np.asarray(s) % 1.0) * TABLE_RESOLUTION
+        return (np.asarray(s) % 1.0) * self._res
 
     def _scale_matrix(self):
         rows = slice(0, self.dim) if getattr(self, "amplitude_rows", None) is None else self.amplitude_rows
@@ -138,7 +138,7 @@ class PeriodicDMP(Primitive):
 
     def _set_limit_cycle_start(self):
         """Find the periodic steady state (phase 0) by running the linear system a few cycles."""
-        n = TABLE_RESOLUTION
+        n = int(self._res)
         s = np.arange(0, 3 * n + 1) / n
         self._ensure_table()
         F = self._table[np.arange(s.size) % n]

@@ -103,14 +103,22 @@ class Primitive:
         """
         self._table = None
         self._scaled = None
-        n = int(np.ceil(self._table_span() * TABLE_RESOLUTION)) + 1
-        self._span = (n - 1) / TABLE_RESOLUTION
+        self._res = self._table_resolution()
+        n = int(np.ceil(self._table_span() * self._res)) + 1
+        self._span = (n - 1) / self._res
 
     def _ensure_table(self):
         if self._table is None:
-            n = int(round(self._span * TABLE_RESOLUTION)) + 1
-            self._table = self._table_values(np.arange(n) / TABLE_RESOLUTION)
+            self._table = self._build_table(int(round(self._span * self._res)) + 1)
             self._apply_scaling()
+
+    def _table_resolution(self):
+        """Table rows per unit of progress."""
+        return TABLE_RESOLUTION
+
+    def _build_table(self, n):
+        """Unscaled forcing term at the ``n`` table points ``k / resolution``: (n, dim)."""
+        return self._table_values(np.arange(n) / self._res)
 
     def _scale_matrix(self):
         """The matrix applied to the forcing term: the spatial scaling times the amplitude."""
@@ -189,9 +197,9 @@ class Primitive:
                 self._set_coefficients(h)
             p = self._parity
             # forcing sample: linear interpolation in the table as a 2-row product (inlined: hot path)
-            x = s * TABLE_RESOLUTION
+            x = s * self._res
             if self._wraps:
-                x %= TABLE_RESOLUTION
+                x %= self._res
             if x < self._last_index:
                 i = int(x)
                 w = self._interp
