@@ -21,22 +21,12 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
+from ros_env import ros_env  # noqa: F401  (helper-1: localhost-only subprocess environment)
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ccdmp-test-log-"))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def ros_env(domain_id: int, **extra) -> dict:
-    """Environment for a node subprocess on ``domain_id`` (localhost only, own log dir)."""
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(domain_id)
-    env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-node-log-")
-    env.pop("ROS_LOCALHOST_ONLY", None)
-    env["PYTHONUNBUFFERED"] = "1"
-    env.update({k: str(v) for k, v in extra.items()})
-    return env
 
 
 def _param_arg(name: str, value) -> str:
@@ -117,6 +107,8 @@ class RosHarness:
         self._nodes = [self.node]
         self._stop = threading.Event()
         self._thread = None
+        #: An exception that ended the spin thread (a callback raised), or None.
+        self.error = None
         if spin:
             self._thread = threading.Thread(target=self._spin, daemon=True)
             self._thread.start()
@@ -125,8 +117,12 @@ class RosHarness:
         try:
             while self.context.ok() and not self._stop.is_set():
                 self.executor.spin_once(timeout_sec=0.05)
-        except Exception:  # noqa: BLE001 - shutdown races end the loop
-            pass
+        except Exception as exc:  # noqa: BLE001 - reported by close() unless shutting down
+            if not self._stop.is_set():
+                import traceback
+
+                self.error = exc
+                traceback.print_exc()
 
     def add_node(self, node):
         """Spin ``node`` too (it must use this harness's context)."""
@@ -146,6 +142,8 @@ class RosHarness:
                 close()
             n.destroy_node()
         rclpy.try_shutdown(context=self.context)
+        if self.error is not None:
+            raise AssertionError(f"a callback raised in the spin thread: {self.error!r}")
 
     def __enter__(self):
         return self
@@ -154,11 +152,12 @@ class RosHarness:
         self.close()
 
     # ---------------------------------------------------------------- helpers
-    @staticmethod
-    def wait_for(predicate, timeout: float = 10.0, period: float = 0.01) -> bool:
+    def wait_for(self, predicate, timeout: float = 10.0, period: float = 0.01) -> bool:
         """Poll ``predicate()`` until it is true or ``timeout`` s passed; return its last value."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
+            if self.error is not None:
+                raise AssertionError(f"a callback raised in the spin thread: {self.error!r}")
             if predicate():
                 return True
             time.sleep(period)
@@ -199,3 +198,79 @@ class RosHarness:
         self.node.destroy_client(client)
         return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value
                 for n, v in zip(names, future.result().values)]
+
+
+# --------------------------------------------------------------------------- demonstrations
+import numpy as np  # noqa: E402
+
+from ccdmp_ros import quaternion as quat  # noqa: E402
+
+#: The robot hand's handover pose in the partner hand's frame: 12 cm in front of the hand,
+#: 2 cm above, facing it (turned by 180 degrees about z).
+HANDOVER_OFFSET = np.array([0.12, 0.0, 0.02, 0.0, 0.0, 1.0, 0.0])
+
+
+def yaw_quat(a: float) -> np.ndarray:
+    """Quaternion (x, y, z, w) of a rotation by ``a`` rad about z."""
+    return np.array([0.0, 0.0, np.sin(a / 2), np.cos(a / 2)])
+
+
+def compose(frame: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """Global pose of ``local`` (7,) given in the frame with global pose ``frame`` (7,)."""
+    return np.concatenate([frame[:3] + quat.rotate(frame[3:], local[:3]),
+                           quat.multiply(frame[3:], local[3:])])
+
+
+def min_jerk(s):
+    """Minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (clipped)."""
+    s = np.clip(s, 0.0, 1.0)
+    return 10 * s**3 - 15 * s**4 + 6 * s**5
+
+
+def partner_motion(t, duration, p0, p1, yaw0, yaw1):
+    """Partner hand poses (n, 7) along a minimum-jerk move from (p0, yaw0) to (p1, yaw1)."""
+    s = min_jerk(np.asarray(t) / duration)[:, None]
+    pos = np.asarray(p0) + s * (np.asarray(p1) - np.asarray(p0))
+    yaw = yaw0 + s[:, 0] * (yaw1 - yaw0)
+    return np.hstack([pos, np.array([yaw_quat(a) for a in yaw])])
+
+
+def handover_demo(duration: float = 2.0, rate_hz: float = 100.0):
+    """A handover demonstration: partner hand moving and turning, robot hand meeting it.
+
+    Returns
+    -------
+    t : ndarray (n,)
+    leader : ndarray (n, 7)
+        Partner hand from (0.9, 0.4, 1.0), yaw 0 to (0.6, 0.0, 1.1), yaw 30 degrees.
+    follower : ndarray (n, 7)
+        Robot hand from (0.1, -0.1, 0.9), yaw 0, along a minimum-jerk path to the handover pose
+        (the partner hand's end pose composed with :data:`HANDOVER_OFFSET`).
+    """
+    n = int(round(duration * rate_hz)) + 1
+    t = np.arange(n) / rate_hz
+    leader = partner_motion(t, duration, (0.9, 0.4, 1.0), (0.6, 0.0, 1.1), 0.0, np.radians(30))
+    end = compose(leader[-1], HANDOVER_OFFSET)
+    end_yaw = 2 * np.arctan2(end[5], end[6])
+    s = min_jerk(t / duration)[:, None]
+    start = np.array([0.1, -0.1, 0.9])
+    pos = start + s * (end[:3] - start)
+    yaw = s[:, 0] * end_yaw
+    follower = np.hstack([pos, np.array([yaw_quat(a) for a in yaw])])
+    return t, leader, follower
+
+
+def write_handover_bag(path, duration: float = 2.0, rate_hz: float = 100.0):
+    """Write :func:`handover_demo` as /partner/pose and /robot/pose into a new bag ``path``."""
+    from ccdmp_ros.bagio import write_pose_bag
+
+    t, leader, follower = handover_demo(duration, rate_hz)
+    write_pose_bag(path, {"/partner/pose": (t, leader, "world"),
+                          "/robot/pose": (t, follower, "world")})
+    return path
+
+
+def angle_between(q1, q2) -> float:
+    """Rotation angle (rad) between two unit quaternions."""
+    d = abs(float(np.dot(q1, q2)))
+    return 2.0 * np.arccos(min(1.0, d))

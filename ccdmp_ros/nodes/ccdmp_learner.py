@@ -1,0 +1,358 @@
+"""Node ``ccdmp_learner``: fits CCDMP models from recorded demonstrations, records new ones.
+
+Parameters
+----------
+bag_path : string
+    rosbag2 bag (folder, .db3 or .mcap) to learn from; set by ``record_stop``.
+leader_topic : string, default ``/partner/pose``
+    Leader PoseStamped topic in the bag (and to record). Empty: no leader; only for
+    ``discrete-periodic``, whose follower trajectory is then decomposed into a discrete leader
+    and a periodic follower.
+follower_topic : string, default ``/robot/pose``
+mode : string, default ``discrete-discrete``
+    ``discrete-discrete``, ``discrete-periodic``, ``periodic-discrete`` or ``periodic-periodic``.
+n_basis : integer, default 30
+    Basis functions per primitive, in [2, 1000].
+output_path : string, default empty
+    Model file to write; empty: a new file ``model-<mode>-<date>-<time>.yaml`` under
+    ``model_dir``.
+model_dir : string, default ``ccdmp_models``
+    Folder for new models and recorded bags (relative paths are relative to the working
+    directory of the node); created when needed.
+
+Services (std_srvs/srv/Trigger)
+-------------------------------
+``/ccdmp_learner/learn``
+    Fits with :func:`ccdmp_ros.jobs.learn_to_file` from ``bag_path``. Success: ``message`` is
+    the JSON object of ``ccdmp learn``. Failure (bad bag, missing topic, too short or
+    non-periodic demonstration, ...): ``success`` false and a one-line reason; the node keeps
+    serving. The node never writes a model itself: ``jobs`` writes atomically and only after a
+    successful fit, so a failed fit leaves an existing ``output_path`` untouched.
+``/ccdmp_learner/record_start`` / ``/ccdmp_learner/record_stop``
+    Record ``leader_topic`` and ``follower_topic`` live (serialized messages, as received, with
+    the node's ROS time as log time) into a new bag ``demo-<date>-<time>`` under ``model_dir``;
+    ``record_stop`` writes it and sets ``bag_path`` to it. It fails (writes nothing and leaves
+    ``bag_path`` alone) when a recorded topic got no message. A recording still open at
+    shutdown is written too.
+
+Threading
+---------
+The fit is CPU-bound and runs inside the ``learn`` service callback: rclpy offers no deferred
+service response, and an ``async`` callback awaiting a worker thread busy-loops the
+single-threaded executor and starves every other callback (measured). So the node's own
+executor (services and parameters) is busy for the duration of a fit -- and only it: the
+learner is its own process, and the recording subscriptions live on a second node
+(``ccdmp_learner_recorder``) spun by a second executor in its own thread, so a recording keeps
+every message while a fit runs. ``MultiThreadedExecutor`` is avoided on purpose (it loses
+messages at 1 kHz on two cores).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import threading
+import time
+import traceback
+
+from geometry_msgs.msg import PoseStamped
+from rclpy.node import Node
+from rclpy.qos import ReliabilityPolicy
+from std_srvs.srv import Trigger
+
+from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.nodes.common import (
+    DescribedParameters,
+    ParamSpec,
+    check_int_range,
+    check_non_empty,
+    check_one_of,
+    check_topic,
+    make_executor,
+    recording_qos,
+    spin_loop,
+)
+
+NODE_NAME = "ccdmp_learner"
+RECORDER_NAME = "ccdmp_learner_recorder"
+POSE_TYPE = "geometry_msgs/msg/PoseStamped"
+MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
+
+PARAMS = (
+    ParamSpec("bag_path", "", "Bag to learn from (set by record_stop).",
+              constraints="bag folder, .db3 or .mcap, or empty"),
+    ParamSpec("leader_topic", "/partner/pose",
+              "Leader PoseStamped topic (empty: decompose the follower, discrete-periodic).",
+              check_topic(allow_empty=True), constraints="topic name or empty"),
+    ParamSpec("follower_topic", "/robot/pose", "Follower PoseStamped topic.", check_topic(),
+              constraints="topic name"),
+    ParamSpec("mode", "discrete-discrete", "Leader-follower primitive kinds.",
+              check_one_of(*MODES), constraints=", ".join(MODES)),
+    ParamSpec("n_basis", 30, "Basis functions per primitive.", check_int_range(2, 1000),
+              constraints="integer in [2, 1000]"),
+    ParamSpec("output_path", "", "Model file to write (empty: a new file under model_dir).",
+              constraints="file path or empty"),
+    ParamSpec("model_dir", "ccdmp_models", "Folder of new models and recorded bags.",
+              check_non_empty, constraints="folder path"),
+)
+
+
+def _first_line(exc: BaseException) -> str:
+    text = str(exc).strip()
+    return text.splitlines()[0] if text else type(exc).__name__
+
+
+def _new_path(folder: str, stem: str, suffix: str = "") -> str:
+    """A path ``folder/stem-<date>-<time>[-n]suffix`` that does not exist yet."""
+    base = os.path.join(folder, f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}")
+    path, n = base + suffix, 1
+    while os.path.exists(path):
+        n += 1
+        path = f"{base}-{n}{suffix}"
+    return path
+
+
+class _Recording:
+    """A recording in progress: target path, topics, QoS, subscriptions, received messages."""
+
+    def __init__(self, path, topics, qos):
+        self.path = path
+        self.topics = topics
+        self.qos = qos
+        self.subs = []
+        self.messages: list[tuple[str, int, bytes]] = []
+        self.t_start = time.monotonic()
+
+
+def _write_bag(rec: _Recording, messages) -> None:
+    """Write the recorded messages (in arrival order) into the new bag ``rec.path``.
+
+    Messages are buffered in memory and written here, in the thread that closes the bag:
+    sqlite3 objects may only be used in the thread that created them.
+    """
+    from ccdmp_ros.bagio import RawBagWriter, default_qos
+
+    with RawBagWriter(rec.path) as writer:
+        for t in rec.topics:
+            best_effort = rec.qos[t].reliability == ReliabilityPolicy.BEST_EFFORT
+            writer.add_topic(t, POSE_TYPE, qos=[default_qos(best_effort=best_effort)])
+        for topic, ns, raw in messages:
+            writer.write(topic, ns, raw)
+
+
+class LearnerNode(Node):
+    """The ``ccdmp_learner`` node (see the module docstring).
+
+    Parameters
+    ----------
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (e.g. ``parameter_overrides``, ``context``).
+
+    Attributes
+    ----------
+    recorder : rclpy.node.Node
+        Node ``ccdmp_learner_recorder`` holding the recording subscriptions; spin it in a
+        separate executor (as :func:`main` does) so that recording goes on during fits.
+    """
+
+    def __init__(self, **kwargs):
+        super().__init__(NODE_NAME, **kwargs)
+        self.params = DescribedParameters(self, PARAMS)
+        self.recorder = Node(RECORDER_NAME, context=self.context,
+                             start_parameter_services=False,
+                             parameter_overrides=[p for p in kwargs.get("parameter_overrides")
+                                                  or [] if p.name == "use_sim_time"])
+        self._recording: _Recording | None = None
+        self._fitting = False
+        self.create_service(Trigger, f"/{NODE_NAME}/learn", self._srv_learn)
+        self.create_service(Trigger, f"/{NODE_NAME}/record_start", self._srv_record_start)
+        self.create_service(Trigger, f"/{NODE_NAME}/record_stop", self._srv_record_stop)
+        self.get_logger().info(f"ready; models and recordings go to {self.params['model_dir']}")
+
+    # ------------------------------------------------------------------ learn
+    def learn(self) -> tuple[bool, str]:
+        """Fit from the current parameters. Returns (success, JSON object or one-line reason)."""
+        from ccdmp_ros import jobs
+
+        p = self.params
+        if self._recording is not None:
+            return False, "a recording is in progress: call /ccdmp_learner/record_stop first"
+        bag = p["bag_path"]
+        if not bag:
+            return False, "bag_path is empty: record a demonstration or set bag_path"
+        if not os.path.exists(bag):
+            return False, f"bag {bag!r} does not exist"
+        mode = p["mode"]
+        leader = f"{bag}:{p['leader_topic']}" if p["leader_topic"] else None
+        if leader is None and mode != "discrete-periodic":
+            return False, (f"leader_topic is empty, which only mode discrete-periodic supports "
+                           f"(decomposition), not {mode}")
+        output = p["output_path"]
+        try:
+            if not output:
+                os.makedirs(p["model_dir"], exist_ok=True)
+                output = _new_path(p["model_dir"], f"model-{mode}", ".yaml")
+            result = jobs.learn_to_file(mode, follower=f"{bag}:{p['follower_topic']}",
+                                        leader=leader, n_basis=p["n_basis"], output=output)
+        except CCDMPError as exc:
+            return False, _first_line(exc)
+        except Exception as exc:  # noqa: BLE001 - the node must keep serving
+            self.get_logger().error(traceback.format_exc())
+            return False, f"fit failed ({type(exc).__name__}): {_first_line(exc)}"
+        return True, json.dumps(result, default=_json_default)
+
+    def _srv_learn(self, request, response):
+        if self._fitting:
+            response.success, response.message = False, "a fit is already running"
+            return response
+        self._fitting = True
+        t0 = time.monotonic()
+        try:
+            response.success, response.message = self.learn()
+        finally:
+            self._fitting = False
+        log = self.get_logger()
+        if response.success:
+            log.info(f"learned in {time.monotonic() - t0:.2f} s: {response.message}")
+        else:
+            log.error(f"learn failed: {response.message}")
+        return response
+
+    # ------------------------------------------------------------------ recording
+    def _srv_record_start(self, request, response):
+        if self._recording is not None:
+            response.success = False
+            response.message = f"already recording into {self._recording.path}"
+            return response
+        p = self.params
+        topics = [t for t in (p["leader_topic"], p["follower_topic"]) if t]
+        try:
+            os.makedirs(p["model_dir"], exist_ok=True)
+        except OSError as exc:
+            response.success = False
+            response.message = f"cannot create model_dir {p['model_dir']!r}: {exc.strerror or exc}"
+            return response
+        path = _new_path(p["model_dir"], "demo")
+        qos = {t: recording_qos(self.recorder, t) for t in topics}
+        rec = _Recording(path, topics, qos)
+        clock = self.recorder.get_clock()
+
+        def make_cb(topic):
+            append = rec.messages.append
+
+            def cb(raw):
+                # list.append is atomic under the GIL: no lock on the 1 kHz path
+                append((topic, clock.now().nanoseconds, raw))
+            return cb
+
+        for t in topics:
+            rec.subs.append(self.recorder.create_subscription(PoseStamped, t, make_cb(t), qos[t],
+                                                              raw=True))
+        self._recording = rec
+        response.success = True
+        response.message = f"recording {', '.join(topics)} into {path}"
+        self.get_logger().info(response.message)
+        return response
+
+    def _srv_record_stop(self, request, response):
+        rec = self._recording
+        if rec is None:
+            response.success, response.message = False, "not recording"
+            return response
+        self._recording = None
+        for s in rec.subs:
+            self.recorder.destroy_subscription(s)
+        duration = time.monotonic() - rec.t_start
+        messages = list(rec.messages)
+        counts = {t: 0 for t in rec.topics}
+        for topic, _ns, _raw in messages:
+            counts[topic] += 1
+        empty = [t for t in rec.topics if counts[t] == 0]
+        if empty:
+            response.success = False
+            response.message = (f"no message received on {', '.join(empty)} while recording; "
+                                f"nothing written, bag_path unchanged")
+        else:
+            try:
+                _write_bag(rec, messages)
+            except (CCDMPError, OSError) as exc:
+                response.success = False
+                response.message = f"cannot write {rec.path}: {_first_line(exc)}"
+            else:
+                self.params.set("bag_path", rec.path)
+                response.success = True
+                response.message = json.dumps({"bag": rec.path, "messages": counts,
+                                               "duration_s": round(duration, 3)})
+        if response.success:
+            self.get_logger().info(f"record_stop: {response.message}")
+        else:
+            self.get_logger().error(f"record_stop: {response.message}")
+        return response
+
+    def close(self) -> None:
+        """Finish an open recording (written to its bag if it got messages), destroy the recorder."""
+        rec, self._recording = self._recording, None
+        if rec is not None and rec.messages:
+            try:
+                _write_bag(rec, list(rec.messages))
+                self.get_logger().info(f"recording saved to {rec.path} at shutdown")
+            except (CCDMPError, OSError) as exc:
+                self.get_logger().error(f"recording lost at shutdown: {_first_line(exc)}")
+        self.recorder.destroy_node()
+
+
+def _json_default(obj):
+    import numpy as np
+
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return str(obj)
+
+
+def main(args=None) -> None:
+    """Run ``ccdmp_learner`` until SIGINT/SIGTERM (exit 2 on a bad parameter).
+
+    Two executors: the learner node (services, parameters; fits block it) in the main thread,
+    the recorder node in a second thread.
+    """
+    import rclpy
+    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+
+    rclpy.init(args=args)
+    try:
+        node = LearnerNode()
+    except (CCDMPError, InvalidParameterValueException, InvalidParameterTypeException,
+            ValueError) as exc:
+        text = exc.args[0] if exc.args and isinstance(exc.args[0], str) else str(exc)
+        print(f"{NODE_NAME}: cannot start: {text.splitlines()[0]}", file=sys.stderr)
+        rclpy.try_shutdown()
+        sys.exit(2)
+    stop = threading.Event()
+    rec_exec = make_executor("events", context=node.context)
+    rec_exec.add_node(node.recorder)
+    rec_thread = threading.Thread(target=spin_loop, args=(rec_exec, node.context, 0.1, stop),
+                                  name="recorder", daemon=True)
+    rec_thread.start()
+    ex = make_executor("single", context=node.context)
+    ex.add_node(node)
+    try:
+        spin_loop(ex, node.context)
+    finally:
+        stop.set()
+        for e in (ex, rec_exec):
+            try:
+                e.shutdown()
+            except Exception:  # noqa: BLE001
+                pass
+        rec_thread.join(timeout=5)
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    sys.exit(0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,353 @@
+"""ccdmp node over real DDS: handover across processes, services, staleness, reload, parameters."""
+
+from __future__ import annotations
+
+import math
+import threading
+import time
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import PoseStamped
+from rclpy.parameter import Parameter
+from std_msgs.msg import Float64MultiArray
+
+from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
+from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
+from node_helpers import (
+    HANDOVER_OFFSET,
+    RosHarness,
+    angle_between,
+    compose,
+    handover_demo,
+    partner_motion,
+    process_output,
+    start_node_process,
+    stop_process,
+)
+
+
+@pytest.fixture(scope="module")
+def handover_model(tmp_path_factory):
+    """A discrete-discrete model learned from :func:`handover_demo`."""
+    from ccdmp_ros import jobs
+
+    path = tmp_path_factory.mktemp("models") / "handover.yaml"
+    t, leader, follower = handover_demo()
+    result = jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader),
+                                n_basis=30, output=str(path))
+    assert result["rmse_m"] < 0.01, result
+    return str(path)
+
+
+class Goals:
+    """Collects goals (arrival monotonic time, stamp, pose) and phases."""
+
+    def __init__(self, node, topic="/ccdmp/follower_goal"):
+        self.lock = threading.Lock()
+        self.items = []
+        self.phases = []
+        self.sub = node.create_subscription(PoseStamped, topic, self._cb, STREAM_SUB_QOS)
+        self.psub = node.create_subscription(Float64MultiArray, "/ccdmp/phase", self._pcb,
+                                             STREAM_SUB_QOS)
+
+    def _cb(self, msg):
+        stamp, pose = pose_stamped_to_array(msg)
+        with self.lock:
+            self.items.append((time.monotonic(), stamp, pose.copy()))
+
+    def _pcb(self, msg):
+        with self.lock:
+            self.phases.append((time.monotonic(), np.array(msg.data)))
+
+    def since(self, t0):
+        with self.lock:
+            return [it for it in self.items if it[0] >= t0]
+
+    def phases_since(self, t0):
+        with self.lock:
+            return [p for m, p in self.phases if m >= t0]
+
+    def count(self):
+        with self.lock:
+            return len(self.items)
+
+
+class LeaderStream:
+    """Publishes a pose on a topic at ``rate_hz`` from a thread; ``pose`` may be changed."""
+
+    def __init__(self, node, topic, pose, rate_hz=100.0):
+        self.pub = node.create_publisher(PoseStamped, topic, STREAM_PUB_QOS)
+        self.pose = np.asarray(pose, dtype=float)
+        self.clock = node.get_clock()
+        self.period = 1.0 / rate_hz
+        self._stop = threading.Event()
+        self._thread = None
+
+    def start(self):
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def stop(self):
+        self._stop.set()
+        if self._thread:
+            self._thread.join()
+
+    def _run(self):
+        while not self._stop.is_set():
+            self.pub.publish(pose_to_pose_stamped(self.pose, self.clock.now().nanoseconds * 1e-9,
+                                                  "world"))
+            time.sleep(self.period)
+
+
+def test_handover_across_processes(handover_model):
+    """partner poses -> leader_tracker process -> ccdmp process -> goals reach the handover pose.
+
+    The partner's new motion (different start, end and turn than the demonstration) must bring
+    the robot's goal to the handover pose relative to the partner's final hand pose.
+    """
+    domain = 84
+    tracker = start_node_process("leader_tracker", domain, {"rate_hz": 100.0,
+                                                           "stale_timeout_s": 1.0})
+    ccdmp = start_node_process("ccdmp_node", domain, {"model_path": handover_model,
+                                                       "rate_hz": 100.0,
+                                                       "stale_timeout_s": 1.0})
+    h = RosHarness(domain_id=domain)
+    try:
+        goals = Goals(h.node)
+        pub = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
+        assert h.wait_for(lambda: pub.get_subscription_count() >= 1, 30), process_output(tracker)
+        duration, hold = 2.5, 2.0
+        p0, p1 = (1.1, -0.2, 0.95), (0.75, 0.3, 1.2)
+        yaw0, yaw1 = np.radians(-20), np.radians(45)
+        first = partner_motion(np.array([0.0]), duration, p0, p1, yaw0, yaw1)[0]
+        # Hold the start pose until the goal stream is up, then move.
+        t_wait = time.monotonic()
+        while goals.count() < 5:
+            pub.publish(pose_to_pose_stamped(first, time.time(), "world"))
+            time.sleep(0.01)
+            assert time.monotonic() - t_wait < 30, process_output(ccdmp)
+        t0 = time.monotonic()
+        k = 0
+        while True:
+            now = time.monotonic() - t0
+            if now > duration + hold:
+                break
+            pose = partner_motion(np.array([now]), duration, p0, p1, yaw0, yaw1)[0]
+            pub.publish(pose_to_pose_stamped(pose, time.time(), "world"))
+            k += 1
+            time.sleep(max(0.0, t0 + k * 0.01 - time.monotonic()))
+        final_leader = partner_motion(np.array([duration]), duration, p0, p1, yaw0, yaw1)[0]
+        expected = compose(final_leader, HANDOVER_OFFSET)
+        window = goals.since(t0 + duration + hold - 1.0)
+        assert len(window) > 80, f"{len(window)} goals in the last second"
+        final = window[-1][2]
+        err_mm = 1000 * np.linalg.norm(final[:3] - expected[:3])
+        assert err_mm < 5.0, f"final goal {err_mm:.1f} mm from the handover pose"
+        assert np.degrees(angle_between(final[3:], expected[3:])) < 2.0
+        # The robot started far from it: the goal really travelled.
+        start_goal = goals.since(t_wait)[0][2]
+        assert np.linalg.norm(start_goal[:3] - expected[:3]) > 0.3
+        # The stream ran at its rate: period p50 about 10 ms.
+        arrivals = np.array([it[0] for it in goals.since(t0)])
+        periods = np.diff(arrivals)
+        assert 0.008 < np.median(periods) < 0.012, np.median(periods)
+        # Stamps are the ROS times of the steps: strictly increasing.
+        stamps = np.array([it[1] for it in goals.since(t0)])
+        assert np.all(np.diff(stamps) > 0)
+        # The phase stream: the follower's discrete phase decays from 1 toward 0.
+        phases = goals.phases_since(t0)
+        assert phases and phases[-1][1] < 0.05 and phases[-1][2] > duration
+    finally:
+        h.close()
+        rc_c = stop_process(ccdmp)
+        rc_t = stop_process(tracker)
+    assert rc_c == 0, process_output(ccdmp)
+    assert rc_t == 0, process_output(tracker)
+
+
+@pytest.fixture
+def harness():
+    h = RosHarness(domain_id=85)
+    yield h
+    h.close()
+
+
+def make_node(h, **params):
+    overrides = [Parameter(k, value=v) for k, v in params.items()]
+    return h.add_node(CCDMPNode(context=h.context, parameter_overrides=overrides))
+
+
+def test_services_stale_pause_and_resume(harness, handover_model):
+    h = harness
+    node = make_node(h, model_path=handover_model, rate_hz=100.0, stale_timeout_s=0.25)
+    goals = Goals(h.node)
+    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    try:
+        _services_stale_pause_and_resume(h, node, goals, leader)
+    finally:
+        leader.stop()
+
+
+def _services_stale_pause_and_resume(h, node, goals, leader):
+    # phase = (leader phase, follower phase u: 1 -> 0.01 over the demonstration, elapsed s)
+    # No leader yet: the run waits and publishes nothing.
+    time.sleep(0.5)
+    assert node.state == "waiting" and goals.count() == 0
+    leader.start()
+    assert h.wait_for(lambda: goals.count() > 20, 10)
+    assert node.state == "running"
+
+    # The leader goes stale: goals stop and the canonical clock is frozen.
+    leader.stop()
+    t_stop = time.monotonic()
+    assert h.wait_for(lambda: node.state == "paused", 3)
+    time.sleep(0.8)
+    late = [g for g in goals.since(t_stop) if g[0] > t_stop + 0.5]
+    assert late == [], "goals published while the leader was stale"
+    frozen = goals.phases_since(0)[-1][1]
+    assert 0.2 < frozen < 0.95, frozen
+    assert node.stats["stale_pauses"] == 1
+    # Fresh again: goals resume, the phase continues from where it froze (the paused 0.8 s
+    # would have taken u from about 0.4 down to about 0.05).
+    leader.start()
+    t_back = time.monotonic()
+    assert h.wait_for(lambda: len(goals.since(t_back)) > 10, 5)
+    resumed = goals.phases_since(t_back)[0][1]
+    assert 0.0 <= frozen - resumed < 0.05, (frozen, resumed)
+
+    # stop: no goals; start: resumes where it stopped.
+    assert h.trigger("/ccdmp/stop").success
+    t_stop = time.monotonic()
+    time.sleep(0.5)
+    assert [g for g in goals.since(t_stop) if g[0] > t_stop + 0.1] == []
+    before = goals.phases_since(0)[-1][1]
+    r = h.trigger("/ccdmp/start")
+    assert r.success and "resumed" in r.message
+    t_start = time.monotonic()
+    assert h.wait_for(lambda: len(goals.phases_since(t_start)) > 5, 5)
+    assert 0.0 <= before - goals.phases_since(t_start)[0][1] < 0.05
+
+    # reset: a new run from the beginning (follower phase back near 1, elapsed near 0).
+    assert h.trigger("/ccdmp/reset").success
+    t_reset = time.monotonic()
+    assert h.wait_for(lambda: len(goals.phases_since(t_reset)) > 5, 5)
+    first = goals.phases_since(t_reset)[0]
+    assert first[2] < 0.05 and first[1] > 0.95, first
+    assert node.stats["runs"] == 2
+
+
+def test_reload_with_broken_file_keeps_model(harness, handover_model, tmp_path):
+    h = harness
+    node = make_node(h, model_path=handover_model, rate_hz=100.0)
+    goals = Goals(h.node)
+    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    leader.start()
+    try:
+        assert h.wait_for(lambda: goals.count() > 10, 10)
+        model_before = node.model
+        for content, words in [("this: is: not: yaml: [", "cannot load"),
+                               ("format: something-else\n", "cannot load")]:
+            broken = tmp_path / "broken.yaml"
+            broken.write_text(content)
+            (res,) = h.set_params("ccdmp", {"model_path": str(broken)})
+            assert res.successful
+            r = h.trigger("/ccdmp/reload")
+            assert not r.success
+            assert words in r.message and "keeping the running model" in r.message, r.message
+            assert "\n" not in r.message
+            assert node.model is model_before
+            t0 = time.monotonic()
+            assert h.wait_for(lambda: len(goals.since(t0)) > 10, 5), "goal stream stopped"
+        (res,) = h.set_params("ccdmp", {"model_path": str(tmp_path / "missing.yaml")})
+        r = h.trigger("/ccdmp/reload")
+        assert not r.success and "missing.yaml" in r.message
+        # A good file is loaded and the run restarts with it.
+        (res,) = h.set_params("ccdmp", {"model_path": handover_model})
+        r = h.trigger("/ccdmp/reload")
+        assert r.success, r.message
+        assert node.model is not model_before
+        t0 = time.monotonic()
+        assert h.wait_for(lambda: len(goals.phases_since(t0)) > 5, 5)
+        assert goals.phases_since(t0)[0][2] < 0.1
+    finally:
+        leader.stop()
+
+
+def test_parameters_refused_and_applied(harness, handover_model):
+    h = harness
+    node = make_node(h, model_path=handover_model)
+    for name, value, words in [
+        ("rate_hz", 0.0, "rate_hz must be a finite number > 0"),
+        ("rate_hz", math.inf, "rate_hz must be a finite number > 0"),
+        ("leader_source", "camera", "leader_source must be one of auto, topic, model"),
+        ("temporal_factor_ratio", -1.0, "temporal_factor_ratio must be a finite number > 0"),
+        ("amplitude_scale", math.nan, "amplitude_scale must be a finite number > 0"),
+        ("stale_timeout_s", "soon", "stale_timeout_s must be a number"),
+        ("goal_topic", "/other", "read-only"),
+        ("world_frame", " world", "world_frame must be a non-empty string"),
+    ]:
+        (res,) = h.set_params("ccdmp", {name: value})
+        assert not res.successful, (name, value)
+        assert words in res.reason, res.reason
+    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    goals = Goals(h.node)
+    leader.start()
+    try:
+        assert h.wait_for(lambda: len(goals.phases_since(0)) > 30, 10)
+
+        def decay_rate(phases):
+            # d(-ln u)/dt of the follower's discrete phase u, against elapsed time
+            p = np.array(phases)
+            return np.polyfit(p[:, 2], -np.log(p[:, 1]), 1)[0]
+
+        before = decay_rate(goals.phases_since(0)[-30:])
+        results = h.set_params("ccdmp", {"temporal_factor_ratio": 2, "amplitude_scale": 0.5})
+        assert all(r.successful for r in results), [r.reason for r in results]
+        t0 = time.monotonic()
+        assert node.model.temporal_factor_ratio == 2.0
+        assert node.model.amplitude_scale == 0.5
+        assert h.wait_for(lambda: len(goals.phases_since(t0 + 0.05)) > 30, 5)
+        after = decay_rate(goals.phases_since(t0 + 0.05)[:30])
+        # Twice the follower's clock rate: its phase decays twice as fast, from where it was.
+        assert after / before == pytest.approx(2.0, rel=0.05), (before, after)
+    finally:
+        leader.stop()
+
+
+def test_no_model_then_start_refused(harness):
+    h = harness
+    node = make_node(h, model_path="")
+    r = h.trigger("/ccdmp/start")
+    assert not r.success and "no model loaded" in r.message
+    assert node.state == "idle"
+    r = h.trigger("/ccdmp/reload")
+    assert not r.success and "model_path is empty" in r.message
+
+
+def test_model_leader_runs_without_topic(tmp_path):
+    """A model whose leader is a primitive (decomposed wiping) runs with leader_source auto."""
+    from ccdmp_ros import jobs
+
+    t = np.arange(0, 6.0, 0.005)
+    # A hand wiping circles of 3 cm at 1 Hz while the arm moves 30 cm along x.
+    x = 0.3 * (t / t[-1]) + 0.03 * np.cos(2 * np.pi * t)
+    y = 0.03 * np.sin(2 * np.pi * t)
+    poses = np.column_stack([x, y, np.full_like(t, 0.8), np.zeros((t.size, 3)),
+                             np.ones(t.size)])
+    path = tmp_path / "wiping.yaml"
+    jobs.learn_to_file("discrete-periodic", follower=(t, poses), n_basis=30, output=str(path))
+    h = RosHarness(domain_id=86)
+    try:
+        node = make_node(h, model_path=str(path), rate_hz=100.0)
+        goals = Goals(h.node)
+        assert h.wait_for(lambda: goals.count() > 150, 10)
+        assert node.state == "running" and not node._use_topic
+        xy = np.array([g[2][:2] for g in goals.since(0)])
+        # The wiping circle (6 cm across) is drawn around an anchor that moves along +x.
+        assert 0.045 < np.ptp(xy[:, 1]) < 0.075, np.ptp(xy[:, 1])
+        assert xy[-1, 0] > xy[0, 0]
+    finally:
+        h.close()
