@@ -223,6 +223,8 @@ class _Child:
     def check_alive(self) -> None:
         rc = self.proc.poll()
         if rc is not None:
+            if rc < 0:
+                raise CCDMPError(f"{self.name} was killed by signal {-rc} (log: {self.log_path})")
             tail = self.last_line()
             raise CCDMPError(f"{self.name} exited with status {rc}" + (f": {tail}" if tail else ""))
 
@@ -252,6 +254,7 @@ class _Probe:
         from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 
         self.session = session
+        self.children = ()
         self.node = session.node
         self.clock = self.node.get_clock()
         self.msg = PoseStamped()
@@ -317,6 +320,14 @@ class _Probe:
                 raise CCDMPError(f"{node_name} refused {k}={v!r}: {' '.join(r.reason.split())}")
 
     def trigger(self, service: str, timeout: float = 10.0):
+        try:
+            return self._trigger(service, timeout)
+        except CCDMPError:
+            for c in self.children:  # a dead node is the better reason
+                c.check_alive()
+            raise
+
+    def _trigger(self, service: str, timeout: float):
         from std_srvs.srv import Trigger
 
         from ccdmp_ros import ros_tools
@@ -453,6 +464,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
 
         session = RosSession(f"ccdmp_demo_{os.getpid()}")
         probe = _Probe(session)
+        probe.children = children
         graph = session.node
 
         def services():
@@ -508,6 +520,9 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
         for i in range(n_run):
             probe.spin_until_time(t1 + i * period)
             sent.append((probe.publish(run_poses[i]), run_poses[i]))
+            if i % 25 == 0:
+                for c in children:
+                    c.check_alive()
         probe.spin_until_time(time.monotonic() + TAIL_S)
         goals_end = len(probe.goals)
         probe.trigger("/ccdmp/stop")
