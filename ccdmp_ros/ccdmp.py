@@ -339,7 +339,7 @@ class CCDMP:
         if t.ndim != 1 or t.size < 2:
             raise CCDMPError("rollout: need at least 2 times")
         dt = np.diff(t)
-        if np.any(dt <= 0) or np.ptp(dt) > 1e-9 * max(1.0, float(dt.mean())):
+        if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * float(dt.mean()) + 8 * np.finfo(float).eps * float(np.abs(t).max()):
             raise CCDMPError("rollout: times must be strictly increasing and evenly spaced")
         if leader_poses is not None:
             leader_poses = np.asarray(leader_poses, dtype=float)

@@ -73,7 +73,10 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
         n = samples or tf.size
     if n < n_basis:
         raise CCDMPError(f"demonstration has {n} samples, fewer than the {n_basis} basis functions")
-    t = np.linspace(t0, t1, n)
+    # work in seconds since the demonstration's start: bag stamps are ~1.7e9 s, where float64
+    # resolves only ~2e-7 s and an even grid would not be even
+    t = np.linspace(0.0, t1 - t0, n)
+    tf = tf - t0
     F = resample_poses(tf, pf, t)
     win = smoothing_window(n)
     report = {"mode": mode, "samples": int(n)}
@@ -90,7 +93,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
         report.update(frequency_hz=dec.frequency, window=int(dec.window))
         profile = AmplitudeProfile(dec.amplitude_progress, dec.amplitude_gain)
     else:
-        L = resample_poses(tl, pl, t)
+        L = resample_poses(tl - t0, pl, t)
     local = local_poses(L, F)
     fit_kw = dict(smoothing_window=win)
     if leader_kind == "discrete":

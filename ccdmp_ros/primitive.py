@@ -181,6 +181,7 @@ class Primitive:
 
     def _refresh_force(self):
         """Re-evaluate the current forcing sample after a change of scaling or amplitude."""
+        self._ensure_table()
         row = self._B[2] if self._parity == 0 else self._B[3]
         self._forcing_into(self._s, row)
 
@@ -229,7 +230,7 @@ class Primitive:
             raise CCDMPError("rollout: progress must be a non-empty 1-D array")
         if s.size > 1:
             h = np.diff(s)
-            if np.any(h <= 0) or np.ptp(h) > 1e-9 * max(1.0, float(h.mean())):
+            if np.any(h <= 0) or np.ptp(h) > 1e-6 * float(h.mean()) + 8 * np.finfo(float).eps * float(np.abs(s).max()):
                 raise CCDMPError("rollout: progress must be strictly increasing and evenly spaced")
         if abs(s[0] - self._s) > 1e-12:
             raise CCDMPError(f"rollout: must start at the current progress {self._s}")
