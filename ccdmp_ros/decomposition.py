@@ -34,8 +34,32 @@ def _periodogram(y, t, f):
     return float(np.sum(np.abs(np.sum(w * y * e, axis=0)) ** 2))
 
 
+SUBHARMONIC_SHARE = 0.2   # a subharmonic this strong (relative to the peak) is the fundamental
+
+
+def _fundamental(power, freqs, k, fmin, bin_width):
+    """The fundamental of the strongest peak ``k``: a pattern such as a figure eight puts as much
+    power into its second harmonic as into its fundamental, and the pattern's period is the
+    fundamental's. The lowest ``f_k / m`` (m = 2..4) holding a spectral peak of at least
+    ``SUBHARMONIC_SHARE`` of the strongest is taken."""
+    best = k
+    for m in (2, 3, 4):
+        fc = freqs[k] / m
+        if fc < fmin:
+            break
+        win = np.flatnonzero(np.abs(freqs - fc) <= bin_width)
+        if win.size == 0:
+            continue
+        j = win[np.argmax(power[win])]
+        is_peak = 0 < j < power.size - 1 and power[j] >= power[j - 1] and power[j] >= power[j + 1]
+        if is_peak and power[j] >= SUBHARMONIC_SHARE * power[k]:
+            best = j
+    return best
+
+
 def dominant_frequency(t, y, min_cycles=MIN_CYCLES, max_frequency=None):
-    """Dominant frequency (Hz) of an evenly sampled signal ``y`` (n, d), summed over dimensions.
+    """Dominant (fundamental) frequency (Hz) of an evenly sampled signal ``y`` (n, d), the power
+    summed over dimensions.
 
     Raises :class:`CCDMPError` when no frequency stands out: less than ``MIN_PEAK_SHARE`` of the
     power above ``min_cycles / T`` lies within two bins of the peak (noise or a non-periodic motion).
@@ -64,13 +88,14 @@ def dominant_frequency(t, y, min_cycles=MIN_CYCLES, max_frequency=None):
         raise CCDMPError("periodic demonstration: too short to contain two periods")
     idx = np.flatnonzero(band)
     k = idx[np.argmax(power[idx])]
-    f0 = freqs[k]
     bin_width = 1.0 / T
-    near = band & (np.abs(freqs - f0) <= 2.0 * bin_width)
+    near = band & (np.abs(freqs - freqs[k]) <= 2.0 * bin_width)
     share = power[near].sum() / max(power[idx].sum(), 1e-300)
     if share < MIN_PEAK_SHARE:
-        raise CCDMPError(f"periodic demonstration: no dominant frequency (the strongest, {f0:.3f} Hz, "
+        raise CCDMPError(f"periodic demonstration: no dominant frequency (the strongest, {freqs[k]:.3f} Hz, "
                          f"holds only {100 * share:.0f}% of the power)")
+    k = _fundamental(power, freqs, k, fmin, bin_width)
+    f0 = freqs[k]
     res = minimize_scalar(lambda f: -_periodogram(r, t, f), bounds=(max(f0 - bin_width, 0.5 * fmin), f0 + bin_width),
                           method="bounded", options={"xatol": 1e-7 * max(f0, 1e-3)})
     if res.x < fmin:
