@@ -21,6 +21,7 @@ the demonstration's, so a larger ratio draws proportionally more periodic cycles
 leader motion (and a discrete follower finishes its local motion sooner).
 """
 import math
+import numbers
 
 import numpy as np
 
@@ -125,14 +126,14 @@ class CCDMP:
     # --- configuration -----------------------------------------------------------------------
     def set_temporal_factor_ratio(self, ratio, t=None):
         """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now)."""
-        if not (isinstance(ratio, (int, float)) and math.isfinite(ratio) and ratio > 0):
+        if not (isinstance(ratio, numbers.Real) and math.isfinite(ratio) and ratio > 0):
             raise CCDMPError(f"temporal factor ratio must be finite and positive, got {ratio!r}")
         self.temporal_factor_ratio = float(ratio)
         self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t)
 
     def set_amplitude_scale(self, scale, t=None):
         """Scale the periodic follower's amplitude around its anchor (Fig. 6)."""
-        if not (isinstance(scale, (int, float)) and math.isfinite(scale) and scale > 0):
+        if not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
             raise CCDMPError(f"amplitude scale must be finite and positive, got {scale!r}")
         self.amplitude_scale = float(scale)
         self._apply_amplitude()

@@ -140,8 +140,8 @@ class Decomposition:
     periodic : ndarray (n, d)
         The periodic residual.
     mean_cycle : ndarray (m, d)
-        The residual's periods cut and averaged, at phases ``2 pi k / m``, normalised by the
-        amplitude profile.
+        The residual's periods cut and averaged (:func:`average_period`), at phases
+        ``2 pi k / m``, normalised by the amplitude profile.
     amplitude_progress, amplitude_gain : ndarray (p,)
         The amplitude profile: each period's RMS over the mean RMS, at the period's centre,
         as a function of the demonstration's progress (0 at the start, 1 at the end).
@@ -151,7 +151,37 @@ class Decomposition:
         self.__dict__.update(kw)
 
 
-def decompose(t, y, phase_bins=200):
+def average_period(t, y, frequency, samples=None):
+    """The periods of ``y(t)`` (n, d) at ``frequency`` cut and averaged: one mean cycle (m, d).
+
+    Period ``k`` covers phases ``[k, k + 1)`` cycles from ``t[0]``; each full period is sampled at
+    the phases ``j / m`` by linear interpolation (so any sampling rate works) and the periods are
+    averaged. ``m`` defaults to the number of samples per period (at least 32).
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    cycles = frequency * (t - t[0])
+    n_periods = int(np.floor(cycles[-1] + 1e-9))
+    if n_periods < 2:
+        raise CCDMPError(f"periodic demonstration: only {n_periods} full period(s) at {frequency:.3f} Hz")
+    m = samples or max(32, int(round((t.size - 1) / cycles[-1])))
+    phases = (np.arange(n_periods)[:, None] + np.arange(m)[None, :] / m).ravel()
+    cut = np.stack([np.interp(phases, cycles, y[:, j]) for j in range(y.shape[1])], axis=1)
+    return cut.reshape(n_periods, m, y.shape[1]).mean(axis=0)
+
+
+def amplitude_profile(t, periodic, frequency):
+    """Each full period's RMS over the mean RMS, at the period's centre (progress 0..1)."""
+    T = t[-1] - t[0]
+    cycles = frequency * (t - t[0])
+    n_periods = int(np.floor(cycles[-1] + 1e-9))
+    rms = np.array([np.sqrt(np.mean(np.sum(periodic[(cycles >= k) & (cycles < k + 1)] ** 2, axis=1)))
+                    for k in range(n_periods)])
+    gain = np.clip(rms / max(rms.mean(), 1e-300), 1e-3, None)
+    return (np.arange(n_periods) + 0.5) / frequency / T, gain
+
+
+def decompose(t, y):
     """Split an evenly sampled discrete-periodic trajectory ``y(t)`` (n, d), see the module docstring."""
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
@@ -160,28 +190,9 @@ def decompose(t, y, phase_bins=200):
     window = max(3, int(round(1.0 / (f * dt))) | 1)
     discrete = moving_average(y, window)
     periodic = y - discrete
-    T = t[-1] - t[0]
-    cycles = f * (t - t[0])
-    n_periods = int(np.floor(cycles[-1]))
-    if n_periods < 2:
-        raise CCDMPError(f"periodic demonstration: only {n_periods} full period(s) at {f:.3f} Hz")
-    # amplitude profile: RMS per full period
-    rms = np.array([np.sqrt(np.mean(np.sum(periodic[(cycles >= k) & (cycles < k + 1)] ** 2, axis=1)))
-                    for k in range(n_periods)])
-    gain = rms / max(rms.mean(), 1e-300)
-    centres = (np.arange(n_periods) + 0.5) / f / T
-    gain = np.clip(gain, 1e-3, None)
-    # periods cut and averaged on a common phase grid, each normalised by its amplitude
-    g_t = np.interp(cycles / (f * T), centres, gain)
-    normalised = periodic / g_t[:, None]
-    phase = (cycles % 1.0) * phase_bins
-    bins = np.minimum(phase.astype(int), phase_bins - 1)
-    mean_cycle = np.zeros((phase_bins, y.shape[1]))
-    counts = np.bincount(bins, minlength=phase_bins)
-    for j in range(y.shape[1]):
-        mean_cycle[:, j] = np.bincount(bins, weights=normalised[:, j], minlength=phase_bins)
-    if np.any(counts == 0):
-        raise CCDMPError("periodic demonstration: too few samples per period to average the periods")
-    mean_cycle /= counts[:, None]
+    centres, gain = amplitude_profile(t, periodic, f)
+    # periods cut and averaged, each normalised by its amplitude
+    g_t = np.interp((t - t[0]) / (t[-1] - t[0]), centres, gain)
+    mean_cycle = average_period(t, periodic / g_t[:, None], f)
     return Decomposition(frequency=f, window=window, discrete=discrete, periodic=periodic,
                          mean_cycle=mean_cycle, amplitude_progress=centres, amplitude_gain=gain)

@@ -32,6 +32,7 @@ from ccdmp_ros.primitive import Primitive, check_vector
 from ccdmp_ros.quaternion import rotation_between
 
 SCALING_MODES = ("rotation", "per-axis", "none")
+REST_TAIL = 0.25  # demonstration durations of rest at the goal appended to the fit
 
 
 def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None):
@@ -164,17 +165,31 @@ class DiscreteDMP(Primitive):
     # --- learning ------------------------------------------------------------------------------
     @classmethod
     def fit(cls, t, y, dy, ddy, n_basis=30, K=transformation.DEFAULT_K, alpha=DEFAULT_ALPHA,
-            scaling="rotation", scaled_rows=None, regularization=1e-9):
+            scaling="rotation", scaled_rows=None, regularization=1e-9, rest_tail=REST_TAIL):
         """Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,
         ``F = tau^2 ddy - K (g - y) + D tau dy``, and the weights solve the ridge problem of
         :func:`ccdmp_ros.basis.ridge_weights` for all dimensions at once.
+
+        A discrete DMP's demonstration ends at rest at its goal, and so must the reproduction after
+        the demonstration's end (``s > 1``), where the force ``w_N u`` of the last kernel still acts.
+        The fit therefore also asks for ``F = 0`` over ``rest_tail`` demonstration durations past
+        the end (the system held at its goal): without it, noise in the last samples' second
+        derivative (where the features are only ``u ~ 0.01``) can give the last weight a size that
+        pushes the follower centimetres off its goal after the end.
         """
         from ccdmp_ros.basis import ridge_weights
+        from ccdmp_ros.trajectory import check_times, check_values
 
-        t = np.asarray(t, dtype=float)
-        y = np.asarray(y, dtype=float)
+        t = check_times(t, "demonstration times")
+        y = check_values(y, t.size, "demonstration positions")
+        dy = check_values(dy, t.size, "demonstration velocities")
+        ddy = check_values(ddy, t.size, "demonstration accelerations")
+        if not (y.shape == dy.shape == ddy.shape):
+            raise CCDMPError(f"positions {y.shape}, velocities {dy.shape} and accelerations {ddy.shape} differ in shape")
+        if not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
+            raise CCDMPError(f"a discrete DMP needs an integer number of basis functions >= 2, got {n_basis!r}")
         if y.shape[0] < n_basis:
             raise CCDMPError(f"demonstration has {y.shape[0]} samples, fewer than the {n_basis} basis functions")
         tau = float(t[-1] - t[0])
@@ -182,7 +197,10 @@ class DiscreteDMP(Primitive):
         g = y[-1]
         D = 2.0 * math.sqrt(K)
         F = tau * tau * ddy - K * (g - y) + D * tau * dy
-        if n_basis < 2:
-            raise CCDMPError(f"a discrete DMP needs at least 2 basis functions, got {n_basis}")
+        if rest_tail > 0:
+            ds = float(np.mean(np.diff(s)))
+            s_tail = 1.0 + ds * np.arange(1, int(np.ceil(rest_tail / ds)) + 1)
+            s = np.concatenate([s, s_tail])
+            F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
         W = ridge_weights(gaussian_features(s, n_basis, alpha), F, regularization)
         return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows)

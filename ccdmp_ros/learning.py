@@ -10,7 +10,7 @@ import numpy as np
 
 from ccdmp_ros import quaternion as quat
 from ccdmp_ros.ccdmp import MODES, CCDMP, AmplitudeProfile, Level
-from ccdmp_ros.decomposition import decompose, dominant_frequency, moving_average
+from ccdmp_ros.decomposition import average_period, decompose, dominant_frequency, moving_average
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.pose_dmp import PosePrimitive, mean_quaternion
 from ccdmp_ros.trajectory import check_poses, resample_poses
@@ -32,6 +32,25 @@ def _frequency_of(t, poses):
     q = poses[:, 3:]
     r = quat.log(quat.multiply(q, quat.conjugate(mean_quaternion(q))))
     return dominant_frequency(t, np.hstack([poses[:, :3], 0.05 * r]))  # 0.05 m per rad
+
+
+def fit_periodic_poses(t, poses, n_basis, frequency):
+    """A periodic pose primitive from a trajectory of several periods (Sec. III-E, IV-B).
+
+    The periods are cut and averaged into one mean cycle (positions, and orientations as rotation
+    vectors about their mean), which is differentiated as a periodic signal and fitted.
+    """
+    q = quat.make_continuous(poses[:, 3:])
+    q_mean = mean_quaternion(q)
+    r = quat.log(quat.multiply(q, quat.conjugate(q_mean)))
+    cycle = average_period(t, np.hstack([poses[:, :3], r]), frequency, samples=None)
+    if cycle.shape[0] < 2 * n_basis:
+        cycle = average_period(t, np.hstack([poses[:, :3], r]), frequency, samples=2 * n_basis)
+    m = cycle.shape[0]
+    t_cycle = np.arange(m) / (m * frequency)
+    cycle_poses = np.hstack([cycle[:, :3], quat.multiply(quat.exp(cycle[:, 3:]), q_mean)])
+    return PosePrimitive.fit("periodic", t_cycle, cycle_poses, n_basis, frequency=frequency,
+                             smoothing_window=max(5, (m // 16) | 1))
 
 
 def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
@@ -100,7 +119,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
         lead = PosePrimitive.fit("discrete", t, L, n_basis, **fit_kw)
     else:
         f_l = _frequency_of(t, L)
-        lead = PosePrimitive.fit("periodic", t, L, n_basis, frequency=f_l, **fit_kw)
+        lead = fit_periodic_poses(t, L, n_basis, f_l)
         report["leader_frequency_hz"] = f_l
     if follower_kind == "discrete":
         fol = PosePrimitive.fit("discrete", t, local, n_basis, **fit_kw)
@@ -114,7 +133,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
             c = local[:, :3].mean(axis=0)
             target = local.copy()
             target[:, :3] = c + (local[:, :3] - c) / g_t[:, None]
-        fol = PosePrimitive.fit("periodic", t, target, n_basis, frequency=f_f, **fit_kw)
+        fol = fit_periodic_poses(t, target, n_basis, f_f)
     levels = [Level(lead, observed=observed, name="leader"),
               Level(fol, amplitude_profile=profile, name="follower")]
     model = CCDMP(levels)

@@ -154,7 +154,9 @@ class PosePrimitive:
     def fit(cls, kind, t, poses, n_basis, frequency=None, smoothing_window=None, **kwargs):
         """Learn from an evenly sampled pose trajectory (n, 7).
 
-        ``kind`` is ``"discrete"`` or ``"periodic"`` (which needs ``frequency`` in Hz).
+        ``kind`` is ``"discrete"`` (a movement from rest to rest) or ``"periodic"``: then the
+        samples are exactly one period at ``frequency`` Hz (see
+        :func:`ccdmp_ros.decomposition.average_period`).
         """
         from ccdmp_ros.trajectory import derivatives
 
@@ -162,7 +164,7 @@ class PosePrimitive:
         ref = q[-1] if kind == "discrete" else mean_quaternion(q)
         y = poses_to_state(np.hstack([poses[:, :3], q]), ref)
         dt = float(t[1] - t[0])
-        dy, ddy = derivatives(y, dt, smoothing_window)
+        dy, ddy = derivatives(y, dt, smoothing_window, hold_ends=kind == "discrete", periodic=kind == "periodic")
         if kind == "discrete":
             prim = DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, scaled_rows=POSITION, **kwargs)
         elif kind == "periodic":

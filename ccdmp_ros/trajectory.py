@@ -63,15 +63,31 @@ def even_grid(t, n=None):
     return np.linspace(t[0], t[-1], n)
 
 
-def derivatives(y, dt, smoothing_window=None):
+def derivatives(y, dt, smoothing_window=None, hold_ends=False, periodic=False):
     """First and second time derivatives of evenly sampled ``y`` (n, d).
 
     With ``smoothing_window`` (odd number of samples) a cubic Savitzky-Golay filter smooths the
     noise and differentiates in one pass; without, second-order central differences are used.
+    With ``hold_ends`` the signal is extended by one window of rest at its first and last value
+    (a discrete demonstration starts and ends at rest), so that the ends are smoothed with
+    centred windows too instead of extrapolated polynomials, which amplify noise several times.
+    With ``periodic`` the samples are one period of a periodic signal and wrap around.
     """
+    if periodic:
+        w = max(5, int(smoothing_window or 5) | 1)
+        if y.shape[0] <= w:
+            raise CCDMPError(f"one period of {y.shape[0]} samples is too short to differentiate")
+        dy = savgol_filter(y, w, 3, deriv=1, delta=dt, axis=0, mode="wrap")
+        ddy = savgol_filter(y, w, 3, deriv=2, delta=dt, axis=0, mode="wrap")
+        return dy, ddy
     n = y.shape[0]
     if smoothing_window and smoothing_window >= 5 and n > smoothing_window:
         w = int(smoothing_window) | 1
+        if hold_ends:
+            ext = np.concatenate([np.repeat(y[:1], w, axis=0), y, np.repeat(y[-1:], w, axis=0)])
+            dy = savgol_filter(ext, w, 3, deriv=1, delta=dt, axis=0, mode="interp")[w:w + n]
+            ddy = savgol_filter(ext, w, 3, deriv=2, delta=dt, axis=0, mode="interp")[w:w + n]
+            return dy, ddy
         dy = savgol_filter(y, w, 3, deriv=1, delta=dt, axis=0, mode="interp")
         ddy = savgol_filter(y, w, 3, deriv=2, delta=dt, axis=0, mode="interp")
         return dy, ddy
