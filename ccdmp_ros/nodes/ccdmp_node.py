@@ -135,7 +135,7 @@ class CCDMPNode(Node):
     model : ccdmp_ros.ccdmp.CCDMP or None
         The loaded model.
     stats : dict
-        Counters: ``goals`` published, ``overruns``, ``late_ticks``, ``max_callback_s``,
+        Counters: timer ``ticks``, ``goals`` published, accepted ``leader_msgs``, ``overruns``, ``late_ticks``, ``max_callback_s``,
         ``max_gap_s``, ``stale_pauses``, ``dropped_leader``, ``runs``.
     """
 
@@ -149,7 +149,7 @@ class CCDMPNode(Node):
         self.model = None
         self._model_path_loaded = None
         self._use_topic = True
-        self.stats = {"goals": 0, "overruns": 0, "late_ticks": 0, "max_callback_s": 0.0,
+        self.stats = {"ticks": 0, "goals": 0, "leader_msgs": 0, "overruns": 0, "late_ticks": 0, "max_callback_s": 0.0,
                       "max_gap_s": 0.0, "stale_pauses": 0, "dropped_leader": 0, "runs": 0}
         self._reported = dict(self.stats)
 
@@ -270,13 +270,13 @@ class CCDMPNode(Node):
         now_ns = self.get_clock().now().nanoseconds
         last = self._last_tick_ns
         self._last_tick_ns = now_ns
+        self.stats["ticks"] += 1
         if last is not None and now_ns - last > self._late_ns:
             self.stats["late_ticks"] += 1
             gap = (now_ns - last) * 1e-9
             if gap > self.stats["max_gap_s"]:
                 self.stats["max_gap_s"] = gap
-        if self.state is not RUNNING:
-            self._tick_not_running(now_ns)
+        if self.state is not RUNNING and not self._tick_not_running(now_ns):
             return
         t = now_ns * 1e-9
         if self._use_topic and now_ns - self._leader_arrival_ns > self._stale_ns:
@@ -301,30 +301,30 @@ class CCDMPNode(Node):
             if dt > self.stats["max_callback_s"]:
                 self.stats["max_callback_s"] = dt
 
-    def _tick_not_running(self, now_ns: int) -> None:
-        """Slow path: begin a waiting run, resume a paused one."""
+    def _tick_not_running(self, now_ns: int) -> bool:
+        """Slow path: begin a waiting run, resume a paused one. True if it now runs."""
         if self.state is WAITING:
             need = self._waiting_for(now_ns)
             if need is not None:
                 self._throttle.warn("waiting", f"waiting for {need} to start the run")
-                return
+                return False
             try:
                 self._begin_run(now_ns * 1e-9)
             except Exception as exc:  # noqa: BLE001 - a model failure must not kill the node
                 self.state = IDLE
                 self._log.error(f"cannot start the run: {type(exc).__name__}: {exc}")
-                return
-            self._tick()
-        elif self.state is PAUSED:
+                return False
+            return True
+        if self.state is PAUSED:
             if now_ns - self._leader_arrival_ns <= self._stale_ns:
                 self.model.resume(now_ns * 1e-9)
                 self.state = RUNNING
                 self._log.info("leader fresh again: run resumed")
-                self._tick()
-            else:
-                self._throttle.warn(
-                    "stale", f"leader on {self.params['leader_topic']} is stale (no pose for "
-                    f"over {self.params['stale_timeout_s']:g} s): goals paused")
+                return True
+            self._throttle.warn(
+                "stale", f"leader on {self.params['leader_topic']} is stale (no pose for "
+                f"over {self.params['stale_timeout_s']:g} s): goals paused")
+        return False
 
     def _report(self) -> None:
         s, r = self.stats, self._reported
@@ -335,9 +335,6 @@ class CCDMPNode(Node):
                 f"{s['overruns'] - r['overruns']} overruns (longest callback "
                 f"{s['max_callback_s'] * 1e3:.2f} ms), {s['late_ticks'] - r['late_ticks']} late "
                 f"ticks (longest gap {s['max_gap_s'] * 1e3:.1f} ms) since the last report")
-        if s["stale_pauses"] > r["stale_pauses"]:
-            self._throttle.warn("stale", f"leader on {self.params['leader_topic']} went stale: "
-                                "goals paused until it is fresh")
         self._reported = dict(s)
 
     # ------------------------------------------------------------------ subscriptions
@@ -355,6 +352,7 @@ class CCDMPNode(Node):
             return
         self._leader[:] = pose
         self._leader_arrival_ns = self.get_clock().now().nanoseconds
+        self.stats["leader_msgs"] += 1
 
     def _on_follower(self, msg: PoseStamped) -> None:
         _stamp, pose = pose_stamped_to_array(msg, out=self._follower_scratch)
