@@ -14,6 +14,8 @@ from ccdmp_ros.basis import TABLE_RESOLUTION
 from ccdmp_ros.canonical_clock import CanonicalClock
 from ccdmp_ros.errors import CCDMPError
 
+MAX_STEP_ROWS = 4  # longest integration step, in forcing-table rows (longer steps are split)
+
 
 def check_vector(name, value, dim):
     """A finite float vector of length ``dim`` or a :class:`CCDMPError`."""
@@ -106,6 +108,7 @@ class Primitive:
         self._res = self._table_resolution()
         n = int(np.ceil(self._table_span() * self._res)) + 1
         self._span = (n - 1) / self._res
+        self._max_h = MAX_STEP_ROWS / self._res * self.time_scale
 
     def _ensure_table(self):
         if self._table is None:
@@ -193,6 +196,15 @@ class Primitive:
         state and change with the next call.
         """
         h = (s - self._s) * self.time_scale
+        if h > self._max_h:
+            # a long step (a slow or paused caller): sub-steps of at most a few table rows, so
+            # that the forcing term's first-order hold follows the table and a trajectory
+            # sampled unevenly matches an evenly sampled one
+            s0 = self._s
+            n = int(h / self._max_h) + 1
+            for k in range(1, n):
+                self.advance_to(s0 + (s - s0) * k / n)
+            h = (s - self._s) * self.time_scale
         if h > 0.0:
             if h != self._h:
                 self._set_coefficients(h)
@@ -234,11 +246,16 @@ class Primitive:
                 raise CCDMPError("rollout: progress must be strictly increasing and evenly spaced")
         if abs(s[0] - self._s) > 1e-12:
             raise CCDMPError(f"rollout: must start at the current progress {self._s}")
-        F = self._forcing_table_at(s)
         h = float(s[1] - s[0]) * self.time_scale if s.size > 1 else 1.0
+        # the same sub-steps as advance_to takes for steps longer than MAX_STEP_ROWS
+        n_sub = int(h / self._max_h) + 1 if h > self._max_h else 1
+        if n_sub > 1:
+            s = s[0] + (s[1] - s[0]) / n_sub * np.arange((s.size - 1) * n_sub + 1)
+            h /= n_sub
+        F = self._forcing_table_at(s)
         k = self.time_scale / self.duration
         z, dz = transformation.rollout(self.K, h, self.y - self.attractor, self.dy / k, F)
-        return z + self.attractor, dz * k
+        return z[::n_sub] + self.attractor, dz[::n_sub] * k
 
     def _forcing_table_at(self, s):
         self._ensure_table()

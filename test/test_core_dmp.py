@@ -312,7 +312,7 @@ def test_set_goal_before_first_reset():
     try:
         d.set_goal(goal)
     except AttributeError as e:
-        raise AssertionError(f"BUG DiscreteDMP.set_goal before reset crashes (lazy forcing table not built): {e!r}")
+        raise AssertionError(f"DiscreteDMP.set_goal before reset crashes (lazy forcing table not built): {e!r}")
     d.reset(0.0)
     Y, _ = d.rollout(np.linspace(0.0, 1.5 * T_DEMO, 601))
     assert np.linalg.norm(Y[-1] - goal) < 1e-3
@@ -326,7 +326,7 @@ def test_set_amplitude_on_constructed_periodic_dmp():
     try:
         q.set_amplitude(2.0)
     except AttributeError as e:
-        raise AssertionError(f"BUG PeriodicDMP.set_amplitude before the forcing table exists crashes: {e!r}")
+        raise AssertionError(f"PeriodicDMP.set_amplitude before the forcing table exists crashes: {e!r}")
     p.set_amplitude(2.0)
     p.reset(0.0)
     q.reset(0.0)

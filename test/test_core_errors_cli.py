@@ -153,8 +153,7 @@ def test_dmp_fit_refuses_bad_arrays():
 
 
 def test_dmp_fit_refuses_non_increasing_time():
-    """Bug: DiscreteDMP.fit (discrete_dmp.py, fit) does not check its times: a repeated time
-    stamp is accepted silently and the model is learned on a wrong phase."""
+    """A repeated time stamp would silently learn the model on a wrong phase: refused."""
     t = np.linspace(0, 2, 201)
     y = np.outer(min_jerk(t / 2), [0.3, 0.1, -0.2])
     dy, ddy = derivatives(y, t[1] - t[0])
@@ -165,12 +164,11 @@ def test_dmp_fit_refuses_non_increasing_time():
     except CCDMPError as e:
         one_line_error(e, "increasing")
     else:
-        raise AssertionError("BUG DiscreteDMP.fit accepted non-increasing times without a CCDMPError")
+        raise AssertionError("DiscreteDMP.fit accepted non-increasing times without a CCDMPError")
 
 
 def test_dmp_fit_refuses_mismatched_shapes():
-    """Bug: DiscreteDMP.fit with y and dy of different lengths raises numpy's broadcast
-    ValueError instead of a CCDMPError naming the shapes."""
+    """y and dy of different lengths: a CCDMPError naming the shapes, not numpy's ValueError."""
     t = np.linspace(0, 2, 201)
     y = np.outer(min_jerk(t / 2), [0.3, 0.1, -0.2])
     dy, ddy = derivatives(y, t[1] - t[0])
@@ -179,9 +177,9 @@ def test_dmp_fit_refuses_mismatched_shapes():
     except CCDMPError as e:
         one_line_error(e, "shape")
     except Exception as e:  # noqa: BLE001
-        raise AssertionError(f"BUG DiscreteDMP.fit with mismatched shapes raised {type(e).__name__}: {e}")
+        raise AssertionError(f"DiscreteDMP.fit with mismatched shapes raised {type(e).__name__}: {e}")
     else:
-        raise AssertionError("BUG DiscreteDMP.fit accepted mismatched shapes")
+        raise AssertionError("DiscreteDMP.fit accepted mismatched shapes")
 
 
 def test_runtime_bad_input_is_refused(demo):

@@ -63,29 +63,24 @@ def test_decomposition_recovers_path_and_amplitude_envelope():
 
 
 def test_decomposition_at_100hz_sampling():
-    """A 100 Hz recording (the ROS default rate) of a 1.37 Hz wiping pattern must decompose.
-
-    Bug: ccdmp_ros/decomposition.py decompose() averages the periods on a fixed grid of
-    ``phase_bins=200`` phase bins and raises "too few samples per period to average the periods"
-    whenever a bin is empty, i.e. for any pattern with fewer than ~200 samples per period
-    (above 0.5 Hz at 100 Hz) -- although ``mean_cycle`` is not even used by learning.
-    """
+    """A 100 Hz recording (the ROS default rate) of a 1.37 Hz wiping pattern must decompose:
+    only ~73 samples per period, so the periods must be averaged at any sampling rate."""
     t, y, path, _ = wiping(100)
     try:
         dec = decompose(t, y)
     except CCDMPError as e:
-        pytest.fail(f"BUG decomposition.decompose refuses a 100 Hz, 1.37 Hz wiping demo: {e}")
+        pytest.fail(f"decomposition.decompose refuses a 100 Hz, 1.37 Hz wiping demo: {e}")
     assert abs(dec.frequency - F_WIPE) / F_WIPE < 0.002
     assert np.linalg.norm(dec.discrete - path, axis=1).max() < 2e-3
 
 
 def test_learn_discrete_periodic_from_100hz_wiping():
-    """Same bug seen through learn_ccdmp (and so through `ccdmp learn` and the learner node)."""
+    """The same through learn_ccdmp (and so through `ccdmp learn` and the learner node)."""
     t, y, _, _ = wiping(100)
     try:
         _, report = learn_ccdmp("discrete-periodic", (t, as_poses(y)), n_basis=30)
     except CCDMPError as e:
-        pytest.fail(f"BUG learn_ccdmp('discrete-periodic') fails on a 100 Hz wiping demo: {e}")
+        pytest.fail(f"learn_ccdmp('discrete-periodic') fails on a 100 Hz wiping demo: {e}")
     assert abs(report["frequency_hz"] - F_WIPE) / F_WIPE < 0.002
     assert report["rmse_m"] < 3e-3
 
@@ -152,14 +147,8 @@ def test_uneven_noisy_timestamps_give_nearly_the_same_model():
 
 def test_sub_millimetre_position_noise_does_not_throw_the_follower_off_after_the_demo():
     """0.2 mm of position noise (a good motion-capture system) must not change the motion by
-    more than a few millimetres, in particular not after the demonstration's end.
-
-    Bug (learning.py -> pose_dmp.PosePrimitive.fit -> trajectory.derivatives + DiscreteDMP.fit):
-    the Savitzky-Golay second derivative at the demo's last samples turns 0.2 mm of noise into a
-    forcing target of ~20 at s = 1, where the Gaussian features are only ~u = 0.01; the nearly
-    unregularised ridge fit (basis.ridge_weights, 1e-9) gives the last kernel a weight of ~2000,
-    and for s > 1 the force w_last * u(s) keeps pushing: the follower leaves its goal by ~10 cm
-    between 1.0 T and 1.2 T before it comes back.
+    more than a few millimetres, in particular not after the demonstration's end (where a noisy
+    last forcing target would otherwise blow up the last kernel's weight).
     """
     T, fs = 4.0, 100
     t = np.linspace(0.0, T, int(T * fs) + 1)
@@ -174,7 +163,7 @@ def test_sub_millimetre_position_noise_does_not_throw_the_follower_off_after_the
     dev = np.linalg.norm(a[:, :3] - b[:, :3], axis=1)
     after = grid >= T
     assert dev[after].max() < 5e-3, (
-        f"BUG 0.2 mm demo noise moves the follower by {dev[after].max() * 1000:.0f} mm after the demo's end "
+        f"0.2 mm demo noise moves the follower by {dev[after].max() * 1000:.0f} mm after the demo's end "
         f"(at t = {grid[after][dev[after].argmax()]:.2f} s)")
     assert dev.max() < 5e-3
 
