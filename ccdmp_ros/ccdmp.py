@@ -50,7 +50,13 @@ class AmplitudeProfile:
 
 
 class Level:
-    """One link of the chain: a pose primitive (or ``None`` for an observed leader)."""
+    """One link of the chain: a pose primitive (or ``None`` for an observed leader).
+
+    ``demo_duration`` (s) is the demonstrated leader's duration when there is no primitive (the
+    leader's clock dimension still runs, for the phase output and the amplitude profile);
+    ``amplitude_profile`` (an :class:`AmplitudeProfile`) varies a periodic follower's amplitude
+    over the leader's progress.
+    """
 
     def __init__(self, primitive, observed=False, demo_duration=None, amplitude_profile=None, name=None):
         self.primitive = primitive
@@ -106,7 +112,9 @@ class CCDMP:
 
     @property
     def leader_is_observed(self):
-        """True when the leader must be given to :meth:`step` (it is an observed agent)."""
+        """True when the demonstrated leader was an observed agent (a partner's hand): at run time
+        its pose should come from observation. Its primitive, if any, is still there for offline
+        rollouts; :meth:`step` without a leader pose needs one."""
         return self.levels[0].observed
 
     @property
@@ -132,7 +140,8 @@ class CCDMP:
         self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t)
 
     def set_amplitude_scale(self, scale, t=None):
-        """Scale the periodic follower's amplitude around its anchor (Fig. 6)."""
+        """Scale the periodic follower's amplitude around its anchor (Fig. 6) from the next step
+        (``t`` is accepted for symmetry with :meth:`set_temporal_factor_ratio`)."""
         if not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
             raise CCDMPError(f"amplitude scale must be finite and positive, got {scale!r}")
         self.amplitude_scale = float(scale)

@@ -2,8 +2,10 @@
 
 A primitive lives in its own *internal time* ``theta`` (demonstration durations for a discrete
 primitive, radians of phase for a periodic one); the canonical clock hands it progress ``s`` and
-``theta = time_scale * s``. Its state is kept as ``z = y - g`` (distance to the goal or anchor) and
-``z' = dz/dtheta``, preallocated, so that :meth:`Primitive.advance_to` allocates no arrays.
+``theta = time_scale * s``. Its state ``(y, dy/dt)`` and the forcing samples live in one
+preallocated buffer, so that :meth:`Primitive.advance_to` allocates no arrays, and the forcing
+term is read from a dense table (linear interpolation), so a step costs the same whatever the
+number of basis functions.
 """
 import math
 
@@ -31,7 +33,8 @@ class Primitive:
     """Base of :class:`~ccdmp_ros.discrete_dmp.DiscreteDMP` and
     :class:`~ccdmp_ros.periodic_dmp.PeriodicDMP`; not used on its own.
 
-    Subclasses set ``kind``, ``time_scale`` and implement ``features`` and ``_table_index``.
+    Subclasses set ``kind`` and ``time_scale`` and implement ``features``, ``_table_span``,
+    ``_table_index``/``_table_indices`` (progress -> table row), ``_start`` and ``done``.
     """
 
     kind = None
@@ -57,7 +60,7 @@ class Primitive:
         # Online state in one buffer, rows: y_A, dy_A, F_a, F_b, g, y_B, dy_B (dy = dy/dt at the
         # base rate). Steps alternate between reading rows 0-4 and writing rows 5-6, and reading
         # rows 2-6 and writing rows 0-1, with the new forcing sample written over the older one:
-        # one matrix product per step, no copies, no allocation.
+        # one (2 x 5) matrix product per step, no copies, no allocation.
         self._B = np.zeros((7, self.dim))
         self._B[4] = self.attractor
         self._coeffs = (np.zeros((2, 5)), np.zeros((2, 5)))
@@ -159,10 +162,6 @@ class Primitive:
             odd[r, :] = (row[3], row[2], row[4], row[0], row[1])
         self._h = h
 
-    def _state_rows(self):
-        p = self._parity
-        return (self._B[0], self._B[1]) if p == 0 else (self._B[5], self._B[6])
-
     def set_state(self, s, y, dy):
         """Place the primitive at progress ``s`` with position ``y`` and velocity ``dy/dt``."""
         self._ensure_table()
@@ -171,8 +170,14 @@ class Primitive:
         self._B[0] = y
         self._B[1] = dy
         self._B[4] = self.attractor
-        self._forcing_into(self._s, self._B[2])
+        self._force_sample(self._s, self._B[2])
         self.y, self.dy = self._B[0], self._B[1]
+
+    def _force_sample(self, s, out):
+        """The forcing sample at progress ``s`` into ``out``, with the gain if one is set."""
+        self._forcing_into(s, out)
+        if self._gain is not None:
+            np.multiply(out, self._gain, out=out)
 
     def set_gain(self, gain, rows=None):
         """Multiply the forcing samples from now on by ``gain`` on ``rows`` (default: the
@@ -186,7 +191,7 @@ class Primitive:
         """Re-evaluate the current forcing sample after a change of scaling or amplitude."""
         self._ensure_table()
         row = self._B[2] if self._parity == 0 else self._B[3]
-        self._forcing_into(self._s, row)
+        self._force_sample(self._s, row)
 
     def advance_to(self, s):
         """Integrate exactly to progress ``s`` (>= the current one); return ``(y, dy/dt)``.
