@@ -46,7 +46,7 @@ def _yaml_scalar(v) -> str:
 
 
 def start_node_process(module: str, domain_id: int, params: dict | None = None,
-                       params_file: str | None = None) -> subprocess.Popen:
+                       params_file: str | None = None, cwd: str | None = None) -> subprocess.Popen:
     """Start ``python -m ccdmp_ros.nodes.<module> --ros-args -p ...`` as a subprocess.
 
     stdout and stderr go to a temporary file (read with :func:`process_output`).
@@ -58,7 +58,7 @@ def start_node_process(module: str, domain_id: int, params: dict | None = None,
         cmd += ["-p", _param_arg(k, v)]
     log = tempfile.NamedTemporaryFile(prefix=f"{module}-", suffix=".log", delete=False)
     proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT,
-                            cwd=REPO)
+                            cwd=cwd or REPO)
     proc.log_path = log.name  # type: ignore[attr-defined]
     return proc
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 
@@ -17,6 +18,7 @@ from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
 from node_helpers import (
     HANDOVER_OFFSET,
+    REPO,
     RosHarness,
     angle_between,
     compose,
@@ -351,3 +353,29 @@ def test_model_leader_runs_without_topic(tmp_path):
         assert xy[-1, 0] > xy[0, 0]
     finally:
         h.close()
+
+
+@pytest.mark.parametrize("config, domain", [("handover", 87), ("wiping", 88)])
+def test_config_files_load(config, domain, tmp_path):
+    """The shipped parameter files start all three nodes with their values."""
+    import yaml
+
+    path = os.path.join(REPO, "config", f"{config}.yaml")
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    modules = {"leader_tracker": "leader_tracker", "ccdmp": "ccdmp_node",
+               "ccdmp_learner": "ccdmp_learner"}
+    procs = {name: start_node_process(mod, domain, params_file=path, cwd=str(tmp_path))
+             for name, mod in modules.items()}
+    h = RosHarness(domain_id=domain)
+    try:
+        for name in modules:
+            expected = doc[name]["ros__parameters"]
+            names = sorted(expected)
+            got = h.get_params(name, names, timeout=30)
+            for n, v in zip(names, got):
+                assert v == expected[n], (config, name, n, v, expected[n])
+    finally:
+        h.close()
+        rcs = {name: stop_process(p) for name, p in procs.items()}
+    assert all(rc == 0 for rc in rcs.values()), {n: process_output(p) for n, p in procs.items()}
