@@ -319,6 +319,29 @@ def test_parameters_refused_and_applied(harness, handover_model):
         leader.stop()
 
 
+def test_follower_state_gives_start_pose(harness, handover_model):
+    """With follower_state_topic, the run starts from the robot's current pose."""
+    h = harness
+    node = make_node(h, model_path=handover_model, follower_state_topic="/robot/pose")
+    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    robot = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
+    goals = Goals(h.node)
+    leader.start()
+    try:
+        time.sleep(0.5)
+        # The leader is there but not the robot's pose: still waiting.
+        assert node.state == "waiting" and goals.count() == 0
+        start = np.array([0.3, 0.25, 0.7, 0.0, 0.0, 0.0, 1.0])
+        assert h.wait_for(lambda: robot.get_subscription_count() >= 1, 5)
+        robot.publish(pose_to_pose_stamped(start, 0.0, "world"))
+        assert h.wait_for(lambda: goals.count() > 0, 5)
+        first = goals.since(0)[0][2]
+        # The first goal is where the robot is (it moves on from there), within 1 cm.
+        assert np.linalg.norm(first[:3] - start[:3]) < 0.01, first
+    finally:
+        leader.stop()
+
+
 def test_no_model_then_start_refused(harness):
     h = harness
     node = make_node(h, model_path="")

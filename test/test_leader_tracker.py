@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import signal
+import subprocess
 import threading
 import time
 
@@ -226,8 +228,9 @@ def test_bad_startup_parameter_exits_2(tmp_path):
     assert "rate_hz must be a finite number > 0" in text
 
 
-def test_tracker_process_sigint_clean_exit():
-    """The tracker as its own process: tracks, and exits 0 on SIGINT."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_tracker_process_clean_exit(signum):
+    """The tracker as its own process: tracks, and exits 0 on SIGINT and on SIGTERM."""
     proc = start_node_process("leader_tracker", 82, {"partner_topics": ["/lx/a"],
                                                      "output_topic": "/lx/out",
                                                      "rate_hz": 50.0})
@@ -242,5 +245,12 @@ def test_tracker_process_sigint_clean_exit():
         s.stop()
     finally:
         h.close()
-        rc = stop_process(proc)
-    assert rc == 0, process_output(proc)
+        if proc.poll() is None:
+            proc.send_signal(signum)
+            try:
+                proc.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+                raise AssertionError(f"no exit within 10 s of signal {signum}") from None
+    assert proc.returncode == 0, process_output(proc)
