@@ -6,7 +6,10 @@ Set-up (all on localhost-only DDS, one domain of its own)
   (``python -m ccdmp_ros.nodes.<node> --ros-args -p ...``), with a handover model learned at
   start from a synthetic demonstration; ``rate_hz`` of both is set to the rate under test
   through their parameter services (which also exercises run-time rate changes).
-* Side by side, in the same run, a trivial **relay** process (this script with ``--relay``):
+* Side by side, in the same run, a trivial **timer relay** (``--timer-relay``): keeps the latest
+  input and republishes it from a timer at the rate under test, the structure of the two nodes
+  (a subscription and a fixed-rate timer) without their work: the floor for a timer-driven node.
+* And a trivial **relay** process (this script with ``--relay``):
   subscribe ``/bench/relay_in`` -> republish on ``/bench/relay``, with the same executor
   (EventsExecutor in a spin_once loop) and the same QoS as the nodes. It is the floor of what
   any Python node pipeline can do here. For each rate the two pipelines are measured one
@@ -90,6 +93,47 @@ def relay_main() -> None:
     run_node(node)
 
 
+def timer_relay_main() -> None:
+    """The trivial timer relay: keeps the latest /bench/timer_in and republishes it on
+    /bench/timer_relay from a timer at ``rate_hz`` (while the input is fresh), the same
+    structure as leader_tracker and ccdmp (a subscription and a fixed-rate timer) with no work
+    in it: the floor of a timer-driven Python node here."""
+    import rclpy
+    from geometry_msgs.msg import PoseStamped
+    from rclpy.node import Node
+
+    from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
+
+    rclpy.init()
+    node = Node("bench_timer_relay")
+    node.declare_parameter("rate_hz", 100.0)
+    pub = node.create_publisher(PoseStamped, "/bench/timer_relay", STREAM_PUB_QOS)
+    state = {"msg": None, "arrival": 0.0}
+
+    def on_msg(msg):
+        state["msg"] = msg
+        state["arrival"] = time.monotonic()
+
+    def tick():
+        if state["msg"] is not None and time.monotonic() - state["arrival"] < 0.2:
+            pub.publish(state["msg"])
+
+    node.create_subscription(PoseStamped, "/bench/timer_in", on_msg, STREAM_SUB_QOS)
+    timer = [node.create_timer(0.01, tick)]
+
+    def on_set(params):
+        from rcl_interfaces.msg import SetParametersResult
+
+        for prm in params:
+            if prm.name == "rate_hz":
+                node.destroy_timer(timer[0])
+                timer[0] = node.create_timer(1.0 / float(prm.value), tick)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    run_node(node)
+
+
 # --------------------------------------------------------------------------- helpers
 def _handover_model(folder: str) -> str:
     """Learn a handover model from a synthetic minimum-jerk demonstration."""
@@ -153,7 +197,8 @@ class Partner:
 
         self._fill = fill_pose_stamped
         self.pubs = {"goal": node.create_publisher(PoseStamped, "/partner/pose", qos),
-                     "relay": node.create_publisher(PoseStamped, "/bench/relay_in", qos)}
+                     "relay": node.create_publisher(PoseStamped, "/bench/relay_in", qos),
+                     "timer": node.create_publisher(PoseStamped, "/bench/timer_in", qos)}
         self.target = "goal"
         self.msg = PoseStamped()
         self.rate = 100.0
@@ -256,6 +301,7 @@ def bench() -> str:
         "ccdmp": _start(["ccdmp", py, "-m", "ccdmp_ros.nodes.ccdmp_node", "--ros-args",
                          "-p", f"model_path:={model}", "-p", "rate_hz:=100.0"], work),
         "relay": _start(["relay", py, os.path.abspath(__file__), "--relay"], work),
+        "timer_relay": _start(["timer_relay", py, os.path.abspath(__file__), "--timer-relay"], work),
     }
     ctx = Context()
     os.environ.update({k: v for k, v in _env().items() if k.startswith("ROS_")})
@@ -263,6 +309,7 @@ def bench() -> str:
     node = rclpy.create_node("bench", context=ctx)
     goals = Stream(node, "/ccdmp/follower_goal", STREAM_SUB_QOS)
     relay = Stream(node, "/bench/relay", STREAM_SUB_QOS)
+    timer_relay = Stream(node, "/bench/timer_relay", STREAM_SUB_QOS)
     partner = Partner(node, STREAM_PUB_QOS)
     ex = make_executor("events", context=ctx)
     ex.add_node(node)
@@ -274,13 +321,14 @@ def bench() -> str:
         deadline = time.monotonic() + 60
         while partner.pubs["goal"].get_subscription_count() < 1 or \
                 partner.pubs["relay"].get_subscription_count() < 1 or \
+                partner.pubs["timer"].get_subscription_count() < 1 or \
                 node.count_publishers("/ccdmp/follower_goal") < 1 or \
                 node.count_publishers("/bench/relay") < 1:
             if time.monotonic() > deadline:
                 raise RuntimeError("nodes did not come up: see logs in " + work)
             time.sleep(0.05)
         clients = {n: node.create_client(SetParameters, f"/{n}/set_parameters")
-                   for n in ("leader_tracker", "ccdmp")}
+                   for n in ("leader_tracker", "ccdmp", "bench_timer_relay")}
         for c in clients.values():
             c.wait_for_service(timeout_sec=30)
         partner.start()
@@ -294,7 +342,7 @@ def bench() -> str:
                 if res is None or not res.results[0].successful:
                     raise RuntimeError(f"could not set {name} rate_hz to {rate}")
             partner.rate = float(rate)
-            for target, stream in (("goal", goals), ("relay", relay)):
+            for target, stream in (("goal", goals), ("relay", relay), ("timer", timer_relay)):
                 partner.target = target
                 time.sleep(SETTLE_S)
                 stream.reset()
@@ -312,8 +360,11 @@ def bench() -> str:
                     rows.append(_row(rate, "tracker + ccdmp", goals, toggles,
                                      float(gx.min()) if gx.size else 0.0,
                                      f"{cpu['leader_tracker']:.0f} + {cpu['ccdmp']:.0f}"))
-                else:
+                elif target == "relay":
                     rows.append(_row(rate, "relay", relay, toggles, X0, f"{cpu['relay']:.0f}"))
+                else:
+                    rows.append(_row(rate, "timer relay", timer_relay, toggles, X0,
+                                     f"{cpu['timer_relay']:.0f}"))
                 print(rows[-1], flush=True)
     finally:
         partner.stop() if partner._thread.is_alive() else None
@@ -345,10 +396,14 @@ def main() -> None:
     """Run the benchmark (or, with ``--relay``, the relay node)."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--relay", action="store_true", help="run the relay node (internal)")
+    parser.add_argument("--timer-relay", action="store_true", help="run the timer relay node (internal)")
     parser.add_argument("--out", default=os.path.join(HERE, "ros_results.md"))
     args = parser.parse_args()
     if args.relay:
         relay_main()
+        return
+    if args.timer_relay:
+        timer_relay_main()
         return
     table = bench()
     text = "# ROS benchmark: goal stream vs. a trivial relay\n\n" + table
