@@ -372,10 +372,11 @@ class CCDMP:
         for i in range(1, len(self.levels)):
             lv = self.levels[i]
             prim = lv.primitive
+            gain = None
             if lv.amplitude_profile is not None:
-                local = self._rollout_with_profile(lv, rates[0] * el, rates[i] * el)
-            else:
-                local, _ = prim.rollout_progress(rates[i] * el)
+                # the gain follows the leader's progress sample by sample, as in step()
+                gain = np.interp(rates[0] * el, lv.amplitude_profile.progress, lv.amplitude_profile.gain)
+            local, _ = prim.rollout_progress(rates[i] * el, gain=gain)
             parent = poses[-1]
             g = np.empty_like(local)
             g[:, :3] = parent[:, :3] + quat.rotate(parent[:, 3:], local[:, :3])
@@ -384,15 +385,3 @@ class CCDMP:
         self.reset(t[0], follower_start=follower_start,
                    leader_pose=None if leader_poses is None else leader_poses[0])
         return poses[-1], poses[0], poses
-
-    @staticmethod
-    def _rollout_with_profile(lv, leader_progress, progress):
-        # The amplitude gain varies with the leader's progress and enters the forcing term
-        # sample by sample, which breaks the filter form: step online (one step per sample).
-        out = np.empty((progress.size, 7))
-        prim = lv.primitive
-        for k in range(progress.size):
-            prim.primitive.set_gain(lv.amplitude_profile(leader_progress[k]))
-            p, _ = prim.advance_to(progress[k])
-            out[k] = p
-        return out

@@ -128,9 +128,10 @@ class PosePrimitive:
         y, dy = self.primitive.advance_to(s)
         return self.pose_from_state(y, dy, rate_factor)
 
-    def rollout_progress(self, s, rate_factor=1.0):
-        """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s``."""
-        y, dy = self.primitive.rollout_progress(s)
+    def rollout_progress(self, s, rate_factor=1.0, gain=None):
+        """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s`` (``gain``:
+        see :meth:`ccdmp_ros.primitive.Primitive.rollout_progress`)."""
+        y, dy = self.primitive.rollout_progress(s, gain=gain)
         poses = states_to_poses(y, self.reference)
         twist = np.empty((len(s), 6))
         twist[:, :3] = dy[:, :3] * rate_factor

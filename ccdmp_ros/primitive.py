@@ -184,8 +184,11 @@ class Primitive:
         primitive's amplitude rows, else all). Used for an amplitude that varies over time."""
         if self._gain is None:
             self._gain = np.ones(self.dim)
-        rows = getattr(self, "amplitude_rows", None) if rows is None else rows
-        self._gain[slice(0, self.dim) if rows is None else rows] = gain
+        self._gain[self._gain_rows() if rows is None else rows] = gain
+
+    def _gain_rows(self):
+        rows = getattr(self, "amplitude_rows", None)
+        return slice(0, self.dim) if rows is None else rows
 
     def _refresh_force(self):
         """Re-evaluate the current forcing sample after a change of scaling or amplitude."""
@@ -235,12 +238,14 @@ class Primitive:
             self._s = s
         return self.y, self.dy
 
-    def rollout_progress(self, s):
+    def rollout_progress(self, s, gain=None):
         """Offline: states at an even grid of progress values ``s`` (n,) from the current state.
 
-        Uses the linearity of Eq. 1 (an IIR filter, :func:`transformation.rollout`).
-        Returns ``y`` (n, dim) and ``dy/dt`` (n, dim) at the base rate; the online state is left
-        unchanged.
+        Uses the linearity of Eq. 1 (an IIR filter, :func:`transformation.rollout`): the forcing
+        samples are known in advance, so the whole trajectory is one filter pass. ``gain`` (n,)
+        optionally multiplies the forcing sample of each step (on the gain rows, as
+        :meth:`set_gain` does online, held over the step's sub-steps). Returns ``y`` (n, dim) and
+        ``dy/dt`` (n, dim) at the base rate; the online state is left unchanged.
         """
         s = np.asarray(s, dtype=float)
         if s.ndim != 1 or s.size < 1:
@@ -258,6 +263,12 @@ class Primitive:
             s = s[0] + (s[1] - s[0]) / n_sub * np.arange((s.size - 1) * n_sub + 1)
             h /= n_sub
         F = self._forcing_table_at(s)
+        if gain is not None:
+            gain = np.asarray(gain, dtype=float)
+            fine = np.concatenate([gain[:1], np.repeat(gain[1:], n_sub)])
+            F[:, self._gain_rows()] *= fine[:, None]
+        elif self._gain is not None:
+            F *= self._gain
         k = self.time_scale / self.duration
         z, dz = transformation.rollout(self.K, h, self.y - self.attractor, self.dy / k, F)
         return z[::n_sub] + self.attractor, dz[::n_sub] * k
