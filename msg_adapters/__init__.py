@@ -28,7 +28,10 @@ import numpy as np
 from ccdmp_ros.errors import CCDMPError
 
 __all__ = [
+    "Float64ArrayEncoder",
+    "PoseStampedEncoder",
     "QUATERNION_NORM_MIN",
+    "decode_pose_stamped",
     "check_pose",
     "fill_float64_multi_array",
     "fill_pose_stamped",
@@ -290,3 +293,7 @@ def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
 
             msg.layout.dim = [MultiArrayDimension(label=label, size=n, stride=n)]
             msg.layout.data_offset = 0
+
+
+# serialized messages for the high-rate streams (see msg_adapters.cdr)
+from msg_adapters.cdr import Float64ArrayEncoder, PoseStampedEncoder, decode_pose_stamped  # noqa: E402

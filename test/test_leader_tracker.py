@@ -163,6 +163,8 @@ def test_drop_rules(harness):
                 pose_to_pose_stamped(pose_at(7.0, q=(0.0, 0.0, 0.0, 0.0)), 11.0, "world")))
     bad.append(("frame", pose_to_pose_stamped(pose_at(8.0), 11.0, "camera")))
     bad.append(("old_stamp", pose_to_pose_stamped(pose_at(9.0), 9.5, "world")))
+    # serialized bytes that are no PoseStamped (a truncated message)
+    bad.append(("malformed", b"\x00\x01\x00\x00" + bytes(12)))
     for kind, msg in bad:
         before = tracker.dropped[kind]
         pub.publish(msg)
@@ -174,7 +176,7 @@ def test_drop_rules(harness):
     assert recent and all(it[1] == 10.0 for it in recent)
     np.testing.assert_allclose(recent[-1][2], pose_at(1.0))
     assert tracker.dropped == {"non_finite": 2, "zero_quaternion": 1, "frame": 1,
-                               "old_stamp": 1}
+                               "old_stamp": 1, "malformed": 1}
 
     # An equal stamp is not older; a newer one is tracked; quaternions come out normalised.
     pub.publish(pose_to_pose_stamped(pose_at(3.0, q=(0.0, 0.0, 2.0, 0.0)), 12.0, "world"))

@@ -82,7 +82,8 @@ from ccdmp_ros.nodes.common import (
     check_topic,
     node_main,
 )
-from msg_adapters import check_pose, fill_float64_multi_array, fill_pose_stamped, pose_stamped_to_array
+from msg_adapters import (Float64ArrayEncoder, PoseStampedEncoder, check_pose, decode_pose_stamped,
+                          fill_float64_multi_array, pose_stamped_to_array)
 
 NODE_NAME = "ccdmp"
 PHASE_TOPIC = "/ccdmp/phase"
@@ -162,16 +163,18 @@ class CCDMPNode(Node):
         self._follower = np.zeros(7)
         self._follower_scratch = np.zeros(7)
         self._have_follower = False
-        self._goal = PoseStamped()
-        self._goal.header.frame_id = self._frame
-        self._phase = Float64MultiArray()
-        fill_float64_multi_array(self._phase, [0.0, 0.0, 0.0], label=PHASE_LABEL)
+        # the goal and phase streams are published serialized, from preallocated buffers
+        self._goal_enc = PoseStampedEncoder(self._frame)
+        self._frame_bytes = self._frame.encode()
+        phase = Float64MultiArray()
+        fill_float64_multi_array(phase, [0.0, 0.0, 0.0], label=PHASE_LABEL)
+        self._phase_enc = Float64ArrayEncoder(phase)
         self._last_tick_ns = None
 
         self._goal_pub = self.create_publisher(PoseStamped, p["goal_topic"], STREAM_PUB_QOS)
         self._phase_pub = self.create_publisher(Float64MultiArray, PHASE_TOPIC, STREAM_PUB_QOS)
         self._leader_sub = self.create_subscription(PoseStamped, p["leader_topic"],
-                                                    self._on_leader, STREAM_SUB_QOS)
+                                                    self._on_leader, STREAM_SUB_QOS, raw=True)
         self._follower_sub = None
         if p["follower_state_topic"]:
             self._follower_sub = self.create_subscription(
@@ -290,10 +293,8 @@ class CCDMPNode(Node):
             self.state = IDLE
             self._log.error(f"model step failed, run ended: {type(exc).__name__}: {exc}")
             return
-        fill_pose_stamped(self._goal, pose, t, self._frame)
-        self._goal_pub.publish(self._goal)
-        fill_float64_multi_array(self._phase, self.model.phase)
-        self._phase_pub.publish(self._phase)
+        self._goal_pub.publish(self._goal_enc.encode_ns(pose, now_ns))
+        self._phase_pub.publish(self._phase_enc.encode(self.model.phase))
         self.stats["goals"] += 1
         dt = time.perf_counter() - c0
         if dt > self._period_s:
@@ -338,13 +339,20 @@ class CCDMPNode(Node):
         self._reported = dict(s)
 
     # ------------------------------------------------------------------ subscriptions
-    def _on_leader(self, msg: PoseStamped) -> None:
-        if msg.header.frame_id != self._frame:
+    def _on_leader(self, raw: bytes) -> None:
+        # raw CDR (see msg_adapters.cdr): a fraction of the cost of a message object at 1 kHz
+        try:
+            _stamp, frame = decode_pose_stamped(raw, self._leader_scratch)
+        except CCDMPError as exc:
+            self.stats["dropped_leader"] += 1
+            self._throttle.warn("leader_bad", f"dropped a leader message: {exc}")
+            return
+        if frame != self._frame_bytes:
             self.stats["dropped_leader"] += 1
             self._throttle.warn("leader_frame", f"dropped a leader pose: frame_id "
-                                f"{msg.header.frame_id!r} is not {self._frame!r}")
+                                f"{frame.decode('utf-8', 'replace')!r} is not {self._frame!r}")
             return
-        _stamp, pose = pose_stamped_to_array(msg, out=self._leader_scratch)
+        pose = self._leader_scratch
         reason = check_pose(pose)
         if reason is not None:
             self.stats["dropped_leader"] += 1
@@ -385,6 +393,8 @@ class CCDMPNode(Node):
             self._stale_ns = int(changed["stale_timeout_s"] * 1e9)
         if "world_frame" in changed:
             self._frame = changed["world_frame"]
+            self._frame_bytes = self._frame.encode()
+            self._goal_enc = PoseStampedEncoder(self._frame)
         active = self.model is not None and self.state in (RUNNING, PAUSED, STOPPED)
         try:
             if "temporal_factor_ratio" in changed and active:

@@ -55,7 +55,8 @@ from ccdmp_ros.nodes.common import (
     check_topic_list,
     node_main,
 )
-from msg_adapters import check_pose, fill_pose_stamped, pose_stamped_to_array
+from ccdmp_ros.errors import CCDMPError
+from msg_adapters import PoseStampedEncoder, check_pose, decode_pose_stamped
 
 NODE_NAME = "leader_tracker"
 
@@ -80,18 +81,20 @@ PARAMS = (
 class _Source:
     """State of one partner topic."""
 
-    __slots__ = ("topic", "pose", "scratch", "stamp", "arrival_ns", "accepted")
+    __slots__ = ("topic", "pose", "scratch", "stamp", "stamp_ns", "arrival_ns", "accepted")
 
     def __init__(self, topic: str):
         self.topic = topic
         self.pose = np.zeros(7)
         self.scratch = np.zeros(7)
         self.stamp: float | None = None
+        self.stamp_ns: int | None = None
         self.arrival_ns: int | None = None
         self.accepted = 0
 
     def forget(self) -> None:
         self.stamp = None
+        self.stamp_ns = None
         self.arrival_ns = None
 
 
@@ -116,20 +119,23 @@ class LeaderTracker(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._throttle = Throttle(self.get_logger())
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
-        self.dropped = {"non_finite": 0, "zero_quaternion": 0, "frame": 0, "old_stamp": 0}
+        self.dropped = {"non_finite": 0, "zero_quaternion": 0, "frame": 0, "old_stamp": 0,
+                        "malformed": 0}
         self.active_topic: str | None = None
         self._active: _Source | None = None
         self._sources = [_Source(t) for t in self.params["partner_topics"]]
         self._subs = [
+            # raw CDR in and out (msg_adapters.cdr): message objects cost more than the work
             self.create_subscription(PoseStamped, s.topic, partial(self._on_pose, s),
-                                     STREAM_SUB_QOS)
+                                     STREAM_SUB_QOS, raw=True)
             for s in self._sources
         ]
-        self._out = PoseStamped()
         self._pub = self.create_publisher(PoseStamped, self.params["output_topic"],
                                           STREAM_PUB_QOS)
         self._stale_ns = int(self.params["stale_timeout_s"] * 1e9)
         self._frame = self.params["world_frame"]
+        self._frame_bytes = self._frame.encode()
+        self._encoder = PoseStampedEncoder(self._frame)
         self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
         self._jump = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
@@ -148,6 +154,8 @@ class LeaderTracker(Node):
             self._stale_ns = int(changed["stale_timeout_s"] * 1e9)
         if "world_frame" in changed:
             self._frame = changed["world_frame"]
+            self._frame_bytes = self._frame.encode()
+            self._encoder = PoseStampedEncoder(self._frame)
 
     def _on_jump(self, info) -> None:
         for s in self._sources:
@@ -158,25 +166,31 @@ class LeaderTracker(Node):
         self.dropped[kind] += 1
         self._throttle.warn(f"{source.topic}:{kind}", f"dropped a pose on {source.topic}: {why}")
 
-    def _on_pose(self, source: _Source, msg: PoseStamped) -> None:
-        frame = msg.header.frame_id
-        if frame != self._frame:
-            self._drop(source, "frame",
-                       f"frame_id {frame!r} is not world_frame {self._frame!r}")
+    def _on_pose(self, source: _Source, raw: bytes) -> None:
+        try:
+            stamp_ns, frame = decode_pose_stamped(raw, source.scratch)
+        except CCDMPError as exc:
+            self._drop(source, "malformed", str(exc))
             return
-        stamp, pose = pose_stamped_to_array(msg, out=source.scratch)
+        if frame != self._frame_bytes:
+            self._drop(source, "frame", f"frame_id {frame.decode('utf-8', 'replace')!r} "
+                       f"is not world_frame {self._frame!r}")
+            return
+        pose = source.scratch
+        stamp = stamp_ns * 1e-9
         reason = check_pose(pose)
         if reason is not None:
             kind = "zero_quaternion" if "quaternion" in reason else "non_finite"
             self._drop(source, kind, reason)
             return
-        if source.stamp is not None and stamp < source.stamp:
+        if source.stamp_ns is not None and stamp_ns < source.stamp_ns:
             self._drop(source, "old_stamp",
                        f"stamp {stamp:.6f} s is older than the last accepted "
                        f"{source.stamp:.6f} s")
             return
         source.pose[:] = pose
         source.stamp = stamp
+        source.stamp_ns = stamp_ns
         source.arrival_ns = self.get_clock().now().nanoseconds
         source.accepted += 1
 
@@ -196,8 +210,7 @@ class LeaderTracker(Node):
                 self.get_logger().info(f"tracking {chosen.topic}")
         if chosen is None:
             return
-        fill_pose_stamped(self._out, chosen.pose, chosen.stamp, self._frame)
-        self._pub.publish(self._out)
+        self._pub.publish(self._encoder.encode_ns(chosen.pose, chosen.stamp_ns))
 
 
 def main(args=None) -> None:
