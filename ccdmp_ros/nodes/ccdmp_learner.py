@@ -69,6 +69,7 @@ from ccdmp_ros.nodes.common import (
     check_non_empty,
     check_one_of,
     check_topic,
+    init_node,
     make_executor,
     recording_qos,
     spin_loop,
@@ -319,16 +320,9 @@ def main(args=None) -> None:
     the recorder node in a second thread.
     """
     import rclpy
-    from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-    rclpy.init(args=args)
-    try:
-        node = LearnerNode()
-    except (CCDMPError, InvalidParameterValueException, InvalidParameterTypeException,
-            ValueError) as exc:
-        text = exc.args[0] if exc.args and isinstance(exc.args[0], str) else str(exc)
-        print(f"{NODE_NAME}: cannot start: {text.splitlines()[0]}", file=sys.stderr)
-        rclpy.try_shutdown()
+    node = init_node(LearnerNode, args, NODE_NAME)
+    if node is None:
         sys.exit(2)
     stop = threading.Event()
     rec_exec = make_executor("events", context=node.context)

@@ -503,20 +503,28 @@ def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
         0 after a clean shutdown, 2 when the node could not start (bad parameter, bad model);
         the reason is printed as one line on stderr.
     """
+    node = init_node(factory, args, name)
+    if node is None:
+        return 2
+    run_node(node, executor=executor)
+    return 0
+
+
+def init_node(factory: Callable[[], Any], args=None, name: str = "node"):
+    """``rclpy.init`` and create the node; on a bad parameter or model print one line on stderr,
+    shut rclpy down and return None (the caller exits with status 2)."""
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
     rclpy.init(args=args)
     try:
-        node = factory()
+        return factory()
     except (CCDMPError, InvalidParameterValueException, InvalidParameterTypeException,
             ValueError) as exc:
         text = exc.args[0] if exc.args and isinstance(exc.args[0], str) else str(exc)
         msg = text.splitlines()[0] if text else type(exc).__name__
         print(f"{name}: cannot start: {msg}", file=sys.stderr)
         rclpy.try_shutdown()
-        return 2
-    run_node(node, executor=executor)
-    return 0
+        return None
 
 
 def changed_keys(changed: Mapping[str, Any], *names: str) -> bool:
