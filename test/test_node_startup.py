@@ -1,0 +1,27 @@
+"""A bad parameter at start-up: the node exits with status 2 and one line naming the parameter."""
+import pytest
+
+from node_helpers import process_output, start_node_process, stop_process
+
+CASES = [
+    ("leader_tracker", {"rate_hz": -5.0}, "rate_hz"),
+    ("leader_tracker", {"partner_topics": ["not a topic"]}, "partner_topics"),
+    ("ccdmp_node", {"leader_source": "camera"}, "leader_source"),
+    ("ccdmp_node", {"temporal_factor_ratio": 0.0}, "temporal_factor_ratio"),
+    ("ccdmp_learner", {"n_basis": -3}, "n_basis"),
+    ("ccdmp_learner", {"mode": "sideways"}, "mode"),
+]
+
+
+@pytest.mark.parametrize("module,params,name", CASES)
+def test_bad_startup_parameter_exits_2_with_one_line(module, params, name):
+    proc = start_node_process(module, 88, params)
+    try:
+        code = proc.wait(timeout=30)
+    finally:
+        stop_process(proc)
+    out = process_output(proc)
+    assert code == 2, out
+    lines = [ln for ln in out.splitlines() if "cannot start" in ln]
+    assert len(lines) == 1 and name in lines[0], out
+    assert "Traceback" not in out, out
