@@ -5,7 +5,6 @@ The forcing term is evaluated online from a table sampled densely in the primiti
 functions (O(1)); the table is rebuilt only when the weights change.
 """
 import numpy as np
-from scipy.signal import oaconvolve
 
 TABLE_RESOLUTION = 2048   # table samples per unit of progress (demonstration or cycle)
 
@@ -28,16 +27,16 @@ def gaussian_band(s, n_basis, alpha):
     """
     s = np.asarray(s, dtype=float)
     band = min(GAUSSIAN_BAND, n_basis)
-    spacing = 1.0 / max(n_basis - 1, 1)
-    sigma = gaussian_sigma(n_basis)
-    first = np.clip(np.rint(s / spacing).astype(int) - band // 2, 0, n_basis - band)
+    x = s * max(n_basis - 1, 1)  # progress in kernel spacings
+    first = np.clip(np.rint(x).astype(np.intp) - band // 2, 0, n_basis - band)
     idx = first[:, None] + np.arange(band)[None, :]
-    d = (s[:, None] - idx * spacing) / sigma
-    # subtract the smallest exponent before exp so that the normalisation never underflows
-    e = -0.5 * d * d
+    d = x[:, None] - idx
+    # sigma is half a spacing: -(d / sigma)^2 / 2 = -2 d^2; shift by the largest exponent of
+    # each row so that the normalisation never underflows
+    e = -2.0 * d * d
     e -= e.max(axis=1, keepdims=True)
     psi = np.exp(e)
-    vals = psi / psi.sum(axis=1, keepdims=True) * np.exp(-alpha * s)[:, None]
+    vals = psi * (np.exp(-alpha * s) / psi.sum(axis=1))[:, None]
     return idx, vals
 
 
@@ -45,7 +44,7 @@ def gaussian_features(s, n_basis, alpha):
     """Dense features (n, n_basis) of Eq. 2 (see :func:`gaussian_band`)."""
     idx, vals = gaussian_band(s, n_basis, alpha)
     out = np.zeros((idx.shape[0], n_basis))
-    np.put_along_axis(out, idx, vals, axis=1)
+    out[np.arange(idx.shape[0])[:, None], idx] = vals
     return out
 
 
@@ -56,27 +55,28 @@ def gaussian_rows_per_spacing(n_basis):
 
 
 def gaussian_table(weights, alpha, n_rows):
-    """Eq. 2's forcing term on a fine even grid, by convolution (the table of a discrete DMP).
+    """Eq. 2's forcing term on a fine even grid (the table of a discrete DMP), polyphase.
 
-    With ``R = gaussian_rows_per_spacing(n_basis)`` rows per kernel spacing, kernel ``i`` sits on row
-    ``i R`` and its value on row ``r`` is ``g(r - i R)`` for one fixed sampled Gaussian ``g``. So
-    ``sum_i Psi_i w_i`` is the weights, placed every ``R`` rows, convolved with ``g``, and
-    ``sum_i Psi_i`` the same with ones: two short convolutions instead of ``rows x n_basis``
-    exponentials. Row ``r`` is at progress ``r / (R (n_basis - 1))``.
+    With ``R = gaussian_rows_per_spacing(n_basis)`` rows per kernel spacing, row ``r = k R + p``
+    sits ``p / R`` spacings after kernel ``k``, so its kernel values depend only on ``p`` and the
+    distance in whole spacings: ``sum_i Psi_i w_i`` on all the rows of phase ``p`` is a short
+    correlation of the weights with ``2 M + 1`` fixed kernel values, for every ``p`` in one
+    matrix product. Kernels more than ``M = 5`` spacings away (below e^-50 of one at the row)
+    are left out. Row ``r`` is at progress ``r / (R (n_basis - 1))``.
     """
     n_basis, dim = weights.shape
     R = gaussian_rows_per_spacing(n_basis)
-    half = 8 * R  # the kernel reaches 16 widths (8 spacings): e^-128, negligible
-    k = np.arange(-half, half + 1) / R  # distance in spacings; sigma is half a spacing
-    g = np.exp(-2.0 * k * k)
-    length = max(n_rows, (n_basis - 1) * R + 1)
-    spikes = np.zeros((length + 2 * half, dim + 1))
-    spikes[half:half + (n_basis - 1) * R + 1:R, :dim] = weights
-    spikes[half:half + (n_basis - 1) * R + 1:R, dim] = 1.0
-    conv = oaconvolve(spikes, g[:, None], mode="valid", axes=0)[:n_rows]
+    M = 5
+    K = -(-n_rows // R) + 1
+    padded = np.zeros((K + 2 * M, dim + 1))
+    padded[M:M + n_basis, :dim] = weights
+    padded[M:M + n_basis, dim] = 1.0  # the normalisation sum_i Psi_i rides along
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * M + 1, axis=0)[:K]  # (K, dim+1, 2M+1)
+    offset = (M - np.arange(2 * M + 1))[:, None] + np.arange(R)[None, :] / R  # spacings to kernel
+    G = np.exp(-2.0 * offset * offset)  # sigma = half a spacing
+    sums = np.matmul(windows, G).transpose(0, 2, 1).reshape(K * R, dim + 1)[:n_rows]
     s = np.arange(n_rows) / (R * max(n_basis - 1, 1))
-    return conv[:, :dim] / conv[:, dim:] * np.exp(-alpha * s)[:, None]
-
+    return sums[:, :dim] / sums[:, dim:] * np.exp(-alpha * s)[:, None]
 
 
 def von_mises_features(phi, n_basis):

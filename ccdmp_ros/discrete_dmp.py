@@ -32,7 +32,7 @@ from ccdmp_ros.primitive import Primitive, check_vector
 from ccdmp_ros.quaternion import rotation_between
 
 SCALING_MODES = ("rotation", "per-axis", "none")
-REST_TAIL = 0.25  # demonstration durations of rest at the goal appended to the fit
+REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
 
 
 def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None):
@@ -197,10 +197,15 @@ class DiscreteDMP(Primitive):
         g = y[-1]
         D = 2.0 * math.sqrt(K)
         F = tau * tau * ddy - K * (g - y) + D * tau * dy
+        Phi = gaussian_features(s, n_basis, alpha)
         if rest_tail > 0:
+            # the rest samples, a quarter kernel spacing apart, each weighted for the demonstration
+            # samples it stands for (the tail constrains only the last few kernels)
             ds = float(np.mean(np.diff(s)))
-            s_tail = 1.0 + ds * np.arange(1, int(np.ceil(rest_tail / ds)) + 1)
-            s = np.concatenate([s, s_tail])
+            step = max(ds, 0.25 / max(n_basis - 1, 1))
+            s_tail = 1.0 + step * np.arange(1, int(np.ceil(rest_tail / step)) + 1)
+            tail = gaussian_features(s_tail, n_basis, alpha) * math.sqrt(step / ds)
+            Phi = np.vstack([Phi, tail])
             F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
-        W = ridge_weights(gaussian_features(s, n_basis, alpha), F, regularization)
+        W = ridge_weights(Phi, F, regularization)
         return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows)
