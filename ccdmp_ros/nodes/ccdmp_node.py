@@ -72,6 +72,7 @@ from std_srvs.srv import Trigger
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.nodes.common import (
     STREAM_PUB_QOS,
+    ControlLoop,
     STREAM_SUB_QOS,
     DescribedParameters,
     ParamSpec,
@@ -185,7 +186,8 @@ class CCDMPNode(Node):
             self.create_service(Trigger, f"/ccdmp/{name}", cb)
 
         self._set_period(p["rate_hz"])
-        self._timer = self.create_timer(self._period_s, self._tick)
+        self._loop = ControlLoop(self, p["rate_hz"], self._tick)
+        self.control_loops = (self._loop,)
         self._report_timer = self.create_timer(1.0, self._report,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
         self._jump = self.get_clock().create_jump_callback(
@@ -386,8 +388,7 @@ class CCDMPNode(Node):
         t = self._now_s()
         if "rate_hz" in changed:
             self._set_period(changed["rate_hz"])
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(self._period_s, self._tick)
+            self._loop.set_rate(changed["rate_hz"])
             self._last_tick_ns = None
         if "stale_timeout_s" in changed:
             self._stale_ns = int(changed["stale_timeout_s"] * 1e9)

@@ -45,6 +45,7 @@ from rclpy.node import Node
 
 from ccdmp_ros.nodes.common import (
     STREAM_PUB_QOS,
+    ControlLoop,
     STREAM_SUB_QOS,
     DescribedParameters,
     ParamSpec,
@@ -136,7 +137,8 @@ class LeaderTracker(Node):
         self._frame = self.params["world_frame"]
         self._frame_bytes = self._frame.encode()
         self._encoder = PoseStampedEncoder(self._frame)
-        self._timer = self.create_timer(1.0 / self.params["rate_hz"], self._tick)
+        self._loop = ControlLoop(self, self.params["rate_hz"], self._tick)
+        self.control_loops = (self._loop,)
         self._jump = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=True),
@@ -148,8 +150,7 @@ class LeaderTracker(Node):
     # ------------------------------------------------------------------ callbacks
     def _on_params(self, changed) -> None:
         if "rate_hz" in changed:
-            self.destroy_timer(self._timer)
-            self._timer = self.create_timer(1.0 / changed["rate_hz"], self._tick)
+            self._loop.set_rate(changed["rate_hz"])
         if "stale_timeout_s" in changed:
             self._stale_ns = int(changed["stale_timeout_s"] * 1e9)
         if "world_frame" in changed:
