@@ -7,8 +7,9 @@ Set-up (all on localhost-only DDS, one domain of its own)
   start from a synthetic demonstration; ``rate_hz`` of both is set to the rate under test
   through their parameter services (which also exercises run-time rate changes).
 * Side by side, in the same run, a trivial **timer relay** (``--timer-relay``): keeps the latest
-  input and republishes it from a timer at the rate under test, the structure of the two nodes
-  (a subscription and a fixed-rate timer) without their work: the floor for a timer-driven node.
+  input and republishes it from an rclpy timer at the rate under test, the plain rclpy way to
+  write a fixed-rate node, without any work (the two nodes schedule their control loop in the
+  spin loop instead, see ``ccdmp_ros.nodes.common.ControlLoop``).
 * And a trivial **relay** process (this script with ``--relay``):
   subscribe ``/bench/relay_in`` -> republish on ``/bench/relay``, with the same executor
   (EventsExecutor in a spin_once loop) and the same QoS as the nodes. It is the floor of what
@@ -95,9 +96,8 @@ def relay_main() -> None:
 
 def timer_relay_main() -> None:
     """The trivial timer relay: keeps the latest /bench/timer_in and republishes it on
-    /bench/timer_relay from a timer at ``rate_hz`` (while the input is fresh), the same
-    structure as leader_tracker and ccdmp (a subscription and a fixed-rate timer) with no work
-    in it: the floor of a timer-driven Python node here."""
+    /bench/timer_relay from an rclpy timer at ``rate_hz`` (while the input is fresh): the plain
+    rclpy fixed-rate node, with no work in it."""
     import rclpy
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
