@@ -1,6 +1,7 @@
 """Node ``ccdmp``: steps a CCDMP follower on the node's ROS clock and publishes its goal pose.
 
-A timer at ``rate_hz`` on the node's ROS clock (simulated under ``use_sim_time``) calls
+A fixed-rate control loop at ``rate_hz`` on the node's ROS clock (:class:`ControlLoop`:
+phase-locked deadlines fired by the spin loop; an rclpy timer under ``use_sim_time``) calls
 ``model.step(t, leader_pose)`` with ``t`` the ROS time in seconds and publishes the follower's
 global goal pose, and the canonical clock's state on ``/ccdmp/phase``. All numerics are in the
 core (:class:`ccdmp_ros.ccdmp.CCDMP`); this node only moves data and keeps the run state.
@@ -50,8 +51,8 @@ A backward jump of the ROS clock (a restarted simulation) restarts an active run
 
 Real-time behaviour
 -------------------
-The timer callback does no logging and allocates only what rclpy's ``clock.now()`` and
-``publish`` do: it fills a preallocated goal and phase message in place. It counts overruns
+The control-loop callback does no logging and allocates only what rclpy's ``clock.now()`` and
+``publish`` do: it packs the goal and phase into preallocated serialized messages. It counts overruns
 (callback longer than the period) and late ticks (gap between ticks over 1.5 periods, in ROS
 time); a 1 Hz wall-clock timer reports them with a throttled warning.
 """
@@ -137,7 +138,7 @@ class CCDMPNode(Node):
     model : ccdmp_ros.ccdmp.CCDMP or None
         The loaded model.
     stats : dict
-        Counters: timer ``ticks``, ``goals`` published, accepted ``leader_msgs``, ``overruns``, ``late_ticks``, ``max_callback_s``,
+        Counters: control-loop ``ticks``, ``goals`` published, accepted ``leader_msgs``, ``overruns``, ``late_ticks``, ``max_callback_s``,
         ``max_gap_s``, ``stale_pauses``, ``dropped_leader``, ``runs``.
     """
 
@@ -269,7 +270,7 @@ class CCDMPNode(Node):
         self.stats["runs"] += 1
         self._log.info(f"run {self.stats['runs']} started at t = {t:.3f} s")
 
-    # ------------------------------------------------------------------ timer
+    # ------------------------------------------------------------------ control loop
     def _tick(self) -> None:
         c0 = time.perf_counter()
         now_ns = self.get_clock().now().nanoseconds
