@@ -310,8 +310,8 @@ class _Probe:
         client = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
         try:
             req = SetParameters.Request(parameters=[
-                ros_tools._parameter_msg(k, v, str(v), 0) for k, v in values.items()])
-            resp = ros_tools._call(self.session, client, req, timeout,
+                ros_tools.parameter_msg(k, v, str(v), 0) for k, v in values.items()])
+            resp = ros_tools.call_service(self.session, client, req, timeout,
                                    f"setting parameters of {node_name}", threading.Event())
         finally:
             self.node.destroy_client(client)
@@ -334,7 +334,7 @@ class _Probe:
 
         client = self.node.create_client(Trigger, service)
         try:
-            resp = ros_tools._call(self.session, client, Trigger.Request(), timeout,
+            resp = ros_tools.call_service(self.session, client, Trigger.Request(), timeout,
                                    f"service {service}", threading.Event())
         finally:
             self.node.destroy_client(client)

@@ -696,7 +696,7 @@ def _parse_set(item: str):
     return node, name, value, text
 
 
-def _parameter_msg(name: str, value, text: str, current_type: int):
+def parameter_msg(name: str, value, text: str, current_type: int):
     """Make an ``rcl_interfaces/msg/Parameter``, matching the declared type where it helps."""
     from rcl_interfaces.msg import ParameterType
     from rclpy.parameter import Parameter
@@ -740,7 +740,10 @@ def _parameter_msg(name: str, value, text: str, current_type: int):
         raise CCDMPError(f"parameter {name}: {value!r} is not a parameter value ({exc})") from None
 
 
-def _call(session, client, request, timeout: float, what: str, stop):
+def call_service(session, client, request, timeout: float, what: str, stop):
+    """Call a service through ``session`` (a :class:`RosSession`): wait for it, send ``request``
+    and spin until the answer, ``timeout`` s each; a failure is a one-line CCDMPError naming
+    ``what``; ``stop`` (a threading.Event) set turns into KeyboardInterrupt."""
     if not client.wait_for_service(timeout_sec=timeout):
         raise CCDMPError(f"{what}: service {client.srv_name} not available within {timeout:g} s")
     future = client.call_async(request)
@@ -800,14 +803,14 @@ def call_main(args) -> int:
                 set_client = node.create_client(SetParameters, f"{node_name}/set_parameters")
                 if not set_client.wait_for_service(timeout_sec=timeout):
                     raise CCDMPError(f"{what}: node {node_name} not found (no {node_name}/set_parameters)")
-                current = _call(
+                current = call_service(
                     session, get_client, GetParameters.Request(names=[name]), timeout, what, stop
                 )
                 current_type = current.values[0].type if current.values else 0
                 request = SetParameters.Request(
-                    parameters=[_parameter_msg(name, value, text, current_type)]
+                    parameters=[parameter_msg(name, value, text, current_type)]
                 )
-                response = _call(session, set_client, request, timeout, what, stop)
+                response = call_service(session, set_client, request, timeout, what, stop)
                 result = response.results[0] if response.results else None
                 if result is None or not result.successful:
                     reason = (result.reason if result is not None else "") or "no reason given"
@@ -830,7 +833,7 @@ def call_main(args) -> int:
             client = node.create_client(Trigger, service)
             if not client.wait_for_service(timeout_sec=max(end - time.monotonic(), 0.1)):
                 raise CCDMPError(f"service {service} not available within {timeout:g} s")
-            response = _call(session, client, Trigger.Request(), timeout, f"service {service}", stop)
+            response = call_service(session, client, Trigger.Request(), timeout, f"service {service}", stop)
     except CCDMPError as exc:
         _err(exc)
         return 2
