@@ -402,3 +402,52 @@ def test_config_files_load(config, domain, tmp_path):
         h.close()
         rcs = {name: stop_process(p) for name, p in procs.items()}
     assert all(rc == 0 for rc in rcs.values()), {n: process_output(p) for n, p in procs.items()}
+
+
+def test_bad_leader_poses_are_dropped_and_change_nothing(harness, handover_model):
+    """A leader pose with NaN/Inf, a zero quaternion, another frame or broken bytes is dropped
+    (counted, warned) and the goals keep following the last good leader pose."""
+    h = harness
+    node = make_node(h, model_path=handover_model, rate_hz=100.0, stale_timeout_s=5.0)
+    goals = Goals(h.node)
+    good = np.array([0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
+    pub = h.node.create_publisher(PoseStamped, "/ccdmp/leader_pose", STREAM_PUB_QOS)
+    assert h.wait_for(lambda: pub.get_subscription_count() >= 1, 10)
+    stop = threading.Event()
+
+    def stream():
+        while not stop.is_set():
+            pub.publish(pose_to_pose_stamped(good, time.time(), "world"))
+            time.sleep(0.01)
+
+    th = threading.Thread(target=stream, daemon=True)
+    th.start()
+    try:
+        # past the demonstration's 2 s: the local motion has ended, the goal is at rest
+        assert h.wait_for(lambda: goals.count() > 300, 15)
+        stop.set()
+        th.join()
+        time.sleep(0.1)
+        settled = goals.since(0)[-1][2].copy()
+        bad = []
+        for field, value in (("x", math.nan), ("z", math.inf)):
+            m = pose_to_pose_stamped(good, time.time(), "world")
+            setattr(m.pose.position, field, value)
+            bad.append(m)
+        bad.append(pose_to_pose_stamped(np.r_[good[:3], 0.0, 0.0, 0.0, 0.0], time.time(), "world"))
+        bad.append(pose_to_pose_stamped(good + np.r_[1.0, 0, 0, 0, 0, 0, 0], time.time(), "camera"))
+        bad.append(b"\x00\x01\x00\x00" + bytes(12))
+        before = node.stats["dropped_leader"]
+        t0 = time.monotonic()
+        for m in bad:
+            pub.publish(m)
+            time.sleep(0.05)
+        assert h.wait_for(lambda: node.stats["dropped_leader"] == before + len(bad), 5)
+        after = goals.since(t0)
+        assert after, "goals keep coming"
+        # every goal is still the one of the last good leader pose: no NaN, no jump towards the
+        # shifted "camera" pose
+        assert all(np.all(np.isfinite(p)) for _, _, p in after)
+        assert max(np.linalg.norm(p[:3] - settled[:3]) for _, _, p in after) < 1e-3
+    finally:
+        stop.set()
