@@ -158,10 +158,6 @@ class DiscreteDMP(Primitive):
         self._update_scaling()
         self.set_state(0.0, self.start, dy0)
 
-    def done(self, s):
-        """True once progress ``s`` is past the demonstration's end (u < exp(-alpha))."""
-        return s >= 1.0
-
     # --- learning ------------------------------------------------------------------------------
     @classmethod
     def fit(cls, t, y, dy, ddy, n_basis=30, K=transformation.DEFAULT_K, alpha=DEFAULT_ALPHA,

@@ -105,10 +105,6 @@ class PeriodicDMP(Primitive):
         dy0 = np.zeros(self.dim) if dy0 is None else check_vector("start velocity", dy0, self.dim)
         self.set_state(0.0, y0, dy0)
 
-    def done(self, s):
-        """A periodic primitive never finishes."""
-        return False
-
     @classmethod
     def fit(cls, t, y, dy, ddy, frequency, n_basis=30, K=transformation.DEFAULT_K, phase0=0.0,
             anchor=None, amplitude_rows=None, regularization=1e-9):

@@ -34,7 +34,7 @@ class Primitive:
     :class:`~ccdmp_ros.periodic_dmp.PeriodicDMP`; not used on its own.
 
     Subclasses set ``kind`` and ``time_scale`` and implement ``features``, ``_table_span``,
-    ``_table_index``/``_table_indices`` (progress -> table row), ``_start`` and ``done``.
+    ``_table_index``/``_table_indices`` (progress -> table row) and ``_start``.
     """
 
     kind = None

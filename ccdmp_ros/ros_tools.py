@@ -121,12 +121,6 @@ class RosSession:
         """Execute ready callbacks, waiting up to ``timeout_sec`` for work."""
         self.executor.spin_once(timeout_sec=timeout_sec)
 
-    def spin_for(self, seconds: float, step: float = 0.02) -> None:
-        """Spin for ``seconds`` of wall time."""
-        end = time.monotonic() + seconds
-        while (left := end - time.monotonic()) > 0:
-            self.spin_once(min(step, left))
-
     def spin_until(self, predicate, timeout_sec: float, step: float = 0.02, stop=None) -> bool:
         """Spin until ``predicate()`` is true.
 

@@ -52,17 +52,6 @@ def resample_poses(t, poses, t_new):
     return np.hstack([pos, quat.slerp(t_new, t, poses[:, 3:])])
 
 
-def resample(t, y, t_new):
-    """Values ``y`` (n, d) at ``t_new`` with a cubic spline (clamped to the ends)."""
-    return CubicSpline(t, y, axis=0)(np.clip(t_new, t[0], t[-1]))
-
-
-def even_grid(t, n=None):
-    """An even grid over ``[t[0], t[-1]]`` with ``n`` samples (default: as many as ``t``)."""
-    n = t.size if n is None else int(n)
-    return np.linspace(t[0], t[-1], n)
-
-
 def derivatives(y, dt, smoothing_window=None, hold_ends=False, periodic=False):
     """First and second time derivatives of evenly sampled ``y`` (n, d).
 
