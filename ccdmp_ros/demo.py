@@ -312,7 +312,8 @@ class _Probe:
             req = SetParameters.Request(parameters=[
                 ros_tools.parameter_msg(k, v, str(v), 0) for k, v in values.items()])
             resp = ros_tools.call_service(self.session, client, req, timeout,
-                                   f"setting parameters of {node_name}", threading.Event())
+                                          f"setting parameters of {node_name}", threading.Event(),
+                                          resend_s=ros_tools.PARAMETER_RESEND_S)
         finally:
             self.node.destroy_client(client)
         for (k, v), r in zip(values.items(), resp.results):

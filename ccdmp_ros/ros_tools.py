@@ -734,18 +734,33 @@ def parameter_msg(name: str, value, text: str, current_type: int):
         raise CCDMPError(f"parameter {name}: {value!r} is not a parameter value ({exc})") from None
 
 
-def call_service(session, client, request, timeout: float, what: str, stop):
+#: Parameter requests unanswered for this long are sent again (setting a value twice is harmless).
+PARAMETER_RESEND_S = 2.0
+
+
+def call_service(session, client, request, timeout: float, what: str, stop, resend_s: float | None = None):
     """Call a service through ``session`` (a :class:`RosSession`): wait for it, send ``request``
     and spin until the answer, ``timeout`` s each; a failure is a one-line CCDMPError naming
-    ``what``; ``stop`` (a threading.Event) set turns into KeyboardInterrupt."""
+    ``what``; ``stop`` (a threading.Event) set turns into KeyboardInterrupt.
+
+    ``resend_s``: for idempotent services (parameters), send the request again when it has not
+    been answered after that many seconds. A service can be discovered before its request reader
+    has matched the client, and a request sent in that window is lost.
+    """
     if not client.wait_for_service(timeout_sec=timeout):
         raise CCDMPError(f"{what}: service {client.srv_name} not available within {timeout:g} s")
-    future = client.call_async(request)
-    if not session.spin_until(future.done, timeout, stop=stop):
+    end = time.monotonic() + timeout
+    while True:
+        future = client.call_async(request)
+        left = end - time.monotonic()
+        wait = left if resend_s is None else min(resend_s, left)
+        if session.spin_until(future.done, wait, stop=stop):
+            break
         client.remove_pending_request(future)
         if stop.is_set():
             raise KeyboardInterrupt
-        raise CCDMPError(f"{what}: no answer from {client.srv_name} within {timeout:g} s")
+        if time.monotonic() >= end:
+            raise CCDMPError(f"{what}: no answer from {client.srv_name} within {timeout:g} s")
     exc = future.exception()
     if exc is not None:
         raise CCDMPError(f"{what}: call to {client.srv_name} failed: {exc}")
@@ -798,13 +813,15 @@ def call_main(args) -> int:
                 if not set_client.wait_for_service(timeout_sec=timeout):
                     raise CCDMPError(f"{what}: node {node_name} not found (no {node_name}/set_parameters)")
                 current = call_service(
-                    session, get_client, GetParameters.Request(names=[name]), timeout, what, stop
+                    session, get_client, GetParameters.Request(names=[name]), timeout, what, stop,
+                    resend_s=PARAMETER_RESEND_S,
                 )
                 current_type = current.values[0].type if current.values else 0
                 request = SetParameters.Request(
                     parameters=[parameter_msg(name, value, text, current_type)]
                 )
-                response = call_service(session, set_client, request, timeout, what, stop)
+                response = call_service(session, set_client, request, timeout, what, stop,
+                                        resend_s=PARAMETER_RESEND_S)
                 result = response.results[0] if response.results else None
                 if result is None or not result.successful:
                     reason = (result.reason if result is not None else "") or "no reason given"

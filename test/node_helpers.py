@@ -177,6 +177,17 @@ class RosHarness:
         self.node.destroy_client(client)
         return future.result()
 
+    def _call_idempotent(self, client, request, timeout: float, what: str):
+        """Call, sending the request again every 2 s until answered: a service can be seen
+        before its request reader has matched this client, and such a request is lost."""
+        deadline = time.monotonic() + timeout
+        while True:
+            future = client.call_async(request)
+            if self.wait_for(future.done, min(2.0, max(0.0, deadline - time.monotonic()))):
+                return future.result()
+            client.remove_pending_request(future)
+            assert time.monotonic() < deadline, f"{what} did not answer in {timeout} s"
+
     def set_params(self, node_name: str, values: dict, timeout: float = 15.0):
         """Set parameters of a remote node through its parameter service; return results."""
         client = self.wait_for_service(f"/{node_name}/set_parameters", SetParameters, timeout)
@@ -185,19 +196,18 @@ class RosHarness:
             ParameterMsg(name=k, value=Parameter(k, value=v).get_parameter_value())
             for k, v in values.items()
         ]
-        future = client.call_async(req)
-        assert self.wait_for(future.done, timeout), "set_parameters did not answer"
+        result = self._call_idempotent(client, req, timeout, "set_parameters")
         self.node.destroy_client(client)
-        return future.result().results
+        return result.results
 
     def get_params(self, node_name: str, names, timeout: float = 15.0):
         """Get parameter values of a remote node (python values)."""
         client = self.wait_for_service(f"/{node_name}/get_parameters", GetParameters, timeout)
-        future = client.call_async(GetParameters.Request(names=list(names)))
-        assert self.wait_for(future.done, timeout), "get_parameters did not answer"
+        result = self._call_idempotent(client, GetParameters.Request(names=list(names)), timeout,
+                                       "get_parameters")
         self.node.destroy_client(client)
         return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value
-                for n, v in zip(names, future.result().values)]
+                for n, v in zip(names, result.values)]
 
 
 # --------------------------------------------------------------------------- demonstrations
