@@ -28,6 +28,7 @@ import numpy as np
 from ccdmp_ros import quaternion as quat
 from ccdmp_ros.canonical_clock import CanonicalClock
 from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.primitive import check_even_grid
 
 MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
 
@@ -348,9 +349,7 @@ class CCDMP:
         t = np.asarray(t, dtype=float)
         if t.ndim != 1 or t.size < 2:
             raise CCDMPError("rollout: need at least 2 times")
-        dt = np.diff(t)
-        if np.any(dt <= 0) or np.ptp(dt) > 1e-6 * float(dt.mean()) + 8 * np.finfo(float).eps * float(np.abs(t).max()):
-            raise CCDMPError("rollout: times must be strictly increasing and evenly spaced")
+        check_even_grid(t, "rollout: times")
         if leader_poses is not None:
             leader_poses = np.asarray(leader_poses, dtype=float)
             if leader_poses.shape != (t.size, 7):
@@ -362,7 +361,8 @@ class CCDMP:
                 raise CCDMPError("rollout: the leader is an observed agent; give its poses")
             self.reset(t[0], follower_start=follower_start)
         rates = np.array(self.clock.rates) * np.array(self.clock.rate_factors)
-        el = t - t[0]
+        # elapsed time on an exactly even grid (t may be seconds since 1970, resolved to ~0.2 us)
+        el = np.linspace(0.0, t[-1] - t[0], t.size)
         poses = []
         if leader_poses is None:
             lp, _ = self.levels[0].primitive.rollout_progress(rates[0] * el)

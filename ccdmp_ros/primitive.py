@@ -29,6 +29,16 @@ def check_vector(name, value, dim):
     return v
 
 
+def check_even_grid(x, what):
+    """Refuse (CCDMPError) values that are not strictly increasing and evenly spaced, within
+    the float resolution of their magnitude (stamps of ~1.7e9 s resolve only ~0.2 us)."""
+    if x.size > 1:
+        h = np.diff(x)
+        tol = 1e-6 * float(h.mean()) + 8 * np.finfo(float).eps * float(np.abs(x).max())
+        if np.any(h <= 0) or np.ptp(h) > tol:
+            raise CCDMPError(f"{what} must be strictly increasing and evenly spaced")
+
+
 class Primitive:
     """Base of :class:`~ccdmp_ros.discrete_dmp.DiscreteDMP` and
     :class:`~ccdmp_ros.periodic_dmp.PeriodicDMP`; not used on its own.
@@ -250,10 +260,7 @@ class Primitive:
         s = np.asarray(s, dtype=float)
         if s.ndim != 1 or s.size < 1:
             raise CCDMPError("rollout: progress must be a non-empty 1-D array")
-        if s.size > 1:
-            h = np.diff(s)
-            if np.any(h <= 0) or np.ptp(h) > 1e-6 * float(h.mean()) + 8 * np.finfo(float).eps * float(np.abs(s).max()):
-                raise CCDMPError("rollout: progress must be strictly increasing and evenly spaced")
+        check_even_grid(s, "rollout: progress")
         if abs(s[0] - self._s) > 1e-12:
             raise CCDMPError(f"rollout: must start at the current progress {self._s}")
         h = float(s[1] - s[0]) * self.time_scale if s.size > 1 else 1.0
@@ -301,5 +308,9 @@ class Primitive:
         if self._clock is None:
             self.reset(t[0])
         t = np.asarray(t, dtype=float)
-        s = self._clock.progress[0] + (t - self._clock.time) / self.duration
-        return self.rollout_progress(s)
+        if t.ndim != 1 or t.size < 1:
+            raise CCDMPError("rollout: times must be a non-empty 1-D array")
+        check_even_grid(t, "rollout: times")
+        # an exactly even progress grid (t may be seconds since 1970, resolved to ~0.2 us)
+        ends = self._clock.progress[0] + (t[[0, -1]] - self._clock.time) / self.duration
+        return self.rollout_progress(np.linspace(ends[0], ends[1], t.size))
