@@ -105,6 +105,7 @@ class RosHarness:
         self.node = rclpy.create_node("test_probe", context=self.context)
         self.executor.add_node(self.node)
         self._nodes = [self.node]
+        self._clients = {}
         self._stop = threading.Event()
         self._thread = None
         #: An exception that ended the spin thread (a callback raised), or None.
@@ -164,9 +165,21 @@ class RosHarness:
         return bool(predicate())
 
     def wait_for_service(self, name: str, srv_type=Trigger, timeout: float = 15.0):
-        """A client of ``name``, after the service is available (AssertionError if it is not)."""
-        client = self.node.create_client(srv_type, name)
-        assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
+        """A client of ``name``, after the service is available (AssertionError if it is not).
+
+        Clients are kept and reused: each new client is a new discovery, and a request sent
+        just after the service appears can be lost while its endpoints finish matching, so a new
+        client also waits a moment after the service appears.
+        """
+        key = (name, srv_type)
+        client = self._clients.get(key)
+        if client is None:
+            client = self.node.create_client(srv_type, name)
+            assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
+            time.sleep(0.2)
+            self._clients[key] = client
+        else:
+            assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
         return client
 
     def trigger(self, name: str, timeout: float = 60.0):
@@ -174,7 +187,6 @@ class RosHarness:
         client = self.wait_for_service(name)
         future = client.call_async(Trigger.Request())
         assert self.wait_for(future.done, timeout), f"{name} did not answer in {timeout} s"
-        self.node.destroy_client(client)
         return future.result()
 
     def _call_idempotent(self, client, request, timeout: float, what: str):
@@ -197,7 +209,6 @@ class RosHarness:
             for k, v in values.items()
         ]
         result = self._call_idempotent(client, req, timeout, "set_parameters")
-        self.node.destroy_client(client)
         return result.results
 
     def get_params(self, node_name: str, names, timeout: float = 15.0):
@@ -205,7 +216,6 @@ class RosHarness:
         client = self.wait_for_service(f"/{node_name}/get_parameters", GetParameters, timeout)
         result = self._call_idempotent(client, GetParameters.Request(names=list(names)), timeout,
                                        "get_parameters")
-        self.node.destroy_client(client)
         return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value
                 for n, v in zip(names, result.values)]
 
