@@ -72,7 +72,7 @@ class PeriodicDMP(Primitive):
         return (np.asarray(s) % 1.0) * self._res
 
     def _scale_matrix(self):
-        rows = slice(0, self.dim) if getattr(self, "amplitude_rows", None) is None else self.amplitude_rows
+        rows = self._gain_rows()
         A = np.eye(self.dim)
         A[rows, rows] *= self.amplitude
         return A @ self.scaling
@@ -94,7 +94,7 @@ class PeriodicDMP(Primitive):
     def _start(self, y0=None, dy0=None):
         if y0 is None:
             # the limit-cycle state at phase 0, with the current amplitude
-            rows = slice(0, self.dim) if self.amplitude_rows is None else self.amplitude_rows
+            rows = self._gain_rows()
             z = self.demo_start - self.attractor
             dz = self.demo_start_velocity.copy()
             z[rows] *= self.amplitude

@@ -197,6 +197,7 @@ class Primitive:
         self._gain[self._gain_rows() if rows is None else rows] = gain
 
     def _gain_rows(self):
+        """The rows an amplitude or gain acts on: ``amplitude_rows`` where a subclass has them."""
         rows = getattr(self, "amplitude_rows", None)
         return slice(0, self.dim) if rows is None else rows
 

@@ -31,6 +31,7 @@ __all__ = [
     "Float64ArrayEncoder",
     "PoseStampedEncoder",
     "QUATERNION_NORM_MIN",
+    "accept_pose_stamped",
     "decode_pose_stamped",
     "check_pose",
     "fill_float64_multi_array",
@@ -296,4 +297,5 @@ def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
 
 
 # serialized messages for the high-rate streams (see msg_adapters.cdr)
-from msg_adapters.cdr import Float64ArrayEncoder, PoseStampedEncoder, decode_pose_stamped  # noqa: E402
+from msg_adapters.cdr import (  # noqa: E402
+    Float64ArrayEncoder, PoseStampedEncoder, accept_pose_stamped, decode_pose_stamped)

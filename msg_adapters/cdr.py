@@ -16,7 +16,7 @@ import struct
 
 from ccdmp_ros.errors import CCDMPError
 
-__all__ = ["PoseStampedEncoder", "decode_pose_stamped", "Float64ArrayEncoder"]
+__all__ = ["PoseStampedEncoder", "accept_pose_stamped", "decode_pose_stamped", "Float64ArrayEncoder"]
 
 _HEAD = {1: struct.Struct("<iII"), 0: struct.Struct(">iII")}   # sec, nanosec, frame_id length
 _POSE = {1: struct.Struct("<7d"), 0: struct.Struct(">7d")}
@@ -77,6 +77,41 @@ def decode_pose_stamped(raw, out):
         qx, qy, qz, qw = qx * inv, qy * inv, qz * inv, qw * inv
     out[:] = (x, y, z, qx, qy, qz, qw)
     return sec * 1_000_000_000 + nsec, bytes(raw[16:end - 1])
+
+
+def accept_pose_stamped(raw, out, frame_id: bytes):
+    """Decode a serialized PoseStamped into ``out`` and apply the rules every node shares.
+
+    Parameters
+    ----------
+    raw : bytes
+    out : numpy.ndarray
+        Float64 array (7,), filled as by :func:`decode_pose_stamped`.
+    frame_id : bytes
+        The frame the pose must be in (``world_frame.encode()``).
+
+    Returns
+    -------
+    stamp_ns : int or None
+        The header stamp, or None when the message is refused.
+    kind : str or None
+        Why it is refused: ``malformed``, ``frame``, ``non_finite`` or ``zero_quaternion``.
+    reason : str or None
+        A one-line reason.
+    """
+    from msg_adapters import check_pose
+
+    try:
+        stamp_ns, frame = decode_pose_stamped(raw, out)
+    except CCDMPError as exc:
+        return None, "malformed", str(exc)
+    if frame != frame_id:
+        return None, "frame", (f"frame_id {frame.decode('utf-8', 'replace')!r} is not "
+                               f"{frame_id.decode('utf-8', 'replace')!r}")
+    reason = check_pose(out)
+    if reason is not None:
+        return None, ("zero_quaternion" if "quaternion" in reason else "non_finite"), reason
+    return stamp_ns, None, None
 
 
 class PoseStampedEncoder:

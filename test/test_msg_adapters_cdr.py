@@ -103,3 +103,19 @@ def test_stamps_outside_builtin_time_are_refused():
         PoseStampedEncoder("world").encode_ns(np.zeros(7), 2**31 * 10**9)
     with pytest.raises(CCDMPError):
         PoseStampedEncoder("world").encode(np.zeros(7), math.nan)
+
+
+@pytest.mark.parametrize("frame,values,kind", [
+    ("world", [0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0], None),
+    ("camera", [0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0], "frame"),
+    ("world", [math.nan, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0], "non_finite"),
+    ("world", [0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 0.0], "zero_quaternion"),
+])
+def test_accept_pose_stamped_applies_the_shared_rules(frame, values, kind):
+    from msg_adapters import accept_pose_stamped
+
+    raw = rclpy_serialization.serialize_message(message(frame, 3, 4, values))
+    stamp_ns, got, reason = accept_pose_stamped(raw, np.zeros(7), b"world")
+    assert got == kind
+    assert (stamp_ns == 3 * 10**9 + 4) if kind is None else (stamp_ns is None and "\n" not in reason)
+    assert accept_pose_stamped(b"\x00\x01", np.zeros(7), b"world")[1] == "malformed"

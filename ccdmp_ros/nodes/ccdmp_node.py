@@ -84,8 +84,8 @@ from ccdmp_ros.nodes.common import (
     check_topic,
     node_main,
 )
-from msg_adapters import (Float64ArrayEncoder, PoseStampedEncoder, check_pose, decode_pose_stamped,
-                          fill_float64_multi_array, pose_stamped_to_array)
+from msg_adapters import (Float64ArrayEncoder, PoseStampedEncoder, accept_pose_stamped,
+                          fill_float64_multi_array)
 
 NODE_NAME = "ccdmp"
 PHASE_TOPIC = "/ccdmp/phase"
@@ -180,7 +180,7 @@ class CCDMPNode(Node):
         self._follower_sub = None
         if p["follower_state_topic"]:
             self._follower_sub = self.create_subscription(
-                PoseStamped, p["follower_state_topic"], self._on_follower, STREAM_SUB_QOS)
+                PoseStamped, p["follower_state_topic"], self._on_follower, STREAM_SUB_QOS, raw=True)
 
         for name, cb in (("start", self._srv_start), ("stop", self._srv_stop),
                          ("reset", self._srv_reset), ("reload", self._srv_reload)):
@@ -343,35 +343,22 @@ class CCDMPNode(Node):
 
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
-        # raw CDR (see msg_adapters.cdr): a fraction of the cost of a message object at 1 kHz
-        try:
-            _stamp, frame = decode_pose_stamped(raw, self._leader_scratch)
-        except CCDMPError as exc:
+        # serialized messages (msg_adapters.cdr): a fraction of the cost of message objects
+        _stamp, kind, reason = accept_pose_stamped(raw, self._leader_scratch, self._frame_bytes)
+        if kind is not None:
             self.stats["dropped_leader"] += 1
-            self._throttle.warn("leader_bad", f"dropped a leader message: {exc}")
+            self._throttle.warn(f"leader_{kind}", f"dropped a leader pose: {reason}")
             return
-        if frame != self._frame_bytes:
-            self.stats["dropped_leader"] += 1
-            self._throttle.warn("leader_frame", f"dropped a leader pose: frame_id "
-                                f"{frame.decode('utf-8', 'replace')!r} is not {self._frame!r}")
-            return
-        pose = self._leader_scratch
-        reason = check_pose(pose)
-        if reason is not None:
-            self.stats["dropped_leader"] += 1
-            self._throttle.warn("leader_bad", f"dropped a leader pose: {reason}")
-            return
-        self._leader[:] = pose
+        self._leader[:] = self._leader_scratch
         self._leader_arrival_ns = self.get_clock().now().nanoseconds
         self.stats["leader_msgs"] += 1
 
-    def _on_follower(self, msg: PoseStamped) -> None:
-        _stamp, pose = pose_stamped_to_array(msg, out=self._follower_scratch)
-        if msg.header.frame_id != self._frame or check_pose(pose) is not None:
-            self._throttle.warn("follower_bad", "dropped a follower state message (bad pose "
-                                f"or frame_id {msg.header.frame_id!r})")
+    def _on_follower(self, raw: bytes) -> None:
+        _stamp, kind, reason = accept_pose_stamped(raw, self._follower_scratch, self._frame_bytes)
+        if kind is not None:
+            self._throttle.warn(f"follower_{kind}", f"dropped a follower state pose: {reason}")
             return
-        self._follower[:] = pose
+        self._follower[:] = self._follower_scratch
         self._have_follower = True
 
     def _on_jump(self, info) -> None:

@@ -56,8 +56,7 @@ from ccdmp_ros.nodes.common import (
     check_topic_list,
     node_main,
 )
-from ccdmp_ros.errors import CCDMPError
-from msg_adapters import PoseStampedEncoder, check_pose, decode_pose_stamped
+from msg_adapters import PoseStampedEncoder, accept_pose_stamped
 
 NODE_NAME = "leader_tracker"
 
@@ -168,22 +167,12 @@ class LeaderTracker(Node):
         self._throttle.warn(f"{source.topic}:{kind}", f"dropped a pose on {source.topic}: {why}")
 
     def _on_pose(self, source: _Source, raw: bytes) -> None:
-        try:
-            stamp_ns, frame = decode_pose_stamped(raw, source.scratch)
-        except CCDMPError as exc:
-            self._drop(source, "malformed", str(exc))
-            return
-        if frame != self._frame_bytes:
-            self._drop(source, "frame", f"frame_id {frame.decode('utf-8', 'replace')!r} "
-                       f"is not world_frame {self._frame!r}")
+        stamp_ns, kind, reason = accept_pose_stamped(raw, source.scratch, self._frame_bytes)
+        if kind is not None:
+            self._drop(source, kind, reason)
             return
         pose = source.scratch
         stamp = stamp_ns * 1e-9
-        reason = check_pose(pose)
-        if reason is not None:
-            kind = "zero_quaternion" if "quaternion" in reason else "non_finite"
-            self._drop(source, kind, reason)
-            return
         if source.stamp_ns is not None and stamp_ns < source.stamp_ns:
             self._drop(source, "old_stamp",
                        f"stamp {stamp:.6f} s is older than the last accepted "
