@@ -165,7 +165,9 @@ class CCDMP:
         self.levels[0].primitive.set_goal_position(p)
 
     # --- running -------------------------------------------------------------------------------
-    def _check_leader(self, leader_pose):
+    @staticmethod
+    def _leader_values(leader_pose):
+        """The leader pose as 7 floats with a unit quaternion, or a CCDMPError naming the problem."""
         try:
             if len(leader_pose) != 7:
                 raise TypeError
@@ -179,7 +181,8 @@ class CCDMP:
             raise CCDMPError("leader pose: contains NaN or Inf")
         if n < 1e-18:
             raise CCDMPError("leader pose: zero quaternion")
-        return 1.0 / math.sqrt(n)
+        k = 1.0 / math.sqrt(n)
+        return x, y, z, qx * k, qy * k, qz * k, qw * k
 
     def reset(self, t0, follower_start=None, leader_pose=None):
         """Start the canonical clock at ``t0`` (s).
@@ -201,9 +204,7 @@ class CCDMP:
         self._apply_amplitude()
         lv0 = self.levels[0]
         if leader_pose is not None:
-            k = self._check_leader(leader_pose)
-            self._poses[0, :3] = leader_pose[:3]
-            self._poses[0, 3:] = np.asarray(leader_pose[3:], dtype=float) * k
+            self._poses[0] = self._leader_values(leader_pose)
             self._twists[0] = 0.0
         elif lv0.primitive is None:
             raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
@@ -300,10 +301,7 @@ class CCDMP:
         return self.pose, self.twist
 
     def _observe_leader(self, t, leader_pose):
-        k = self._check_leader(leader_pose)
-        x, y, z, qx, qy, qz, qw = (leader_pose.tolist() if isinstance(leader_pose, np.ndarray)
-                                   else [float(v) for v in leader_pose])
-        qx, qy, qz, qw = qx * k, qy * k, qz * k, qw * k
+        x, y, z, qx, qy, qz, qw = self._leader_values(leader_pose)
         self._poses[0] = (x, y, z, qx, qy, qz, qw)
         dt = t - self._last_leader_time
         if dt > 1e-9:
