@@ -1,21 +1,33 @@
 """The multi-dimensional canonical clock (Eq. 3 and its periodic counterpart).
 
 Every primitive of a CCDMP owns one dimension of a single clock, so that leader and follower
-stay synchronised (Sec. III-C: "one solution is to have a multi-dimensional canonical system").
-Each dimension integrates its *progress* ``s`` (demonstration durations for a discrete dimension,
-cycles for a periodic one) from elapsed time::
-
-    ds/dt = rate = 1 / tau          (tau: the dimension's temporal factor, in seconds)
-
-and its phase follows in closed form:
+stay synchronised (Sec. III-C: "one solution is to have a multi-dimensional canonical system.
+Consequently, the ratio between the temporal factors governs the synchronization"). Each
+dimension integrates its *progress* ``s`` (demonstration durations for a discrete dimension,
+cycles for a periodic one); its phase follows in closed form:
 
 * discrete (Eq. 3, ``tau du/dt = -alpha u``): ``u = exp(-alpha s)``, 1 at the start, 0.01 at the
   demonstration's end for the default ``alpha = ln 100``;
 * periodic: ``phi = 2 pi s (mod 2 pi)``.
 
-Because the clock is a function of elapsed time and not a step counter, a caller that steps at an
-uneven rate, pauses or runs on simulated time sees the same phases at the same times. Changing a
-rate (the temporal factor ratio of Fig. 6) re-anchors the dimension so its phase stays continuous.
+Dimension 0, the leader's, is driven by elapsed time; every other dimension is driven *through
+the leader's progress* by its ratio of temporal factors::
+
+    ds_0/dt = r_0 c_0(t),        ds_i/ds_0 = c_i(t) w_i(s_0) r_i / r_0     (i >= 1)
+
+with ``r_i = 1 / tau_i`` the demonstrated rate (1/duration or the frequency in Hz), ``c_i`` the
+dimension's *rate factor* (``c_last`` is the temporal factor ratio of Fig. 6) and ``w_i`` an
+optional tempo profile (:class:`ccdmp_ros.profiles.TempoProfile`, 1 when absent): the
+demonstration's local frequency over its mean, so that a follower whose demonstration drifted in
+tempo stays in phase with its leader. Whatever drives the leader, the followers keep pace with it.
+
+Because the clock is a function of elapsed time and not of a step counter, a caller that steps at
+an uneven rate, pauses or runs on simulated time sees the same phases at the same times. Changing a
+rate factor re-anchors the clock so the phases stay continuous; with ``ramp_s > 0`` the factor
+moves linearly to its new value over that time, so the speeds (and the follower's velocity) stay
+continuous too. While a ramp runs or a tempo profile is set, the progress is integrated per step by
+Simpson's rule, split at the ramps' ends: exact for the piecewise-linear speeds of ramps, and the
+same on any step pattern up to the tempo profile's curvature.
 """
 import math
 
@@ -34,11 +46,21 @@ class CanonicalClock:
     Parameters
     ----------
     kinds : sequence of {"discrete", "periodic"}
-        One entry per dimension.
+        One entry per dimension; dimension 0 is the leader's.
     rates : sequence of float
         Progress per second ``1 / tau`` of each dimension (1/duration or frequency in Hz).
     alpha : float
         Decay constant of the discrete dimensions (Eq. 3).
+
+    Attributes
+    ----------
+    progress : list of float
+        Progress of every dimension at :attr:`time` (the clock's own list).
+    rate_factors : list of float
+        The target rate factor ``c_i`` of every dimension.
+    speed_factors : list of float
+        Each dimension's speed ``ds_i/dt`` over its demonstrated rate ``r_i`` at :attr:`time`:
+        the factor a primitive's velocity is multiplied by (0 while paused).
     """
 
     def __init__(self, kinds, rates, alpha=DEFAULT_ALPHA):
@@ -51,27 +73,64 @@ class CanonicalClock:
                 raise CCDMPError(f"canonical clock: unknown dimension kind {k!r}")
         if not np.all(np.isfinite(rates)) or np.any(rates <= 0):
             raise CCDMPError(f"canonical clock: rates must be finite and positive, got {rates.tolist()}")
+        n = len(kinds)
         self.kinds = kinds
         self.alpha = float(alpha)
         # plain lists of floats: indexing them is several times cheaper than numpy scalars
         self.rates = [float(r) for r in rates]
-        self.rate_factors = [1.0] * len(kinds)
+        self.rate_factors = [1.0] * n
+        self.speed_factors = [1.0] * n
+        self.warps = [None] * n
+        self.progress = [0.0] * n
+        self._n = n
         self._speeds = list(self.rates)
-        self.progress = [0.0] * len(kinds)
-        self._anchor_progress = [0.0] * len(kinds)
-        self._n = len(kinds)
+        self._anchor_progress = [0.0] * n
         self._anchor_time = 0.0
         self._start_time = 0.0
+        # ramps: factor goes linearly from _from[i] at _t0[i] to rate_factors[i] at _t1[i]
+        self._from = [1.0] * n
+        self._t0 = [0.0] * n
+        self._t1 = [-math.inf] * n
+        self._integrating = False  # a ramp runs or a warp is set: Simpson steps
         self.time = 0.0
         self.paused = False
 
+    # --- state -------------------------------------------------------------------------------
     def reset(self, t0):
-        """Start every dimension at progress 0 at time ``t0`` (s)."""
+        """Start every dimension at progress 0 at time ``t0`` (s); ramps in progress end."""
         self._anchor_time = self._start_time = self.time = float(t0)
         for i in range(self._n):
             self._anchor_progress[i] = 0.0
             self.progress[i] = 0.0
+            self._t1[i] = -math.inf
         self.paused = False
+        self._refresh_constants()
+
+    def _factor(self, i, t):
+        if t >= self._t1[i]:
+            return self.rate_factors[i]
+        t0 = self._t0[i]
+        return self._from[i] + (self.rate_factors[i] - self._from[i]) * (t - t0) / (self._t1[i] - t0)
+
+    def _refresh_constants(self):
+        """Speeds of the closed-form path, and whether the integrating path is needed."""
+        c0 = self.rate_factors[0]
+        self._speeds[0] = self.rates[0] * c0
+        for i in range(1, self._n):
+            self._speeds[i] = self.rates[i] * self.rate_factors[i] * c0
+        ramping = any(t1 > self.time for t1 in self._t1)
+        self._integrating = ramping or any(w is not None for w in self.warps)
+        if not self.paused:
+            self._set_speed_factors(self.time)
+
+    def _set_speed_factors(self, t):
+        c0 = self._factor(0, t)
+        sf = self.speed_factors
+        sf[0] = c0
+        s0 = self.progress[0]
+        for i in range(1, self._n):
+            w = self.warps[i]
+            sf[i] = self._factor(i, t) * c0 * (1.0 if w is None else w(s0))
 
     def advance(self, t):
         """Move the clock to time ``t`` (s) and return the progress of every dimension.
@@ -81,31 +140,97 @@ class CanonicalClock:
         """
         if not t >= self.time:  # also refuses NaN
             raise CCDMPError(f"canonical clock: time {t!r} is before the last one ({self.time!r}) or not a number")
-        self.time = t
-        if not self.paused:
+        if self.paused:
+            self.time = t
+        elif not self._integrating:
             dt = t - self._anchor_time
             p, a, v = self.progress, self._anchor_progress, self._speeds
             for i in range(self._n):
                 p[i] = a[i] + v[i] * dt
+            self.time = t
+        else:
+            self._integrate(t)
         return self.progress
+
+    def _integrate(self, t):
+        """Simpson steps from :attr:`time` to ``t``, split where ramps end."""
+        tp = self.time
+        for b in sorted(e for e in self._t1 if tp < e < t) + [t]:
+            if b > tp:
+                self._simpson(tp, b)
+            tp = b
+        self.time = t
+        self._set_speed_factors(t)
+        if not any(t1 > t for t1 in self._t1) and all(w is None for w in self.warps):
+            # the last ramp ended: back to the closed form from here
+            self._anchor_time = t
+            self._anchor_progress[:] = self.progress
+            self._refresh_constants()
+
+    def _simpson(self, a, b):
+        h = b - a
+        m = 0.5 * (a + b)
+        r0 = self.rates[0]
+        va, vm, vb = r0 * self._factor(0, a), r0 * self._factor(0, m), r0 * self._factor(0, b)
+        p = self.progress
+        sa = p[0]
+        sm = sa + 0.25 * h * (va + vm)       # exact: the speed is linear over [a, b]
+        sb = sa + h / 6.0 * (va + 4.0 * vm + vb)
+        for i in range(1, self._n):
+            k = self.rates[i] / r0
+            w = self.warps[i]
+            ga = k * self._factor(i, a) * va
+            gm = k * self._factor(i, m) * vm
+            gb = k * self._factor(i, b) * vb
+            if w is not None:
+                ga *= w(sa)
+                gm *= w(sm)
+                gb *= w(sb)
+            p[i] += h / 6.0 * (ga + 4.0 * gm + gb)
+        p[0] = sb
 
     def _reanchor(self, t):
         self.advance(t)
         self._anchor_time = self.time
         self._anchor_progress[:] = self.progress
 
-    def set_rate_factor(self, index, factor, t):
-        """Multiply dimension ``index``'s base rate by ``factor`` from time ``t`` on."""
+    # --- changes -------------------------------------------------------------------------------
+    def set_rate_factor(self, index, factor, t, ramp_s=0.0):
+        """Set dimension ``index``'s rate factor to ``factor`` from time ``t`` on.
+
+        With ``ramp_s > 0`` (s) the factor moves linearly from its current value to ``factor``
+        over that time; the speeds stay continuous. Dimension 0's factor scales every dimension
+        (the followers are driven through the leader's progress).
+        """
         if not math.isfinite(factor) or factor <= 0:
             raise CCDMPError(f"canonical clock: rate factor must be finite and positive, got {factor!r}")
+        if not (math.isfinite(ramp_s) and ramp_s >= 0):
+            raise CCDMPError(f"canonical clock: ramp time must be finite and >= 0, got {ramp_s!r}")
         self._reanchor(t)
+        if ramp_s > 0:
+            self._from[index] = self._factor(index, self.time)
+            self._t0[index] = self.time
+            self._t1[index] = self.time + float(ramp_s)
+        else:
+            self._t1[index] = -math.inf
         self.rate_factors[index] = float(factor)
-        self._speeds[index] = self.rates[index] * self.rate_factors[index]
+        self._refresh_constants()
+
+    def set_warp(self, index, warp):
+        """Drive follower dimension ``index`` (>= 1) with a tempo profile over the leader's
+        progress (:class:`ccdmp_ros.profiles.ProgressProfile`), or ``None`` for none."""
+        if index < 1:
+            raise CCDMPError("canonical clock: the leader's dimension takes no tempo profile")
+        self._reanchor(self.time)
+        self.warps[index] = warp
+        self._refresh_constants()
 
     def pause(self, t):
-        """Freeze every phase at its value at time ``t``."""
+        """Freeze every phase at its value at time ``t``; the speeds are 0 while paused."""
         self._reanchor(t)
         self.paused = True
+        for i in range(self._n):
+            self.speed_factors[i] = 0.0
 
     def resume(self, t):
         """Let the phases run again from time ``t``, continuing where they were frozen."""
@@ -116,7 +241,9 @@ class CanonicalClock:
         self.time = max(self.time, float(t))
         self._anchor_time = self.time
         self.paused = False
+        self._refresh_constants()
 
+    # --- reading -------------------------------------------------------------------------------
     def phase(self, index):
         """Phase of dimension ``index``: ``u`` (discrete) or ``phi`` in [0, 2 pi) (periodic)."""
         s = self.progress[index]
@@ -128,3 +255,30 @@ class CanonicalClock:
     def elapsed(self):
         """Seconds since :meth:`reset`."""
         return self.time - self._start_time
+
+    def progress_grid(self, elapsed):
+        """Offline: the progress (n_dims, n) at elapsed times ``elapsed`` (n,) from a reset.
+
+        The clock must be as :meth:`reset` left it (no ramp, not paused); the same arithmetic as
+        :meth:`advance` on the same times (Simpson steps where a tempo profile is set), so an
+        offline rollout equals stepping online on its grid.
+        """
+        if self.elapsed != 0.0 or self.paused or any(t1 > self.time for t1 in self._t1):
+            raise CCDMPError("canonical clock: progress_grid needs a freshly reset clock")
+        el = np.asarray(elapsed, dtype=float)
+        out = np.empty((self._n, el.size))
+        v0 = self._speeds[0]
+        out[0] = v0 * el
+        h = np.diff(el)
+        for i in range(1, self._n):
+            w = self.warps[i]
+            if w is None:
+                out[i] = self._speeds[i] * el
+                continue
+            s0 = out[0]
+            sm = s0[:-1] + 0.5 * h * v0
+            g = self._speeds[i]
+            inc = h / 6.0 * g * (w.at(s0[:-1]) + 4.0 * w.at(sm) + w.at(s0[1:]))
+            out[i, 0] = 0.0
+            np.cumsum(inc, out=out[i, 1:])
+        return out

@@ -29,25 +29,13 @@ from ccdmp_ros import quaternion as quat
 from ccdmp_ros.canonical_clock import CanonicalClock
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import check_even_grid
+from ccdmp_ros.profiles import AmplitudeProfile, TempoProfile
+
+__all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S"]
 
 MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
-
-
-class AmplitudeProfile:
-    """Amplitude gain of a periodic follower over its leader's progress (from the decomposition)."""
-
-    def __init__(self, progress, gain):
-        self.progress = np.asarray(progress, dtype=float)
-        self.gain = np.asarray(gain, dtype=float)
-        if self.progress.ndim != 1 or self.progress.shape != self.gain.shape or self.progress.size < 1:
-            raise CCDMPError("amplitude profile: progress and gain must be 1-D arrays of the same length")
-        if not (np.all(np.isfinite(self.gain)) and np.all(self.gain > 0)):
-            raise CCDMPError("amplitude profile: gains must be finite and positive")
-        if self.progress.size > 1 and np.any(np.diff(self.progress) <= 0):
-            raise CCDMPError("amplitude profile: progress must be strictly increasing")
-
-    def __call__(self, s):
-        return float(np.interp(s, self.progress, self.gain))
+#: Seconds over which a temporal factor ratio changed during a run is ramped (velocity continuity).
+RATIO_RAMP_S = 0.5
 
 
 class Level:
@@ -56,10 +44,11 @@ class Level:
     ``demo_duration`` (s) is the demonstrated leader's duration when there is no primitive (the
     leader's clock dimension still runs, for the phase output and the amplitude profile);
     ``amplitude_profile`` (an :class:`AmplitudeProfile`) varies a periodic follower's amplitude
-    over the leader's progress.
+    over the leader's progress, ``tempo_profile`` (a :class:`TempoProfile`) its tempo.
     """
 
-    def __init__(self, primitive, observed=False, demo_duration=None, amplitude_profile=None, name=None):
+    def __init__(self, primitive, observed=False, demo_duration=None, amplitude_profile=None, name=None,
+                 tempo_profile=None):
         self.primitive = primitive
         self.observed = bool(observed)
         if primitive is None and not observed:
@@ -67,6 +56,7 @@ class Level:
         self.kind = primitive.kind if primitive is not None else "discrete"
         self.duration = primitive.duration if primitive is not None else float(demo_duration)
         self.amplitude_profile = amplitude_profile
+        self.tempo_profile = tempo_profile
         self.name = name
 
 
@@ -89,6 +79,9 @@ class CCDMP:
         self.levels = levels
         self.mode = "-".join(lv.kind for lv in levels)
         self.clock = CanonicalClock([lv.kind for lv in levels], [1.0 / lv.duration for lv in levels])
+        for i, lv in enumerate(levels[1:], start=1):
+            if lv.tempo_profile is not None and not lv.tempo_profile.is_constant:
+                self.clock.set_warp(i, lv.tempo_profile)
         self.temporal_factor_ratio = 1.0
         self.amplitude_scale = 1.0
         n = len(levels)
@@ -98,8 +91,9 @@ class CCDMP:
         self.pose = self._poses[-1]
         self.twist = self._twists[-1]
         self._phase = np.zeros(3)
-        self._last_leader = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-        self._last_leader_time = None
+        # the last two distinct observed leader poses and their times (velocity estimate)
+        self._obs = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]
+        self._obs_t = [None, None]
         self._started = False
 
     # --- properties --------------------------------------------------------------------------
@@ -133,12 +127,19 @@ class CCDMP:
         return self._phase
 
     # --- configuration -----------------------------------------------------------------------
-    def set_temporal_factor_ratio(self, ratio, t=None):
-        """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now)."""
+    def set_temporal_factor_ratio(self, ratio, t=None, ramp_s=RATIO_RAMP_S):
+        """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now).
+
+        During a run the ratio moves linearly to its new value over ``ramp_s`` seconds
+        (:data:`RATIO_RAMP_S`), so the follower's velocity stays continuous; before the first
+        :meth:`reset` it is only stored, and :meth:`reset` applies it from the start.
+        """
         if not (isinstance(ratio, numbers.Real) and math.isfinite(ratio) and ratio > 0):
             raise CCDMPError(f"temporal factor ratio must be finite and positive, got {ratio!r}")
         self.temporal_factor_ratio = float(ratio)
-        self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t)
+        if self._started:
+            self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t,
+                                       ramp_s=ramp_s)
 
     def set_amplitude_scale(self, scale, t=None):
         """Scale the periodic follower's amplitude around its anchor (Fig. 6) from the next step
@@ -199,7 +200,7 @@ class CCDMP:
         if not math.isfinite(t0):
             raise CCDMPError(f"reset time must be finite, got {t0!r}")
         self.clock.reset(t0)
-        if self.temporal_factor_ratio != 1.0:
+        if self.clock.rate_factors[-1] != self.temporal_factor_ratio:
             self.clock.set_rate_factor(len(self.levels) - 1, self.temporal_factor_ratio, t0)
         self._apply_amplitude()
         lv0 = self.levels[0]
@@ -212,8 +213,8 @@ class CCDMP:
             p, tw = lv0.primitive.start()
             self._poses[0] = p
             self._twists[0] = tw
-        self._last_leader[:] = self._poses[0]
-        self._last_leader_time = float(t0)
+        self._obs[0][:] = self._poses[0].tolist()
+        self._obs_t[0], self._obs_t[1] = float(t0), None
         # intermediate levels from their demonstrated starts
         for i in range(1, len(self.levels)):
             prim = self.levels[i].primitive
@@ -281,7 +282,7 @@ class CCDMP:
         if not self._started:
             self.reset(t, leader_pose=leader_pose)
         prog = self.clock.advance(t)
-        factors = self.clock.rate_factors
+        factors = self.clock.speed_factors
         lv0 = self.levels[0]
         if leader_pose is not None:
             self._observe_leader(t, leader_pose)
@@ -301,18 +302,42 @@ class CCDMP:
         return self.pose, self.twist
 
     def _observe_leader(self, t, leader_pose):
-        x, y, z, qx, qy, qz, qw = self._leader_values(leader_pose)
-        self._poses[0] = (x, y, z, qx, qy, qz, qw)
-        dt = t - self._last_leader_time
-        if dt > 1e-9:
-            # the observed leader's velocity by a backward difference
-            lx, ly, lz, lqx, lqy, lqz, lqw = self._last_leader.tolist()
-            inv = 1.0 / dt
-            dx, dy, dz, dw = quat.mul_scalar(qx, qy, qz, qw, -lqx, -lqy, -lqz, lqw)
-            rx, ry, rz = quat.log_scalar(dx, dy, dz, dw)
-            self._twists[0] = ((x - lx) * inv, (y - ly) * inv, (z - lz) * inv, rx * inv, ry * inv, rz * inv)
-            self._last_leader[:] = self._poses[0]
-            self._last_leader_time = t
+        """Take the observed leader's pose, and estimate its velocity from the last three
+        distinct poses: the derivative at ``t`` of the quadratic through them (exact for a constant
+        acceleration; a backward difference would lag half a sample). It amplifies white pose noise
+        about 2.5 times as much as a backward difference. A pose equal to the last one is the same
+        observation again (a tracker slower than the control loop) and keeps the estimate; no new
+        observation for 2.5 sample intervals means the leader is at rest."""
+        pose = self._leader_values(leader_pose)
+        self._poses[0] = pose
+        (p1, p2), (t1, t2) = self._obs, self._obs_t
+        if list(pose) == p1:
+            if t1 is not None and t2 is not None and t - t1 > 2.5 * (t1 - t2):
+                self._twists[0] = 0.0
+            return
+        h1 = t - t1
+        if h1 <= 1e-9:
+            p1[:] = pose
+            return
+        x, y, z, qx, qy, qz, qw = pose
+        # rotation vectors of the earlier orientations relative to the current one (world frame)
+        r1 = quat.log_scalar(*quat.mul_scalar(p1[3], p1[4], p1[5], p1[6], -qx, -qy, -qz, qw))
+        if t2 is None or t1 - t2 <= 1e-9:
+            c0, c1, c2 = 1.0 / h1, -1.0 / h1, 0.0
+            r2 = (0.0, 0.0, 0.0)
+        else:
+            h2 = t1 - t2
+            c0 = (2.0 * h1 + h2) / (h1 * (h1 + h2))
+            c1 = -(h1 + h2) / (h1 * h2)
+            c2 = h1 / (h2 * (h1 + h2))
+            r2 = quat.log_scalar(*quat.mul_scalar(p2[3], p2[4], p2[5], p2[6], -qx, -qy, -qz, qw))
+        self._twists[0] = (c0 * x + c1 * p1[0] + c2 * p2[0], c0 * y + c1 * p1[1] + c2 * p2[1],
+                           c0 * z + c1 * p1[2] + c2 * p2[2],
+                           c1 * r1[0] + c2 * r2[0], c1 * r1[1] + c2 * r2[1], c1 * r1[2] + c2 * r2[2])
+        # shift the history without allocating: the older list is reused for the new pose
+        self._obs[0], self._obs[1] = p2, p1
+        p2[:] = pose
+        self._obs_t[0], self._obs_t[1] = t, t1
 
     def pause(self, t):
         """Freeze the canonical clock at time ``t`` (the follower keeps following the leader)."""
@@ -358,12 +383,12 @@ class CCDMP:
             if self.levels[0].primitive is None:
                 raise CCDMPError("rollout: the leader is an observed agent; give its poses")
             self.reset(t[0], follower_start=follower_start)
-        rates = np.array(self.clock.rates) * np.array(self.clock.rate_factors)
         # elapsed time on an exactly even grid (t may be seconds since 1970, resolved to ~0.2 us)
         el = np.linspace(0.0, t[-1] - t[0], t.size)
+        progress = self.clock.progress_grid(el)
         poses = []
         if leader_poses is None:
-            lp, _ = self.levels[0].primitive.rollout_progress(rates[0] * el)
+            lp, _ = self.levels[0].primitive.rollout_progress(progress[0])
         else:
             lp = leader_poses
         poses.append(lp)
@@ -373,8 +398,8 @@ class CCDMP:
             gain = None
             if lv.amplitude_profile is not None:
                 # the gain follows the leader's progress sample by sample, as in step()
-                gain = np.interp(rates[0] * el, lv.amplitude_profile.progress, lv.amplitude_profile.gain)
-            local, _ = prim.rollout_progress(rates[i] * el, gain=gain)
+                gain = lv.amplitude_profile.at(progress[0])
+            local, _ = prim.rollout_progress(progress[i], gain=gain)
             parent = poses[-1]
             g = np.empty_like(local)
             g[:, :3] = parent[:, :3] + quat.rotate(parent[:, 3:], local[:, :3])

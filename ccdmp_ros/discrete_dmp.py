@@ -1,4 +1,4 @@
-"""Discrete DMP (Eq. 1-3) with frame-independent spatial scaling.
+"""Discrete DMP (Eq. 1-3) with the paper's scaling matrix.
 
 Transformation system (Eq. 1), canonical system (Eq. 3), forcing term (Eq. 2)::
 
@@ -8,17 +8,30 @@ Transformation system (Eq. 1), canonical system (Eq. 3), forcing term (Eq. 2)::
 The forcing term is *not* multiplied by ``(g - y0)`` as in Ijspeert's formulation, so a
 demonstration whose goal equals its start is learned and reproduced like any other (Pastor and
 Hoffmann's remedy). Generalisation to a new start ``y0'`` and goal ``g'`` comes from the paper's
-scaling matrix ``S`` instead, chosen so that ``S (g - y0) = g' - y0'``:
+scaling matrix ``S`` instead ("a matrix which avoids unexpected movement when adapting to new start
+and goal", Sec. III-A). With ``a = g - y0`` (demonstrated) and ``b = g' - y0'`` (new):
 
-* ``"rotation"`` (default): ``S = |g' - y0'| / |g - y0| * R``, ``R`` the minimal rotation of the
-  demonstrated start->goal direction onto the new one. Independent of the world frame's axes, it
-  never mirrors the shape: a goal of opposite sign rotates it by pi.
-* ``"per-axis"``: ``S = diag((g' - y0') / (g - y0))`` per axis (1 where the demonstration did not
-  move), the classic behaviour, for comparisons.
+* ``"uniform"``: ``S = |b| / |a| * I``. Keeps every *direction* of the demonstration and scales
+  its size with the distance still to go. This is the follower's scaling (in the leader's frame a
+  direction is the whole point: the side of the palm it docks from, Fig. 5), and the orientation's
+  (scaled by the ratio of rotation angles). The start's misalignment with the demonstrated start
+  decays with Eq. 1's homogeneous response, so the last part of the path comes in from the
+  demonstrated side whatever the start.
+* ``"rotation"``: ``S = |b| / |a| * R``, ``R`` the minimal rotation of ``a`` onto ``b``. Independent
+  of the world frame's axes (a direction in the world means nothing) and never mirrors the shape:
+  a goal of opposite sign rotates it by pi. The leader's scaling, and the fix of the paper's Fig. 2.
+* ``"per-axis"``: ``S = diag(b / a)`` per axis (1 where the demonstration did not move), the
+  classic behaviour, for comparisons.
 * ``"none"``: ``S = I``; the shape is carried over unchanged.
 
-With ``S (g - y0) = g' - y0'`` and Eq. 1 linear, the reproduced motion is exactly the demonstrated
-one mapped by ``S`` about the goal, and ``y`` converges to ``g'`` as ``u -> 0``.
+With ``S a = b`` (uniform: ``|S a| = |b|``) and Eq. 1 linear, the reproduced motion is the
+demonstrated one mapped by ``S`` about the goal (plus, for uniform, the decaying start offset), and
+``y`` converges to ``g'`` as ``u -> 0``. Every mode is continuous in the start: a start at the goal
+gives ``S = 0`` (no motion at all, where the classic fallback ``S = I`` replayed the whole
+demonstration), a start 1 um away a motion of about 1 um. Two degenerate demonstrations keep
+``S = I``: one that does not move (``|a| < 1e-9``) and a *loop*, whose start->goal distance is
+under :data:`LOOP_RATIO` of its largest excursion from the goal (that distance does not measure
+its size; scaling by it would blow the loop up).
 """
 import math
 
@@ -31,35 +44,49 @@ from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import Primitive, check_vector
 from ccdmp_ros.quaternion import rotation_between
 
-SCALING_MODES = ("rotation", "per-axis", "none")
+SCALING_MODES = ("uniform", "rotation", "per-axis", "none")
 REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
+LOOP_RATIO = 0.05  # start->goal distance below this share of the excursion: a loop, S = I
+DEGENERATE = 1e-9  # shorter start->goal vectors (m or rad) are no direction
 
 
-def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None):
+def check_scaling(mode):
+    """``mode`` if it is one of :data:`SCALING_MODES`, else a :class:`CCDMPError`."""
+    if mode not in SCALING_MODES:
+        raise CCDMPError(f"scaling: unknown mode {mode!r}, expected one of {', '.join(SCALING_MODES)}")
+    return mode
+
+
+def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None, excursion=None):
     """The scaling matrix ``S`` of Eq. 1 for a new start and goal (see the module docstring).
 
     ``rows`` (a slice) restricts the scaling to a block of dimensions (the position of a pose);
-    the other dimensions keep ``S = I``. Degenerate vectors (shorter than 1e-9) give ``S = I``.
+    the other dimensions keep ``S = I``. ``excursion`` (the demonstration's largest distance from
+    its goal in that block) detects loops.
     """
     d = demo_start.size
     S = np.eye(d)
     rows = slice(0, d) if rows is None else rows
-    a = demo_goal[rows] - demo_start[rows]
-    b = goal[rows] - start[rows]
-    if mode == "none":
-        return S
+    S[rows, rows] = block_scaling(mode, demo_goal[rows] - demo_start[rows], goal[rows] - start[rows], excursion)
+    return S
+
+
+def block_scaling(mode, a, b, excursion=None):
+    """``S`` (k, k) mapping the demonstrated start->goal vector ``a`` (k,) onto the new one ``b``."""
+    k = a.size
+    check_scaling(mode)
+    la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    if mode == "none" or la < DEGENERATE or (excursion is not None and la < LOOP_RATIO * excursion):
+        return np.eye(k)
     if mode == "per-axis":
         with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(np.abs(a) > 1e-9, b / np.where(np.abs(a) > 1e-9, a, 1.0), 1.0)
-        S[rows, rows] = np.diag(ratio)
-        return S
-    if mode == "rotation":
-        la, lb = np.linalg.norm(a), np.linalg.norm(b)
-        if la < 1e-9 or lb < 1e-9:
-            return S
-        S[rows, rows] = (lb / la) * rotation_between(a, b)
-        return S
-    raise CCDMPError(f"scaling: unknown mode {mode!r}, expected one of {', '.join(SCALING_MODES)}")
+            ratio = np.where(np.abs(a) > DEGENERATE, b / np.where(np.abs(a) > DEGENERATE, a, 1.0), 1.0)
+        return np.diag(ratio)
+    if lb < DEGENERATE:
+        return np.zeros((k, k))  # the limit of both modes as the start reaches the goal
+    if mode == "uniform":
+        return (lb / la) * np.eye(k)
+    return (lb / la) * rotation_between(a, b)
 
 
 class DiscreteDMP(Primitive):
@@ -76,18 +103,22 @@ class DiscreteDMP(Primitive):
         Spring constant; ``D = 2 sqrt(K)`` (critical damping).
     alpha : float
         Canonical system constant (Eq. 3); ``u(tau) = exp(-alpha)``.
-    scaling : {"rotation", "per-axis", "none"}
+    scaling : {"uniform", "rotation", "per-axis", "none"}
+        The scaling of the ``scaled_rows`` block (see the module docstring).
     scaled_rows : slice, optional
-        Dimensions the spatial scaling acts on (default all).
+        Dimensions ``scaling`` acts on (default all).
+    other_scaling : {"uniform", "rotation", "per-axis", "none"}
+        The scaling of the other dimensions, as one block (a pose's orientation: ``"uniform"``,
+        by the ratio of rotation angles).
     """
 
     kind = DISCRETE
     time_scale = 1.0
 
     def __init__(self, weights, start, goal, duration, K=transformation.DEFAULT_K,
-                 alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None):
-        if scaling not in SCALING_MODES:
-            raise CCDMPError(f"scaling: unknown mode {scaling!r}, expected one of {', '.join(SCALING_MODES)}")
+                 alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None, other_scaling="none"):
+        check_scaling(scaling)
+        check_scaling(other_scaling)
         self.alpha = float(alpha)
         if not (math.isfinite(self.alpha) and self.alpha > 0):
             raise CCDMPError(f"alpha must be finite and positive, got {alpha!r}")
@@ -97,7 +128,34 @@ class DiscreteDMP(Primitive):
         self.demo_goal = self.attractor.copy()
         self.scaling_mode = scaling
         self.scaled_rows = scaled_rows
+        self.other_scaling = other_scaling
+        self._blocks = self._scaling_blocks()
+        self._excursions = None
         self.start = self.demo_start.copy()
+
+    def _scaling_blocks(self):
+        """(rows, mode) of the scaled block and, if any, of the other dimensions."""
+        rows = slice(0, self.dim) if self.scaled_rows is None else self.scaled_rows
+        lo, hi, _ = rows.indices(self.dim)
+        blocks = [(rows, self.scaling_mode)]
+        if lo > 0 or hi < self.dim:
+            # the rest as one block: a pose's orientation after its position
+            other = slice(0, lo) if hi == self.dim else slice(hi, self.dim)
+            blocks.append((other, self.other_scaling))
+        return blocks
+
+    def excursions(self):
+        """Largest distance from the goal of the demonstrated motion, per scaling block.
+
+        From the primitive itself (the unscaled response from the demonstrated start), so a model
+        file needs no extra field; computed once per set of weights.
+        """
+        if self._excursions is None:
+            self._ensure_table()
+            z, _ = transformation.rollout(self.K, 1.0 / self._res, self.demo_start - self.demo_goal,
+                                          np.zeros(self.dim), self._table)
+            self._excursions = [float(np.linalg.norm(z[:, rows], axis=1).max()) for rows, _ in self._blocks]
+        return self._excursions
 
     # The forcing table covers s in [0, 1 + 6 sigma]; beyond, only the last kernel counts
     # (the next is below 1e-6 of it) and f = w_N u decays with the phase.
@@ -140,8 +198,12 @@ class DiscreteDMP(Primitive):
         return self.attractor
 
     def _update_scaling(self):
-        self.scaling = scaling_matrix(self.scaling_mode, self.demo_start, self.demo_goal,
-                                      self.start, self.attractor, self.scaled_rows)
+        S = np.eye(self.dim)
+        a = self.demo_goal - self.demo_start
+        b = self.attractor - self.start
+        for (rows, mode), excursion in zip(self._blocks, self.excursions()):
+            S[rows, rows] = block_scaling(mode, a[rows], b[rows], excursion)
+        self.scaling = S
         self._apply_scaling()
 
     def set_goal(self, goal):
@@ -161,7 +223,8 @@ class DiscreteDMP(Primitive):
     # --- learning ------------------------------------------------------------------------------
     @classmethod
     def fit(cls, t, y, dy, ddy, n_basis=30, K=transformation.DEFAULT_K, alpha=DEFAULT_ALPHA,
-            scaling="rotation", scaled_rows=None, regularization=1e-9, rest_tail=REST_TAIL):
+            scaling="rotation", scaled_rows=None, other_scaling="none", regularization=1e-9,
+            rest_tail=REST_TAIL):
         """Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,
@@ -204,4 +267,5 @@ class DiscreteDMP(Primitive):
             Phi = np.vstack([Phi, tail])
             F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
         W = ridge_weights(Phi, F, regularization)
-        return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows)
+        return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows,
+                   other_scaling=other_scaling)

@@ -10,9 +10,17 @@ periodic one)::
 Driving ``r`` with Eq. 1 towards ``0`` is the log-map orientation DMP of Koutras and Doulgeri
 (2020): the quaternion is always obtained through the exponential map, so it stays exactly on the
 unit sphere; the system stays linear, so it keeps the exact integration and the filter rollout;
-and it converges to ``q_ref`` from any orientation less than pi away. The spatial scaling of a
-discrete pose primitive acts on the position only; the amplitude of a periodic one on the position
-only.
+and it converges to ``q_ref`` along the demonstrated turn.
+
+The rotation vectors of a demonstration are *unwrapped* (:func:`unwrap_rotation_vectors`): the log
+map alone returns angles in [0, pi], so a partner or a turntable that turns by 270 degrees would be
+learned as a 90-degree turn the other way. Made continuous sample by sample, ``r`` may exceed pi
+(``exp`` is periodic), and a turn of any size is reproduced; a new start orientation is read on the
+branch nearest the demonstrated start (:meth:`PosePrimitive.state_from_pose`).
+
+A discrete pose primitive scales its position with its ``scaling`` mode and its orientation by the
+ratio of rotation angles (``"uniform"``, see :mod:`ccdmp_ros.discrete_dmp`); the amplitude of a
+periodic one acts on the position only.
 """
 import math
 
@@ -24,6 +32,8 @@ from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.periodic_dmp import PeriodicDMP
 
 POSITION = slice(0, 3)
+ORIENTATION = slice(3, 6)
+TWO_PI = 2.0 * math.pi
 
 
 def mean_quaternion(q):
@@ -34,10 +44,66 @@ def mean_quaternion(q):
     return m if m[3] >= 0 else -m
 
 
-def poses_to_state(poses, q_ref):
-    """Six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7)."""
+def unwrap_rotation_vectors(r, anchor=0):
+    """Continuous rotation vectors (n, 3) of a trajectory given by principal ones ``r`` (n, 3).
+
+    ``r`` and ``r + 2 pi k r/|r|`` are the same rotation. The axis is first made continuous in
+    sign (the angle becomes signed along it), then the signed angle is unwrapped by multiples of
+    2 pi, so a turn through pi continues past it instead of jumping to the other side. Sample
+    ``anchor`` keeps its principal value (the reference: the goal or the sample nearest the mean).
+    """
+    r = np.asarray(r, dtype=float)
+    n = r.shape[0]
+    if n < 2:
+        return r.copy()
+    anchor = anchor % n
+    order = np.arange(anchor, n)
+    back = np.arange(anchor, -1, -1)
+    out = np.empty_like(r)
+    for idx in (order, back):
+        seg = r[idx]
+        angle = np.linalg.norm(seg, axis=1)
+        axis = np.where(angle[:, None] > 1e-12, seg / np.where(angle > 1e-12, angle, 1.0)[:, None], 0.0)
+        # signs of the axis made continuous (an undefined axis at a zero rotation breaks no chain)
+        dots = np.einsum("ij,ij->i", axis[1:], axis[:-1])
+        flips = np.cumprod(np.where(dots < 0.0, -1.0, 1.0))
+        signed = angle.copy()
+        signed[1:] *= flips
+        axis[1:] *= flips[:, None]
+        unwrapped = np.unwrap(signed, period=TWO_PI)
+        out[idx] = unwrapped[:, None] * axis
+    return out
+
+
+def nearest_branch(r, demo_start):
+    """The rotation vector equivalent to ``r`` (3,) (``r + 2 pi k r/|r|``) closest to the
+    demonstrated turn, the segment from 0 (the goal) to ``demo_start`` (3,) in rotation-vector
+    space: a start on the demonstrated turn continues it (270 degrees stay 270), a start at the
+    goal is 0 (not a full turn), and where the demonstration turned little this is the shortest
+    rotation."""
+    r = np.asarray(r, dtype=float)
+    a = float(np.linalg.norm(r))
+    if a < 1e-12:
+        return r.copy()
+    axis = r / a
+    L = float(np.linalg.norm(demo_start))
+    u = demo_start / L if L > 1e-12 else np.zeros(3)
+    best, best_d = r, math.inf
+    for k in range(-2, 3):
+        c = (a + TWO_PI * k) * axis
+        d = float(np.linalg.norm(c - min(max(float(c @ u), 0.0), L) * u))
+        if d < best_d - 1e-12:
+            best, best_d = c, d
+    return best
+
+
+def poses_to_state(poses, q_ref, anchor=None):
+    """Six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7), the rotation
+    vectors unwrapped from sample ``anchor`` (default: the one closest to ``q_ref``)."""
     r = quat.log(quat.multiply(poses[:, 3:], quat.conjugate(q_ref)))
-    return np.hstack([poses[:, :3], r])
+    if anchor is None:
+        anchor = int(np.argmin(np.linalg.norm(r, axis=1)))
+    return np.hstack([poses[:, :3], unwrap_rotation_vectors(r, anchor)])
 
 
 def states_to_poses(y, q_ref):
@@ -63,6 +129,16 @@ def angular_velocity_of(r, dr):
     cx, cy, cz = ry * az - rz * ay, rz * ax - rx * az, rx * ay - ry * ax
     ccx, ccy, ccz = ry * cz - rz * cy, rz * cx - rx * cz, rx * cy - ry * cx
     return ax + c1 * cx + c2 * ccx, ay + c1 * cy + c2 * ccy, az + c1 * cz + c2 * ccz
+
+
+def check_closed_cycle(r):
+    """Refuse one period of rotation vectors (m, 3) whose orientation does not come back: a
+    partner that keeps turning (a turntable) has no periodic orientation pattern to learn."""
+    gap = float(np.linalg.norm(r[-1] - r[0]))
+    step = float(np.max(np.linalg.norm(np.diff(r, axis=0), axis=1), initial=0.0))
+    if gap > max(0.5, 4.0 * step):
+        raise CCDMPError(f"periodic demonstration: the orientation turns by {np.degrees(gap):.0f} degrees per cycle "
+                         "and does not come back; a periodic primitive needs a pattern that returns to its start")
 
 
 class PosePrimitive:
@@ -110,11 +186,12 @@ class PosePrimitive:
         return self.pose, self.twist
 
     def state_from_pose(self, pose):
-        """The six-dimensional state of a pose (7,)."""
+        """The six-dimensional state of a pose (7,), its rotation vector on the branch nearest the
+        demonstrated start's (so a 270-degree turn started again turns 270 degrees)."""
         pose = np.asarray(pose, dtype=float)
         q = quat.normalize(pose[3:], "pose orientation")
         r = quat.log(quat.multiply(q, quat.conjugate(self.reference)))
-        return np.concatenate([pose[:3], r])
+        return np.concatenate([pose[:3], nearest_branch(r, self.primitive.demo_start[3:])])
 
     # --- running ------------------------------------------------------------------------------------
     def start(self, pose=None):
@@ -163,10 +240,13 @@ class PosePrimitive:
 
         q = quat.make_continuous(poses[:, 3:])
         ref = q[-1] if kind == "discrete" else mean_quaternion(q)
-        y = poses_to_state(np.hstack([poses[:, :3], q]), ref)
+        y = poses_to_state(np.hstack([poses[:, :3], q]), ref, anchor=-1 if kind == "discrete" else None)
+        if kind == "periodic":
+            check_closed_cycle(y[:, 3:])
         dt = float(t[1] - t[0])
         dy, ddy = derivatives(y, dt, smoothing_window, hold_ends=kind == "discrete", periodic=kind == "periodic")
         if kind == "discrete":
+            kwargs.setdefault("other_scaling", "uniform")
             prim = DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, scaled_rows=POSITION, **kwargs)
         elif kind == "periodic":
             if frequency is None:

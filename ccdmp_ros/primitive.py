@@ -29,14 +29,20 @@ def check_vector(name, value, dim):
     return v
 
 
+def is_even_grid(x):
+    """True if ``x`` is strictly increasing and evenly spaced, within the float resolution of its
+    magnitude (stamps of ~1.7e9 s resolve only ~0.2 us)."""
+    if x.size < 2:
+        return True
+    h = np.diff(x)
+    tol = 1e-6 * float(h.mean()) + 8 * np.finfo(float).eps * float(np.abs(x).max())
+    return not (np.any(h <= 0) or np.ptp(h) > tol)
+
+
 def check_even_grid(x, what):
-    """Refuse (CCDMPError) values that are not strictly increasing and evenly spaced, within
-    the float resolution of their magnitude (stamps of ~1.7e9 s resolve only ~0.2 us)."""
-    if x.size > 1:
-        h = np.diff(x)
-        tol = 1e-6 * float(h.mean()) + 8 * np.finfo(float).eps * float(np.abs(x).max())
-        if np.any(h <= 0) or np.ptp(h) > tol:
-            raise CCDMPError(f"{what} must be strictly increasing and evenly spaced")
+    """Refuse (CCDMPError) values that are not strictly increasing and evenly spaced."""
+    if not is_even_grid(x):
+        raise CCDMPError(f"{what} must be strictly increasing and evenly spaced")
 
 
 class Primitive:
@@ -261,9 +267,12 @@ class Primitive:
         s = np.asarray(s, dtype=float)
         if s.ndim != 1 or s.size < 1:
             raise CCDMPError("rollout: progress must be a non-empty 1-D array")
-        check_even_grid(s, "rollout: progress")
         if abs(s[0] - self._s) > 1e-12:
             raise CCDMPError(f"rollout: must start at the current progress {self._s}")
+        if not is_even_grid(s):
+            if np.any(np.diff(s) < 0):
+                raise CCDMPError("rollout: progress must not decrease")
+            return self._rollout_stepped(s, gain)
         h = float(s[1] - s[0]) * self.time_scale if s.size > 1 else 1.0
         # the same sub-steps as advance_to takes for steps longer than MAX_STEP_ROWS
         n_sub = int(h / self._max_h) + 1 if h > self._max_h else 1
@@ -280,6 +289,27 @@ class Primitive:
         k = self.time_scale / self.duration
         z, dz = transformation.rollout(self.K, h, self.y - self.attractor, self.dy / k, F)
         return z[::n_sub] + self.attractor, dz[::n_sub] * k
+
+    def _rollout_stepped(self, s, gain):
+        """Offline states on an uneven progress grid (a tempo profile warps the follower's clock):
+        the online steps themselves, from a copy of the online state that is then restored."""
+        saved = (self._B.copy(), self._parity, self._s, None if self._gain is None else self._gain.copy(),
+                 self.y is self._B[0])
+        y = np.empty((s.size, self.dim))
+        dy = np.empty((s.size, self.dim))
+        try:
+            for k, sk in enumerate(s):
+                if gain is not None:
+                    self.set_gain(gain[k])
+                yk, dyk = self.advance_to(float(sk))
+                y[k] = yk
+                dy[k] = dyk
+        finally:
+            B, self._parity, self._s, g, at_a = saved
+            self._B[:] = B
+            self._gain = g
+            self.y, self.dy = (self._B[0], self._B[1]) if at_a else (self._B[5], self._B[6])
+        return y, dy
 
     def _forcing_table_at(self, s):
         self._ensure_table()

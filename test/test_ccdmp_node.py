@@ -13,6 +13,7 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
+from ccdmp_ros.ccdmp import RATIO_RAMP_S
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
 from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
@@ -311,8 +312,10 @@ def test_parameters_refused_and_applied(harness, handover_model):
         t0 = time.monotonic()
         assert node.model.temporal_factor_ratio == 2.0
         assert node.model.amplitude_scale == 0.5
-        assert h.wait_for(lambda: len(goals.phases_since(t0 + 0.05)) > 30, 5)
-        after = decay_rate(goals.phases_since(t0 + 0.05)[:30])
+        # the ratio ramps over RATIO_RAMP_S (velocity continuity): measure once it has arrived
+        settled = t0 + RATIO_RAMP_S + 0.05
+        assert h.wait_for(lambda: len(goals.phases_since(settled)) > 30, 5)
+        after = decay_rate(goals.phases_since(settled)[:30])
         # Twice the follower's clock rate: its phase decays twice as fast, from where it was.
         assert after / before == pytest.approx(2.0, rel=0.05), (before, after)
     finally:

@@ -264,7 +264,8 @@ class CCDMPNode(Node):
         m = self.model
         m.reset(t, follower_start=self._follower.copy() if self._have_follower else None,
                 leader_pose=self._leader.copy() if self._use_topic else None)
-        m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t)
+        # from the run's first instant: no ramp at the beginning
+        m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
         m.set_amplitude_scale(self.params["amplitude_scale"], t)
         self.state = RUNNING
         self.stats["runs"] += 1
