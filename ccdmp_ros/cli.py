@@ -8,13 +8,16 @@ import json
 import sys
 
 from ccdmp_ros.ccdmp import MODES
+from ccdmp_ros.discrete_dmp import SCALING_MODES
 from ccdmp_ros.errors import CCDMPError
 
 
 def _learn(args):
     from ccdmp_ros.jobs import learn_to_file
 
-    result = learn_to_file(args.mode, args.follower, args.leader, n_basis=args.basis, output=args.output)
+    result = learn_to_file(args.mode, args.follower, args.leader, n_basis=args.basis, output=args.output,
+                           leader_scaling=args.leader_scaling, follower_scaling=args.follower_scaling,
+                           smoothing_s=args.smoothing)
     print(json.dumps(result))
     return 0
 
@@ -54,6 +57,14 @@ def build_parser():
     lp.add_argument("--follower", required=True, help="follower poses: CSV file or BAG:TOPIC")
     lp.add_argument("--basis", type=int, default=30, help="basis functions per primitive (default 30)")
     lp.add_argument("-o", "--output", required=True, help="model file to write (YAML)")
+    lp.add_argument("--smoothing", type=float, metavar="S",
+                    help="Savitzky-Golay window of the derivatives in seconds (default: 2 %% of the "
+                         "demonstration's duration, at most 0.1 s)")
+    lp.add_argument("--leader-scaling", choices=SCALING_MODES, default="rotation",
+                    help="spatial scaling of a discrete leader (default rotation: frame independent)")
+    lp.add_argument("--follower-scaling", choices=SCALING_MODES, default="uniform",
+                    help="spatial scaling of a discrete follower in the leader's frame (default uniform: "
+                         "keeps the demonstrated directions, e.g. the side it docks from)")
     lp.set_defaults(func=_learn)
 
     rp = sub.add_parser("rollout", help="generate the follower's trajectory from a model")

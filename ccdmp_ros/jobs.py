@@ -24,23 +24,29 @@ def read_source(source):
     return t, poses
 
 
-def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml"):
+#: Keys of the learn report copied into the JSON object of ``ccdmp learn`` when present.
+LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg", "leader_rmse_m",
+                     "leader_orientation_rmse_deg", "frequency_hz", "leader_frequency_hz",
+                     "frequency_drift_pct", "smoothing_s")
+
+
+def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml", leader_scaling="rotation",
+                  follower_scaling="uniform", smoothing_s=None):
     """Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
-    The file is written (atomically) only after the fit succeeded, so a failure never
-    replaces an existing model.
+    The options are those of :func:`ccdmp_ros.learning.learn_ccdmp`. The file is written
+    (atomically) only after the fit succeeded, so a failure never replaces an existing model.
     """
     f = read_source(follower)
     lead = None if leader is None else read_source(leader)
-    model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis)
+    model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
+                                follower_scaling=follower_scaling, smoothing_s=smoothing_s)
     source = {"follower": follower if isinstance(follower, str) else "array",
               "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
-              "n_basis": n_basis}
+              "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
     save_model(model, output, source=source, fit=report)
-    out = {"model": os.path.abspath(output), "mode": report["mode"], "samples": report["samples"],
-           "rmse_m": report["rmse_m"]}
-    if "frequency_hz" in report:
-        out["frequency_hz"] = report["frequency_hz"]
+    out = {"model": os.path.abspath(output)}
+    out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
     return out
 
 

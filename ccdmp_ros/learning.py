@@ -6,6 +6,8 @@ one trajectory is first decomposed (:mod:`ccdmp_ros.decomposition`) into a discr
 periodic follower. Timestamps may be uneven: both trajectories are resampled onto one even grid
 (cubic splines for positions, slerp for orientations) before smoothed differentiation.
 """
+import math
+
 import numpy as np
 
 from ccdmp_ros import quaternion as quat
@@ -16,9 +18,30 @@ from ccdmp_ros.pose_dmp import PosePrimitive, mean_quaternion
 from ccdmp_ros.trajectory import check_poses, resample_poses
 
 
-def smoothing_window(n):
-    """Savitzky-Golay window for the derivatives: about 2 % of the samples, odd, at least 5."""
-    return max(5, (n // 50) | 1)
+#: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
+MAX_DEFAULT_SMOOTHING_S = 0.1
+#: A reproduction worse than this is a wrong model, refused rather than saved.
+MAX_RMSE_M = 0.05
+MAX_RMSE_DEG = 10.0
+
+
+def smoothing_window(n, dt=None, smoothing_s=None):
+    """Savitzky-Golay window (samples, odd, at least 5) for the derivatives of ``n`` samples ``dt``
+    apart: ``smoothing_s`` seconds, by default 2 % of the duration but at most
+    :data:`MAX_DEFAULT_SMOOTHING_S` (a 0.4 s window on a 20 s demonstration loses a fifth of a
+    0.4 s dip; 0.1 s keeps it while still averaging sub-millimetre tracking noise)."""
+    if smoothing_s is None:
+        w = n // 50
+        if dt is not None:
+            w = min(w, int(round(MAX_DEFAULT_SMOOTHING_S / dt)))
+    else:
+        if not (isinstance(smoothing_s, (int, float)) and math.isfinite(smoothing_s) and smoothing_s >= 0):
+            raise CCDMPError(f"smoothing window must be a finite number of seconds >= 0, got {smoothing_s!r}")
+        w = int(round(smoothing_s / dt))
+    w = max(5, w | 1)
+    if w >= n:
+        raise CCDMPError(f"smoothing window of {w} samples is not shorter than the demonstration ({n} samples)")
+    return w
 
 
 def local_poses(leader, follower):
@@ -53,7 +76,8 @@ def fit_periodic_poses(t, poses, n_basis, frequency):
                              smoothing_window=max(5, (m // 16) | 1))
 
 
-def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
+def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_scaling="rotation",
+                follower_scaling="uniform", smoothing_s=None):
     """Fit a :class:`~ccdmp_ros.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
     Parameters
@@ -67,13 +91,30 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
     n_basis : int
     samples : int, optional
         Size of the even grid (default: the follower's number of samples).
+    leader_scaling, follower_scaling : {"rotation", "uniform", "per-axis", "none"}
+        Scaling of a discrete leader's and follower's position (see :mod:`ccdmp_ros.discrete_dmp`).
+        The leader moves in the world, where a direction means nothing: ``rotation`` (frame
+        independent). The follower moves in the leader's frame, where directions are the task
+        (the side of the palm it approaches): ``uniform`` keeps them.
+    smoothing_s : float, optional
+        Savitzky-Golay window of the derivatives in seconds (see :func:`smoothing_window`).
 
     Returns
     -------
     model : CCDMP
     report : dict
-        ``mode``, ``samples``, ``rmse_m`` (reproduction error of the follower's global position),
-        ``frequency_hz`` where a primitive is periodic, ``window`` for a decomposition.
+        ``mode``, ``samples``, ``smoothing_s``; measured reproduction errors (RMSE over the
+        demonstration): ``rmse_m`` and ``follower_orientation_rmse_deg`` of the follower's global
+        pose (with the observed leader where there is one), ``leader_rmse_m`` and
+        ``leader_orientation_rmse_deg`` of the leader primitive's own rollout (also for an
+        observed leader, whose primitive is kept for offline use); ``frequency_hz`` where a
+        primitive is periodic, ``window`` for a decomposition.
+
+    Raises
+    ------
+    CCDMPError
+        On bad input, and when a fitted primitive does not reproduce its demonstration (RMSE over
+        :data:`MAX_RMSE_M` or :data:`MAX_RMSE_DEG`): never a silently wrong model.
     """
     if mode not in MODES:
         raise CCDMPError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
@@ -97,8 +138,8 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
     t = np.linspace(0.0, t1 - t0, n)
     tf = tf - t0
     F = resample_poses(tf, pf, t)
-    win = smoothing_window(n)
-    report = {"mode": mode, "samples": int(n)}
+    win = smoothing_window(n, float(t[1] - t[0]), smoothing_s)
+    report = {"mode": mode, "samples": int(n), "smoothing_s": round(win * float(t[1] - t[0]), 6)}
     observed = leader is not None
     profile = None
     if leader is None:
@@ -116,13 +157,13 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
     local = local_poses(L, F)
     fit_kw = dict(smoothing_window=win)
     if leader_kind == "discrete":
-        lead = PosePrimitive.fit("discrete", t, L, n_basis, **fit_kw)
+        lead = PosePrimitive.fit("discrete", t, L, n_basis, scaling=leader_scaling, **fit_kw)
     else:
         f_l = _frequency_of(t, L)
         lead = fit_periodic_poses(t, L, n_basis, f_l)
         report["leader_frequency_hz"] = f_l
     if follower_kind == "discrete":
-        fol = PosePrimitive.fit("discrete", t, local, n_basis, **fit_kw)
+        fol = PosePrimitive.fit("discrete", t, local, n_basis, scaling=follower_scaling, **fit_kw)
     else:
         f_f = report.get("frequency_hz") or _frequency_of(t, local)
         report["frequency_hz"] = f_f
@@ -138,7 +179,43 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None):
               Level(fol, amplitude_profile=profile, name="follower")]
     model = CCDMP(levels)
     model.demonstration = {"t": t, "leader": L, "follower": F}
-    rep, rep_leader, _ = model.rollout(t, leader_poses=L if observed else None)
-    report["rmse_m"] = float(np.sqrt(np.mean(np.sum((rep[:, :3] - F[:, :3]) ** 2, axis=1))))
-    report["leader_rmse_m"] = float(np.sqrt(np.mean(np.sum((rep_leader[:, :3] - L[:, :3]) ** 2, axis=1))))
+    report.update(reproduction_errors(model, t, L, F))
+    check_reproduction(report)
     return model, report
+
+
+def _pose_rmse(a, b):
+    """Position (m) and orientation (degrees) RMSE between pose trajectories (n, 7)."""
+    p = float(np.sqrt(np.mean(np.sum((a[:, :3] - b[:, :3]) ** 2, axis=1))))
+    rel = quat.multiply(quat.conjugate(a[:, 3:]), b[:, 3:])
+    ang = 2.0 * np.arctan2(np.linalg.norm(rel[:, :3], axis=1), np.abs(rel[:, 3]))
+    return p, float(np.degrees(np.sqrt(np.mean(ang ** 2))))
+
+
+def reproduction_errors(model, t, leader, follower):
+    """Measured reproduction errors of a learned model on its demonstration (see
+    :func:`learn_ccdmp`): the leader primitive rolled out on its own, the follower with the
+    demonstrated leader where it is an observed agent (as at run time), else with the primitive."""
+    lead0 = model.levels[0]
+    out = {}
+    observed = lead0.observed
+    rep, rep_leader, _ = model.rollout(t, leader_poses=leader if observed else None)
+    out["rmse_m"], out["follower_orientation_rmse_deg"] = _pose_rmse(rep, follower)
+    if observed:
+        # the leader primitive itself, not the observed poses the rollout was given
+        pp = lead0.primitive
+        pp.start()
+        rep_leader, _ = pp.rollout_progress(np.linspace(0.0, (t[-1] - t[0]) / lead0.duration, t.size))
+        pp.start()
+    out["leader_rmse_m"], out["leader_orientation_rmse_deg"] = _pose_rmse(rep_leader, leader)
+    return out
+
+
+def check_reproduction(report):
+    """Refuse a model whose primitives do not reproduce the demonstration."""
+    for who, p_key, q_key in (("leader", "leader_rmse_m", "leader_orientation_rmse_deg"),
+                              ("follower", "rmse_m", "follower_orientation_rmse_deg")):
+        if report[p_key] > MAX_RMSE_M or report[q_key] > MAX_RMSE_DEG:
+            raise CCDMPError(f"the fitted {who} primitive reproduces the demonstration only within "
+                             f"{report[p_key] * 1000:.0f} mm and {report[q_key]:.1f} degrees RMSE "
+                             f"(limits {MAX_RMSE_M * 1000:.0f} mm, {MAX_RMSE_DEG:g} degrees): not saved")

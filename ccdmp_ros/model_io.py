@@ -17,7 +17,8 @@ Schema ``ccdmp_ros/model`` version 1::
           K: 156.25
           duration: 12.0               # discrete: tau (s); periodic: period (s)
           alpha: 4.605                 # discrete only
-          scaling: rotation            # discrete only
+          scaling: rotation            # discrete only: of the position (uniform, rotation, ...)
+          orientation_scaling: uniform # discrete only: of the orientation (default uniform)
           start: [6 numbers]           # position (m) and rotation vector (rad) rel. to reference
           goal: [6 numbers]            # discrete only
           anchor: [6 numbers]          # periodic only
@@ -25,6 +26,7 @@ Schema ``ccdmp_ros/model`` version 1::
           reference_orientation: [qx, qy, qz, qw]
           weights: [[6 numbers] * n_basis]
         amplitude_profile: {progress: [...], gain: [...]}   # optional, periodic followers
+        tempo_profile: {progress: [...], gain: [...]}       # optional, periodic followers
 
 Saving writes a temporary file in the same folder and renames it over the target (atomic on
 POSIX), so a reader never sees half a model and a failed save leaves the old file intact.
@@ -39,7 +41,7 @@ import numpy as np
 import yaml
 
 from ccdmp_ros.canonical_clock import DEFAULT_ALPHA
-from ccdmp_ros.ccdmp import CCDMP, AmplitudeProfile, Level
+from ccdmp_ros.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
 from ccdmp_ros.discrete_dmp import SCALING_MODES, DiscreteDMP
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.periodic_dmp import PeriodicDMP
@@ -64,7 +66,8 @@ def primitive_to_dict(pp):
     d = {"kind": p.kind, "K": float(p.K), "duration": float(p.duration),
          "reference_orientation": _floats(pp.reference)}
     if isinstance(p, DiscreteDMP):
-        d.update(alpha=float(p.alpha), scaling=p.scaling_mode, start=_floats(p.demo_start),
+        d.update(alpha=float(p.alpha), scaling=p.scaling_mode, orientation_scaling=p.other_scaling,
+                 start=_floats(p.demo_start),
                  goal=_floats(p.demo_goal))
     else:
         d.update(anchor=_floats(p.attractor), start=_floats(p.demo_start),
@@ -81,9 +84,10 @@ def model_to_dict(model, source=None, fit=None, world_frame="world"):
                  "primitive": None if lv.primitive is None else primitive_to_dict(lv.primitive)}
         if lv.primitive is None:
             entry["duration"] = float(lv.duration)
-        if lv.amplitude_profile is not None:
-            entry["amplitude_profile"] = {"progress": _floats(lv.amplitude_profile.progress),
-                                          "gain": _floats(lv.amplitude_profile.gain)}
+        for key in ("amplitude_profile", "tempo_profile"):
+            prof = getattr(lv, key)
+            if prof is not None:
+                entry[key] = {"progress": _floats(prof.progress), "gain": _floats(prof.gain)}
         levels.append(entry)
     return {
         "format": FORMAT, "version": VERSION, "mode": model.mode, "units": dict(UNITS),
@@ -176,18 +180,32 @@ def primitive_from_dict(path, d):
     K = f.number("K")
     duration = f.number("duration")
     if kind == "discrete":
-        scaling = f.get("scaling", required=False) or "rotation"
-        if scaling not in SCALING_MODES:
-            raise CCDMPError(f"{path}.scaling: expected one of {', '.join(SCALING_MODES)}, got {scaling!r}")
+        scalings = {}
+        for key, default in (("scaling", "rotation"), ("orientation_scaling", "uniform")):
+            scalings[key] = f.get(key, required=False) or default
+            if scalings[key] not in SCALING_MODES:
+                raise CCDMPError(f"{path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
         prim = DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
-                           alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scaling,
-                           scaled_rows=POSITION)
+                           alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
+                           scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"])
     elif kind == "periodic":
         prim = PeriodicDMP(W, f.vector("anchor", 6), duration, f.vector("start", 6),
                            f.vector("start_velocity", 6), K=K, amplitude_rows=POSITION)
     else:
         raise CCDMPError(f"{path}.kind: expected 'discrete' or 'periodic', got {kind!r}")
     return PosePrimitive(prim, ref)
+
+
+def _profile(level_field, key, cls):
+    """An optional ``{progress: [...], gain: [...]}`` profile of a level, or None."""
+    prof = level_field.get(key, required=False)
+    if prof is None:
+        return None
+    pf = _Field(f"{level_field.path}.{key}", prof)
+    prog, gain = pf.get("progress"), pf.get("gain")
+    if not isinstance(prog, list) or not isinstance(gain, list):
+        raise CCDMPError(f"{pf.path}: progress and gain must be lists")
+    return cls(prog, gain)
 
 
 def model_from_dict(doc, where="model"):
@@ -210,17 +228,11 @@ def model_from_dict(doc, where="model"):
         pd = lf.get("primitive", required=False)
         prim = None if pd is None else primitive_from_dict(f"{lf.path}.primitive", pd)
         duration = lf.number("duration") if prim is None else None
-        prof = lf.get("amplitude_profile", required=False)
-        profile = None
-        if prof is not None:
-            pf = _Field(f"{lf.path}.amplitude_profile", prof)
-            prog, gain = pf.get("progress"), pf.get("gain")
-            if not isinstance(prog, list) or not isinstance(gain, list):
-                raise CCDMPError(f"{pf.path}: progress and gain must be lists")
-            profile = AmplitudeProfile(prog, gain)
+        profiles = {key: _profile(lf, key, cls) for key, cls in
+                    (("amplitude_profile", AmplitudeProfile), ("tempo_profile", TempoProfile))}
         name = lf.get("name", required=False)
-        levels.append(Level(prim, observed=observed, demo_duration=duration, amplitude_profile=profile,
-                            name=str(name) if name else None))
+        levels.append(Level(prim, observed=observed, demo_duration=duration, name=str(name) if name else None,
+                            **profiles))
     model = CCDMP(levels)
     mode = top.get("mode")
     if mode != model.mode:

@@ -19,6 +19,13 @@ output_path : string, default empty
 model_dir : string, default ``ccdmp_models``
     Folder for new models and recorded bags (relative paths are relative to the working
     directory of the node); created when needed.
+smoothing_s : double, default 0.0
+    Savitzky-Golay window of the derivatives in seconds; 0: the default (2 % of the
+    demonstration's duration, at most 0.1 s).
+leader_scaling : string, default ``rotation``
+follower_scaling : string, default ``uniform``
+    Spatial scaling of a discrete leader and follower (``uniform``, ``rotation``, ``per-axis``,
+    ``none``; see :mod:`ccdmp_ros.discrete_dmp`).
 
 Services (std_srvs/srv/Trigger)
 -------------------------------
@@ -61,11 +68,13 @@ from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from std_srvs.srv import Trigger
 
+from ccdmp_ros.discrete_dmp import SCALING_MODES
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.nodes.common import (
     DescribedParameters,
     ParamSpec,
     check_int_range,
+    check_non_negative,
     check_non_empty,
     check_one_of,
     check_topic,
@@ -96,6 +105,12 @@ PARAMS = (
               constraints="file path or empty"),
     ParamSpec("model_dir", "ccdmp_models", "Folder of new models and recorded bags.",
               check_non_empty, constraints="folder path"),
+    ParamSpec("smoothing_s", 0.0, "Derivative smoothing window in s (0: 2 % of the duration, at most 0.1 s).",
+              check_non_negative(10.0), constraints="0 <= smoothing_s <= 10"),
+    ParamSpec("leader_scaling", "rotation", "Spatial scaling of a discrete leader.",
+              check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
+    ParamSpec("follower_scaling", "uniform", "Spatial scaling of a discrete follower in the leader's frame.",
+              check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
 )
 
 
@@ -195,7 +210,10 @@ class LearnerNode(Node):
                 os.makedirs(p["model_dir"], exist_ok=True)
                 output = _new_path(p["model_dir"], f"model-{mode}", ".yaml")
             result = jobs.learn_to_file(mode, follower=f"{bag}:{p['follower_topic']}",
-                                        leader=leader, n_basis=p["n_basis"], output=output)
+                                        leader=leader, n_basis=p["n_basis"], output=output,
+                                        leader_scaling=p["leader_scaling"],
+                                        follower_scaling=p["follower_scaling"],
+                                        smoothing_s=p["smoothing_s"] or None)
         except CCDMPError as exc:
             return False, _first_line(exc)
         except Exception as exc:  # noqa: BLE001 - the node must keep serving
