@@ -104,6 +104,27 @@ def test_learn_round_trip_and_failures(learner, tmp_path):
     assert new.startswith(str(tmp_path / "models")) and os.path.exists(new)
 
 
+def test_learning_options_reach_the_model(learner, tmp_path):
+    """smoothing_s, leader_scaling and follower_scaling are the learner's parameters too."""
+    import yaml
+
+    h, proc = learner
+    bag = write_handover_bag(str(tmp_path / "demo"))
+    output = tmp_path / "options.yaml"
+    results = h.set_params("ccdmp_learner", {"bag_path": bag, "output_path": str(output), "smoothing_s": 0.2,
+                                             "follower_scaling": "rotation", "leader_scaling": "none"})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    assert json.loads(r.message)["smoothing_s"] == pytest.approx(0.21)
+    doc = yaml.safe_load(output.read_text())
+    assert [lv["primitive"]["scaling"] for lv in doc["levels"]] == ["none", "rotation"]
+    for name, value, words in [("smoothing_s", -1.0, "smoothing_s must be a finite number >= 0"),
+                               ("follower_scaling", "sideways", "follower_scaling must be one of uniform")]:
+        (res,) = h.set_params("ccdmp_learner", {name: value})
+        assert not res.successful and words in res.reason, res.reason
+
+
 def test_bad_parameters_refused(learner):
     h, _proc = learner
     for name, value, words in [
