@@ -11,10 +11,11 @@ import math
 import numpy as np
 
 from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import MODES, CCDMP, AmplitudeProfile, Level
+from ccdmp_ros.ccdmp import MODES, CCDMP, AmplitudeProfile, Level, TempoProfile
 from ccdmp_ros.decomposition import average_period, decompose, dominant_frequency, moving_average
 from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.pose_dmp import PosePrimitive, mean_quaternion
+from ccdmp_ros.pose_dmp import (MAX_TURN_DEG, PosePrimitive, largest_turn_deg, mean_quaternion,
+                                unwrap_rotation_vectors)
 from ccdmp_ros.trajectory import check_poses, resample_poses
 
 
@@ -57,18 +58,29 @@ def _frequency_of(t, poses):
     return dominant_frequency(t, np.hstack([poses[:, :3], 0.05 * r]))  # 0.05 m per rad
 
 
-def fit_periodic_poses(t, poses, n_basis, frequency):
+def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
     """A periodic pose primitive from a trajectory of several periods (Sec. III-E, IV-B).
 
     The periods are cut and averaged into one mean cycle (positions, and orientations as rotation
-    vectors about their mean), which is differentiated as a periodic signal and fitted.
+    vectors about their mean), which is differentiated as a periodic signal and fitted at
+    ``frequency`` (Hz). The periods are cut at ``frequency (t - t0)`` cycles, or on the measured
+    ``phase`` (n,) in cycles when given (:attr:`ccdmp_ros.decomposition.Decomposition.phase`), so
+    that a demonstration whose tempo drifts does not blur the mean cycle.
     """
     q = quat.make_continuous(poses[:, 3:])
     q_mean = mean_quaternion(q)
     r = quat.log(quat.multiply(q, quat.conjugate(q_mean)))
-    cycle = average_period(t, np.hstack([poses[:, :3], r]), frequency, samples=None)
+    # continuous past pi, so a swing of more than half a turn is averaged right
+    r = unwrap_rotation_vectors(r, int(np.argmin(np.linalg.norm(r, axis=1))))
+    turn = largest_turn_deg(r)
+    if turn > MAX_TURN_DEG:
+        raise CCDMPError(f"periodic demonstration: the orientation turns by {turn:.0f} degrees from its mean and "
+                         "does not come back; a periodic primitive needs a pattern that returns "
+                         f"(at most {MAX_TURN_DEG:.0f} degrees from the mean)")
+    signal = np.hstack([poses[:, :3], r])
+    cycle = average_period(t, signal, frequency, samples=None, phase=phase)
     if cycle.shape[0] < 2 * n_basis:
-        cycle = average_period(t, np.hstack([poses[:, :3], r]), frequency, samples=2 * n_basis)
+        cycle = average_period(t, signal, frequency, samples=2 * n_basis, phase=phase)
     m = cycle.shape[0]
     t_cycle = np.arange(m) / (m * frequency)
     cycle_poses = np.hstack([cycle[:, :3], quat.multiply(quat.exp(cycle[:, 3:]), q_mean)])
@@ -108,7 +120,10 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
         pose (with the observed leader where there is one), ``leader_rmse_m`` and
         ``leader_orientation_rmse_deg`` of the leader primitive's own rollout (also for an
         observed leader, whose primitive is kept for offline use); ``frequency_hz`` where a
-        primitive is periodic, ``window`` for a decomposition.
+        primitive is periodic, ``window`` (samples per period, 3 decimals) and
+        ``frequency_drift_pct`` (the per-cycle frequencies' range over their mean) for a
+        decomposition, whose follower level carries the measured amplitude and tempo profiles
+        (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.canonical_clock`).
 
     Raises
     ------
@@ -142,6 +157,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
     report = {"mode": mode, "samples": int(n), "smoothing_s": round(win * float(t[1] - t[0]), 6)}
     observed = leader is not None
     profile = None
+    pattern_phase = tempo = None
     if leader is None:
         if mode != "discrete-periodic":
             raise CCDMPError(f"mode {mode} needs a leader demonstration (only discrete-periodic is decomposed)")
@@ -150,8 +166,11 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
         r = quat.log(quat.multiply(F[:, 3:], quat.conjugate(q_mean)))
         r_smooth = moving_average(r, dec.window)
         L = np.hstack([dec.discrete, quat.multiply(quat.exp(r_smooth), q_mean)])
-        report.update(frequency_hz=dec.frequency, window=int(dec.window))
+        report.update(frequency_hz=dec.frequency, window=round(float(dec.window), 3),
+                      frequency_drift_pct=100.0 * dec.frequency_drift)
         profile = AmplitudeProfile(dec.amplitude_progress, dec.amplitude_gain)
+        # the follower's periods are cut on the measured phase; its tempo over the leader's progress
+        pattern_phase, tempo = dec.phase, (dec.tempo_progress, dec.tempo_gain)
     else:
         L = resample_poses(tl - t0, pl, t)
     local = local_poses(L, F)
@@ -174,9 +193,10 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
             c = local[:, :3].mean(axis=0)
             target = local.copy()
             target[:, :3] = c + (local[:, :3] - c) / g_t[:, None]
-        fol = fit_periodic_poses(t, target, n_basis, f_f)
+        fol = fit_periodic_poses(t, target, n_basis, f_f, phase=pattern_phase)
     levels = [Level(lead, observed=observed, name="leader"),
-              Level(fol, amplitude_profile=profile, name="follower")]
+              Level(fol, amplitude_profile=profile, name="follower",
+                    tempo_profile=None if tempo is None else TempoProfile(*tempo))]
     model = CCDMP(levels)
     model.demonstration = {"t": t, "leader": L, "follower": F}
     report.update(reproduction_errors(model, t, L, F))

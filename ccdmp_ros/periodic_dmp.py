@@ -107,13 +107,17 @@ class PeriodicDMP(Primitive):
 
     @classmethod
     def fit(cls, t, y, dy, ddy, frequency, n_basis=30, K=transformation.DEFAULT_K, phase0=0.0,
-            anchor=None, amplitude_rows=None, regularization=1e-9):
-        """Learn from an evenly sampled demonstration of several periods.
+            anchor=None, amplitude_rows=None, regularization=1e-9, phase=None):
+        """Learn from an evenly sampled demonstration of several periods (Sec. III-E).
 
-        Every sample contributes at its phase ``phi = phase0 + 2 pi f (t - t0)``, so the weights
-        are the least-squares average over all periods; the targets invert Eq. 1,
-        ``F = tau^2 ddy - K (g - y) + D tau dy`` with ``tau = 1 / (2 pi f)``; the anchor is the
-        mean of the demonstration unless given.
+        Every sample contributes at its phase ``phi``, so the weights are the least-squares average
+        over all periods; the targets invert Eq. 1, ``F = tau^2 ddy - K (g - y) + D tau dy``; the
+        anchor is the mean of the demonstration unless given. By default
+        ``phi = phase0 + 2 pi f (t - t0)`` and ``tau = 1 / (2 pi f)``; a measured ``phase`` (n,)
+        (radians per sample, e.g. ``2 pi`` times :attr:`ccdmp_ros.decomposition.Decomposition.phase`)
+        replaces it for a demonstration whose tempo drifts, with the local
+        ``tau = 1 / (dphi/dt)``, so that the periods are not blurred. ``frequency`` stays the
+        primitive's (mean) frequency.
         """
         t = np.asarray(t, dtype=float)
         y = np.asarray(y, dtype=float)
@@ -122,10 +126,17 @@ class PeriodicDMP(Primitive):
         if y.shape[0] < n_basis:
             raise CCDMPError(f"demonstration has {y.shape[0]} samples, fewer than the {n_basis} basis functions")
         g = y.mean(axis=0) if anchor is None else np.asarray(anchor, dtype=float)
-        tau = 1.0 / (TWO_PI * frequency)
         D = 2.0 * math.sqrt(K)
+        if phase is None:
+            phi = phase0 + TWO_PI * frequency * (t - t[0])
+            tau = 1.0 / (TWO_PI * frequency)
+        else:
+            phi = np.asarray(phase, dtype=float)
+            if phi.shape != t.shape or not np.all(np.isfinite(phi)) or np.any(np.diff(phi) <= 0):
+                raise CCDMPError(f"periodic fit: the phase must be {t.size} finite, increasing values (rad), "
+                                 f"one per sample")
+            tau = (1.0 / np.gradient(phi, t))[:, None]
         F = tau * tau * ddy - K * (g - y) + D * tau * dy
-        phi = phase0 + TWO_PI * frequency * (t - t[0])
         W = ridge_weights(von_mises_features(phi, n_basis), F, regularization)
         # the limit-cycle state at phase 0 (the first sample at that phase of the fitted cycle)
         model = cls(W, g, 1.0 / frequency, y[0], dy[0], K=K, amplitude_rows=amplitude_rows)

@@ -44,35 +44,51 @@ def mean_quaternion(q):
     return m if m[3] >= 0 else -m
 
 
+#: Largest turn a pose primitive represents (degrees from its reference orientation): the
+#: rotation vector is singular at a full turn, where a small rotation about another axis has no
+#: nearby representation, so a noisy demonstration through 360 degrees cannot be made continuous.
+MAX_TURN_DEG = 330.0
+
+
 def unwrap_rotation_vectors(r, anchor=0):
     """Continuous rotation vectors (n, 3) of a trajectory given by principal ones ``r`` (n, 3).
 
-    ``r`` and ``r + 2 pi k r/|r|`` are the same rotation. The axis is first made continuous in
-    sign (the angle becomes signed along it), then the signed angle is unwrapped by multiples of
-    2 pi, so a turn through pi continues past it instead of jumping to the other side. Sample
-    ``anchor`` keeps its principal value (the reference: the goal or the sample nearest the mean).
+    ``r`` and ``r + 2 pi k r/|r|`` are the same rotation. Going away from sample ``anchor`` (which
+    keeps its principal value: the goal, or the sample nearest the mean) the axis is made
+    continuous in sign (carried across zero rotations) and the signed angle is unwrapped by 2 pi,
+    so a turn through pi continues past it instead of jumping to the other side.
     """
     r = np.asarray(r, dtype=float)
     n = r.shape[0]
     if n < 2:
         return r.copy()
     anchor = anchor % n
-    order = np.arange(anchor, n)
-    back = np.arange(anchor, -1, -1)
     out = np.empty_like(r)
-    for idx in (order, back):
-        seg = r[idx]
-        angle = np.linalg.norm(seg, axis=1)
-        axis = np.where(angle[:, None] > 1e-12, seg / np.where(angle > 1e-12, angle, 1.0)[:, None], 0.0)
-        # signs of the axis made continuous (an undefined axis at a zero rotation breaks no chain)
-        dots = np.einsum("ij,ij->i", axis[1:], axis[:-1])
-        flips = np.cumprod(np.where(dots < 0.0, -1.0, 1.0))
-        signed = angle.copy()
-        signed[1:] *= flips
-        axis[1:] *= flips[:, None]
-        unwrapped = np.unwrap(signed, period=TWO_PI)
-        out[idx] = unwrapped[:, None] * axis
+    for idx in (np.arange(anchor, n), np.arange(anchor, -1, -1)):
+        out[idx] = _unwrap_signed(r[idx])
     return out
+
+
+def _unwrap_signed(r):
+    angle = np.linalg.norm(r, axis=1)
+    defined = angle > 1e-9
+    if not np.any(defined):
+        return r.copy()
+    axis = r / np.where(defined, angle, 1.0)[:, None]
+    # a zero rotation has no axis: carry the neighbouring one across it
+    last = np.maximum.accumulate(np.where(defined, np.arange(r.shape[0]), 0))
+    last[:int(np.argmax(defined))] = int(np.argmax(defined))
+    axis = axis[last]
+    flips = np.cumprod(np.where(np.einsum("ij,ij->i", axis[1:], axis[:-1]) < 0.0, -1.0, 1.0))
+    axis[1:] *= flips[:, None]
+    signed = angle.copy()
+    signed[1:] *= flips
+    return np.unwrap(signed, period=TWO_PI)[:, None] * axis
+
+
+def largest_turn_deg(r):
+    """The largest rotation angle (degrees) of rotation vectors ``r`` (n, 3)."""
+    return float(np.degrees(np.linalg.norm(r, axis=1).max(initial=0.0)))
 
 
 def nearest_branch(r, demo_start):
@@ -103,7 +119,12 @@ def poses_to_state(poses, q_ref, anchor=None):
     r = quat.log(quat.multiply(poses[:, 3:], quat.conjugate(q_ref)))
     if anchor is None:
         anchor = int(np.argmin(np.linalg.norm(r, axis=1)))
-    return np.hstack([poses[:, :3], unwrap_rotation_vectors(r, anchor)])
+    r = unwrap_rotation_vectors(r, anchor)
+    turn = largest_turn_deg(r)
+    if turn > MAX_TURN_DEG:
+        raise CCDMPError(f"the orientation turns by {turn:.0f} degrees from its reference; a pose primitive "
+                         f"represents turns of up to {MAX_TURN_DEG:.0f} degrees (no full turns)")
+    return np.hstack([poses[:, :3], r])
 
 
 def states_to_poses(y, q_ref):

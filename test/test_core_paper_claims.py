@@ -196,6 +196,17 @@ def test_a_leader_turning_more_than_half_a_turn_is_reproduced(total_deg):
     assert report["leader_rmse_m"] > 0.0 and report["follower_orientation_rmse_deg"] < 1.0
 
 
+def test_full_turns_are_refused_with_one_line():
+    """At a full turn the rotation vector is singular (a noisy pass through 360 degrees has no
+    continuous representation, measured: 29 degrees RMSE): refused, never learned wrong."""
+    t, lead, fol = turning_demo(720)
+    rng = np.random.default_rng(1)
+    lead[:, 3:] = quat.multiply(quat.exp(rng.normal(0.0, np.radians(0.3), (t.size, 3))), lead[:, 3:])
+    with pytest.raises(CCDMPError, match="turns by 72[0-9] degrees.*up to 330") as e:
+        learn_ccdmp("discrete-discrete", (t, fol), leader=(t, lead))
+    assert "\n" not in str(e.value)
+
+
 def test_a_model_that_does_not_reproduce_its_demonstration_is_refused():
     """Never a silently wrong model: a 6 Hz zig-zag is beyond 8 kernels over 3 s."""
     t, hand, robot = handover()
@@ -329,3 +340,20 @@ def test_learn_command_exposes_smoothing_and_scaling(tmp_path, capsys):
               "--follower-scaling", "sideways", "-o", str(tmp_path / "x.yaml")])
     assert e.value.code == 2
     assert not os.path.exists(tmp_path / "x.yaml")
+
+
+def test_a_partner_that_keeps_turning_cannot_be_a_periodic_leader():
+    """A turntable turning on and on has no periodic orientation pattern: refused with one line,
+    while a periodic leader swinging +-120 degrees (past the log map's pi) is learned."""
+    t = np.linspace(0.0, 8.0, 801)
+    w = 2 * np.pi * 0.5 * t
+    pos = np.column_stack([0.5 + 0.1 * np.sin(w), 0.1 * np.cos(w), 0.3 + 0 * w])
+    local = np.tile([0.2, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0], (t.size, 1))
+    local[:, 0] += 0.05 * min_jerk(t / 8.0)
+    spinning = np.hstack([pos, yaw_quat(w)])
+    with pytest.raises(CCDMPError, match="does not come back") as e:
+        learn_ccdmp("periodic-discrete", (t, compose(spinning, local)), leader=(t, spinning))
+    assert "\n" not in str(e.value)
+    swinging = np.hstack([pos, yaw_quat(np.radians(120.0) * np.sin(w))])
+    model, report = learn_ccdmp("periodic-discrete", (t, compose(swinging, local)), leader=(t, swinging))
+    assert report["leader_orientation_rmse_deg"] < 2.0, report
