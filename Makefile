@@ -27,6 +27,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q test
 
+.PHONY: experiments
+experiments: $(STAMP)
+	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp experiments --out docs/experiments
+
 bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) benchmarks/bench_ros.py

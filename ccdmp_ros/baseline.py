@@ -69,3 +69,75 @@ class MovingGoalDMP:
         u = d.K * g + d.D * tau * dg + F
         y, _ = transformation.rollout(d.K, float(s[1] - s[0]), y0, np.zeros(3), u)
         return y
+
+
+class OriginalDMP(MovingGoalDMP):
+    """The *original* DMP of Ijspeert et al., the comparison of the paper's Fig. 4.
+
+    ::
+
+        tau dv/dt = K (g - y) - D v + (g - y0) f(u),     tau dy/dt = v
+
+    per axis: the forcing term is scaled by the current goal's distance from the start
+    ``(g - y0)``, the goal ``g`` is simply replaced at every step (the leader's pose composed with
+    the demonstrated local goal, as in :class:`MovingGoalDMP`) and there is no goal-velocity term.
+    Because of the ``(g - y0)`` factor this DMP mirrors its shape on an axis where the new goal
+    lies on the other side of the start, and its shape along an axis the demonstration did not
+    move along is not scaled (the goal is still reached, by the spring); both are properties of
+    the formulation, kept here on purpose.
+
+    Parameters
+    ----------
+    dmp : DiscreteDMP
+        Learned from the demonstration normalised per axis to a motion from 0 to 1 (so that its
+        force is ``f`` of the equation above), with ``scaling="none"``.
+    local_goal : ndarray (3,)
+        The follower's demonstrated goal in the leader's frame.
+    start : ndarray (3,)
+        The demonstration's global start ``y0``.
+    moved : ndarray (3,) of bool
+        Axes along which the demonstration moved (``|g - y0| > MIN_AMPLITUDE_M``); the force of
+        the others is learned and applied unnormalised.
+
+    Notes
+    -----
+    The equation is linear in ``y`` with input ``K g + (g - y0) f``, known over the whole
+    trajectory, so the rollout is the exact filter of :mod:`ccdmp_ros.transformation`.
+    """
+
+    MIN_AMPLITUDE_M = 1e-6
+
+    def __init__(self, dmp, local_goal, start, moved):
+        super().__init__(dmp, local_goal)
+        self.start = np.asarray(start, dtype=float)
+        self.moved = np.asarray(moved, dtype=bool)
+
+    @classmethod
+    def fit(cls, t, follower_positions, leader_poses, n_basis=30):
+        """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
+        from ccdmp_ros.trajectory import derivatives
+
+        y = np.asarray(follower_positions, dtype=float)
+        amplitude = y[-1] - y[0]
+        moved = np.abs(amplitude) > cls.MIN_AMPLITUDE_M
+        yn = (y - y[0]) / np.where(moved, amplitude, 1.0)
+        dy, ddy = derivatives(yn, float(t[1] - t[0]), max(5, (len(t) // 50) | 1), hold_ends=True)
+        dmp = DiscreteDMP.fit(t, yn, dy, ddy, n_basis=n_basis, scaling="none")
+        L = leader_poses[-1]
+        local_goal = quat.rotate(quat.conjugate(L[3:]), y[-1] - L[:3])
+        return cls(dmp, local_goal, y[0], moved)
+
+    def rollout(self, t, leader_poses, start=None):
+        """Follower positions (n, 3) at even times ``t`` while the goal follows ``leader_poses``."""
+        t = np.asarray(t, dtype=float)
+        d = self.dmp
+        g = self.goals(leader_poses)
+        y0 = self.start if start is None else np.asarray(start, dtype=float)
+        d.reset(t[0])
+        s = (t - t[0]) / d.duration
+        f = d._forcing_table_at(s)
+        # Ijspeert's scale: the current goal's distance from the start, axis by axis
+        scale = np.where(self.moved, g - y0, 1.0)
+        u = d.K * g + scale * f
+        y, _ = transformation.rollout(d.K, float(s[1] - s[0]), y0, np.zeros(3), u)
+        return y

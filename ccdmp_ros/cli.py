@@ -1,4 +1,4 @@
-"""The ``ccdmp`` command line: learn, rollout, demo, play, record, call.
+"""The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call.
 
 Bad input prints one line ``ccdmp <command>: error: <reason>`` on stderr and exits with status 2.
 The ROS subcommands import rclpy only when they run, so ``learn`` and ``rollout`` work anywhere.
@@ -37,6 +37,23 @@ def _demo(args):
 
     print(json.dumps(run_demo(args.out)))
     return 0
+
+
+def _experiments(args):
+    import time
+
+    from ccdmp_ros.experiments import run_all
+
+    t0 = time.monotonic()
+    rows = run_all(args.out, only=args.only)
+    print(json.dumps({"out": args.out, "ran": args.only or [r["name"] for r in rows],
+                      "experiments": [r["name"] for r in rows],
+                      "claims_held": sum(c["holds"] for r in rows for c in r["claims"]),
+                      "claims": sum(len(r["claims"]) for r in rows),
+                      "failed": [r["name"] for r in rows if r["headline"].startswith("**failed**")],
+                      "wall_time_s": round(time.monotonic() - t0, 2)}))
+    # an experiment the core refused is written up, but the run is not a success
+    return 1 if any(r["headline"].startswith("**failed**") for r in rows) else 0
 
 
 def _ros_tool(name):
@@ -82,6 +99,12 @@ def build_parser():
     dp = sub.add_parser("demo", help="the end-to-end handover demo over localhost DDS")
     dp.add_argument("--out", default="ccdmp-demo")
     dp.set_defaults(func=_demo)
+
+    ep = sub.add_parser("experiments", help="regenerate the paper's experiments: figures and results table")
+    ep.add_argument("--out", default="docs/experiments", help="folder of the figures and results (default "
+                    "docs/experiments; the page goes beside it, docs/experiments.md)")
+    ep.add_argument("--only", nargs="+", metavar="NAME", help="run only these experiments (the others' rows are kept)")
+    ep.set_defaults(func=_experiments)
 
     try:
         from ccdmp_ros import ros_tools
