@@ -40,9 +40,12 @@ class MovingGoalDMP:
     @classmethod
     def fit(cls, t, follower_positions, leader_poses, n_basis=30, scaling="rotation"):
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
+        from ccdmp_ros.learning import smoothing_window
         from ccdmp_ros.trajectory import derivatives
 
-        dy, ddy = derivatives(follower_positions, float(t[1] - t[0]), max(5, (len(t) // 50) | 1))
+        # the same derivatives as the CCDMP's discrete primitives: rest held at both ends
+        dt = float(t[1] - t[0])
+        dy, ddy = derivatives(follower_positions, dt, smoothing_window(len(t), dt), hold_ends=True)
         dmp = DiscreteDMP.fit(t, follower_positions, dy, ddy, n_basis=n_basis, scaling=scaling)
         L = leader_poses[-1]
         local_goal = quat.rotate(quat.conjugate(L[3:]), follower_positions[-1] - L[:3])
@@ -115,13 +118,15 @@ class OriginalDMP(MovingGoalDMP):
     @classmethod
     def fit(cls, t, follower_positions, leader_poses, n_basis=30):
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
+        from ccdmp_ros.learning import smoothing_window
         from ccdmp_ros.trajectory import derivatives
 
         y = np.asarray(follower_positions, dtype=float)
         amplitude = y[-1] - y[0]
         moved = np.abs(amplitude) > cls.MIN_AMPLITUDE_M
         yn = (y - y[0]) / np.where(moved, amplitude, 1.0)
-        dy, ddy = derivatives(yn, float(t[1] - t[0]), max(5, (len(t) // 50) | 1), hold_ends=True)
+        dt = float(t[1] - t[0])
+        dy, ddy = derivatives(yn, dt, smoothing_window(len(t), dt), hold_ends=True)
         dmp = DiscreteDMP.fit(t, yn, dy, ddy, n_basis=n_basis, scaling="none")
         L = leader_poses[-1]
         local_goal = quat.rotate(quat.conjugate(L[3:]), y[-1] - L[:3])

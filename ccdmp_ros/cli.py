@@ -79,9 +79,9 @@ def build_parser():
                          "demonstration's duration, at most 0.1 s)")
     lp.add_argument("--leader-scaling", choices=SCALING_MODES, default="rotation",
                     help="spatial scaling of a discrete leader (default rotation: frame independent)")
-    lp.add_argument("--follower-scaling", choices=SCALING_MODES, default="uniform",
-                    help="spatial scaling of a discrete follower in the leader's frame (default uniform: "
-                         "keeps the demonstrated directions, e.g. the side it docks from)")
+    lp.add_argument("--follower-scaling", choices=SCALING_MODES, default="approach",
+                    help="spatial scaling of a discrete follower in the leader's frame (default approach: "
+                         "sets off towards the goal, arrives from the demonstrated side)")
     lp.set_defaults(func=_learn)
 
     rp = sub.add_parser("rollout", help="generate the follower's trajectory from a model")

@@ -9,29 +9,38 @@ The forcing term is *not* multiplied by ``(g - y0)`` as in Ijspeert's formulatio
 demonstration whose goal equals its start is learned and reproduced like any other (Pastor and
 Hoffmann's remedy). Generalisation to a new start ``y0'`` and goal ``g'`` comes from the paper's
 scaling matrix ``S`` instead ("a matrix which avoids unexpected movement when adapting to new start
-and goal", Sec. III-A). With ``a = g - y0`` (demonstrated) and ``b = g' - y0'`` (new):
+and goal", Sec. III-A). With ``a = g - y0`` (demonstrated), ``b = g' - y0'`` (new),
+``c = |b| / |a|`` and ``R`` the minimal rotation of ``a`` onto ``b``:
 
-* ``"uniform"``: ``S = |b| / |a| * I``. Keeps every *direction* of the demonstration and scales
-  its size with the distance still to go. This is the follower's scaling (in the leader's frame a
-  direction is the whole point: the side of the palm it docks from, Fig. 5), and the orientation's
-  (scaled by the ratio of rotation angles). The start's misalignment with the demonstrated start
-  decays with Eq. 1's homogeneous response, so the last part of the path comes in from the
-  demonstrated side whatever the start.
-* ``"rotation"``: ``S = |b| / |a| * R``, ``R`` the minimal rotation of ``a`` onto ``b``. Independent
-  of the world frame's axes (a direction in the world means nothing) and never mirrors the shape:
-  a goal of opposite sign rotates it by pi. The leader's scaling, and the fix of the paper's Fig. 2.
+* ``"approach"``: ``S(s) = c R^(1 - m(s / s_f))``, the rotation fading out along a minimum-jerk
+  profile ``m`` over the first :data:`APPROACH_FADE` of the demonstration's progress ``s``. The
+  motion sets off towards the goal as the rotated demonstration does (no detour at the start) and
+  has turned onto the demonstrated directions for the last part: the follower's scaling, because
+  in the leader's frame a direction is the task (the side of the palm it docks from, Fig. 5),
+  while a start elsewhere in that frame should still head for the goal. The fade trades the two:
+  sooner keeps the demonstrated side better, later draws a straighter path; 0.3 keeps the last
+  approach within 20 degrees of the demonstrated one for a hand turned by up to 150 degrees, in the
+  tests' and the experiments' handovers. (Fading with the phase ``u`` itself left 21-24 degrees
+  at a 90-degree turn.)
+* ``"uniform"``: ``S = c I``. Keeps every direction of the demonstration from the start; the
+  start's misalignment decays with Eq. 1's homogeneous response (a detour towards the
+  demonstrated side first). The orientation's scaling, by the ratio of rotation angles.
+* ``"rotation"``: ``S = c R``. Independent of the world frame's axes (in the world a direction
+  means nothing) and never mirrors the shape: a goal of opposite sign rotates it by pi. The
+  leader's scaling, and the fix of the paper's Fig. 2.
 * ``"per-axis"``: ``S = diag(b / a)`` per axis (1 where the demonstration did not move), the
   classic behaviour, for comparisons.
 * ``"none"``: ``S = I``; the shape is carried over unchanged.
 
-With ``S a = b`` (uniform: ``|S a| = |b|``) and Eq. 1 linear, the reproduced motion is the
-demonstrated one mapped by ``S`` about the goal (plus, for uniform, the decaying start offset), and
-``y`` converges to ``g'`` as ``u -> 0``. Every mode is continuous in the start: a start at the goal
-gives ``S = 0`` (no motion at all, where the classic fallback ``S = I`` replayed the whole
-demonstration), a start 1 um away a motion of about 1 um. Two degenerate demonstrations keep
-``S = I``: one that does not move (``|a| < 1e-9``) and a *loop*, whose start->goal distance is
-under :data:`LOOP_RATIO` of its largest excursion from the goal (that distance does not measure
-its size; scaling by it would blow the loop up).
+With ``S a = b`` and Eq. 1 linear, the reproduced motion is the demonstrated one mapped by ``S``
+about the goal, and ``y`` converges to ``g'`` as ``u -> 0``. Every mode is continuous in the start:
+a start at the goal gives ``S = 0`` (no motion at all, where the classic fallback ``S = I``
+replayed the whole demonstration), a start 1 um away a motion of about 1 um. The size ratio ``c``
+is capped at :data:`MAX_SCALE` (a demonstration is not stretched into noise; the rest of a far
+start decays with Eq. 1's response), and ``S = I`` is kept for a demonstration whose start->goal
+distance is below its block's floor (it did not move: a noise-level distance is no direction) or
+under :data:`LOOP_RATIO` of its largest excursion from the goal (a loop: that distance does not
+measure its size).
 """
 import math
 
@@ -42,12 +51,21 @@ from ccdmp_ros.basis import gaussian_features, gaussian_rows_per_spacing, gaussi
 from ccdmp_ros.canonical_clock import DEFAULT_ALPHA, DISCRETE
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.primitive import Primitive, check_vector
-from ccdmp_ros.quaternion import rotation_between
+from ccdmp_ros.quaternion import rotation_between, rotation_plane
 
-SCALING_MODES = ("uniform", "rotation", "per-axis", "none")
+SCALING_MODES = ("approach", "uniform", "rotation", "per-axis", "none")
 REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
 LOOP_RATIO = 0.05  # start->goal distance below this share of the excursion: a loop, S = I
-DEGENERATE = 1e-9  # shorter start->goal vectors (m or rad) are no direction
+DEGENERATE = 1e-9  # start->goal vectors shorter than this (or the block's floor) are no direction
+MAX_SCALE = 10.0  # largest size ratio |b| / |a|
+APPROACH_FADE = 0.3  # progress over which the "approach" scaling's rotation fades out
+
+
+def approach_weight(s):
+    """Share of the rotation left in the ``"approach"`` scaling at progress ``s``: 1 at the start,
+    0 from :data:`APPROACH_FADE` on, a minimum-jerk profile between."""
+    x = np.clip(np.asarray(s, dtype=float) / APPROACH_FADE, 0.0, 1.0)
+    return 1.0 - x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
 
 def check_scaling(mode):
@@ -57,8 +75,35 @@ def check_scaling(mode):
     return mode
 
 
+def block_scaling(mode, a, b, excursion=None, floor=DEGENERATE):
+    """The scaling of one block mapping the demonstrated start->goal vector ``a`` (k,) onto ``b``.
+
+    Returns ``(S, plane)``: ``S`` (k, k) at the end of the motion, and for ``"approach"`` the plane
+    ``(u, w, theta)`` of the rotation that fades with the phase (see :func:`rotation_plane`),
+    else None.
+    """
+    k = a.size
+    check_scaling(mode)
+    la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    if mode == "none" or la < max(floor, DEGENERATE) or (excursion is not None and la < LOOP_RATIO * excursion):
+        return np.eye(k), None
+    if mode == "per-axis":
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(np.abs(a) > DEGENERATE, b / np.where(np.abs(a) > DEGENERATE, a, 1.0), 1.0)
+        return np.diag(ratio), None
+    if lb < DEGENERATE:
+        return np.zeros((k, k)), None  # the limit of every mode as the start reaches the goal
+    c = min(lb / la, MAX_SCALE)
+    if mode == "uniform" or k == 1:
+        return c * np.eye(k), None
+    if mode == "rotation":
+        return c * rotation_between(a, b), None
+    plane = rotation_plane(a, b)
+    return c * np.eye(k), (plane if plane[2] > 0.0 else None)
+
+
 def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None, excursion=None):
-    """The scaling matrix ``S`` of Eq. 1 for a new start and goal (see the module docstring).
+    """The scaling matrix ``S`` of Eq. 1 (at the end of the motion) for a new start and goal.
 
     ``rows`` (a slice) restricts the scaling to a block of dimensions (the position of a pose);
     the other dimensions keep ``S = I``. ``excursion`` (the demonstration's largest distance from
@@ -67,27 +112,8 @@ def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None, excursio
     d = demo_start.size
     S = np.eye(d)
     rows = slice(0, d) if rows is None else rows
-    S[rows, rows] = block_scaling(mode, demo_goal[rows] - demo_start[rows], goal[rows] - start[rows], excursion)
+    S[rows, rows] = block_scaling(mode, demo_goal[rows] - demo_start[rows], goal[rows] - start[rows], excursion)[0]
     return S
-
-
-def block_scaling(mode, a, b, excursion=None):
-    """``S`` (k, k) mapping the demonstrated start->goal vector ``a`` (k,) onto the new one ``b``."""
-    k = a.size
-    check_scaling(mode)
-    la, lb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
-    if mode == "none" or la < DEGENERATE or (excursion is not None and la < LOOP_RATIO * excursion):
-        return np.eye(k)
-    if mode == "per-axis":
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(np.abs(a) > DEGENERATE, b / np.where(np.abs(a) > DEGENERATE, a, 1.0), 1.0)
-        return np.diag(ratio)
-    if lb < DEGENERATE:
-        return np.zeros((k, k))  # the limit of both modes as the start reaches the goal
-    if mode == "uniform":
-        return (lb / la) * np.eye(k)
-    return (lb / la) * rotation_between(a, b)
-
 
 class DiscreteDMP(Primitive):
     """A discrete movement primitive of any dimension (Eq. 1-3).
@@ -103,20 +129,24 @@ class DiscreteDMP(Primitive):
         Spring constant; ``D = 2 sqrt(K)`` (critical damping).
     alpha : float
         Canonical system constant (Eq. 3); ``u(tau) = exp(-alpha)``.
-    scaling : {"uniform", "rotation", "per-axis", "none"}
+    scaling : {"approach", "uniform", "rotation", "per-axis", "none"}
         The scaling of the ``scaled_rows`` block (see the module docstring).
     scaled_rows : slice, optional
         Dimensions ``scaling`` acts on (default all).
-    other_scaling : {"uniform", "rotation", "per-axis", "none"}
+    other_scaling : {"approach", "uniform", "rotation", "per-axis", "none"}
         The scaling of the other dimensions, as one block (a pose's orientation: ``"uniform"``,
         by the ratio of rotation angles).
+    floors : (float, float)
+        Start->goal distances below which the scaled block and the other block keep ``S = I``
+        (a pose: 1 mm and 1 degree, so that tracking noise is not taken for a direction).
     """
 
     kind = DISCRETE
     time_scale = 1.0
 
     def __init__(self, weights, start, goal, duration, K=transformation.DEFAULT_K,
-                 alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None, other_scaling="none"):
+                 alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None, other_scaling="none",
+                 floors=(DEGENERATE, DEGENERATE)):
         check_scaling(scaling)
         check_scaling(other_scaling)
         self.alpha = float(alpha)
@@ -129,8 +159,10 @@ class DiscreteDMP(Primitive):
         self.scaling_mode = scaling
         self.scaled_rows = scaled_rows
         self.other_scaling = other_scaling
+        self.floors = tuple(float(f) for f in floors)
         self._blocks = self._scaling_blocks()
         self._excursions = None
+        self._planes = []  # (rows, scale, (u, w, theta)) of the "approach" blocks
         self.start = self.demo_start.copy()
 
     def _scaling_blocks(self):
@@ -201,10 +233,27 @@ class DiscreteDMP(Primitive):
         S = np.eye(self.dim)
         a = self.demo_goal - self.demo_start
         b = self.attractor - self.start
-        for (rows, mode), excursion in zip(self._blocks, self.excursions()):
-            S[rows, rows] = block_scaling(mode, a[rows], b[rows], excursion)
+        self._planes = []
+        for (rows, mode), excursion, floor in zip(self._blocks, self.excursions(), self.floors):
+            S[rows, rows], plane = block_scaling(mode, a[rows], b[rows], excursion, floor)
+            if plane is not None:
+                self._planes.append((rows, S[rows, rows][0, 0], plane))
         self.scaling = S
         self._apply_scaling()
+
+    def _apply_scaling(self):
+        """The scaled forcing table; an ``"approach"`` block turns row by row with the progress."""
+        super()._apply_scaling()
+        if self._table is None or not self._planes:
+            return
+        left = approach_weight(np.arange(self._table.shape[0]) / self._res)  # at every row
+        for rows, c, (u, w, theta) in self._planes:
+            f = self._table[:, rows]
+            fu, fw = (f @ u)[:, None], (f @ w)[:, None]
+            phi = (theta * left)[:, None]
+            # R(phi) f in the plane (u, w), times the size ratio
+            self._scaled[:, rows] = c * (f + np.sin(phi) * (fu * w - fw * u) + (np.cos(phi) - 1.0) * (fu * u + fw * w))
+        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
 
     def set_goal(self, goal):
         """Move the goal; the current position is kept, the scaling follows the new start->goal."""
@@ -223,8 +272,8 @@ class DiscreteDMP(Primitive):
     # --- learning ------------------------------------------------------------------------------
     @classmethod
     def fit(cls, t, y, dy, ddy, n_basis=30, K=transformation.DEFAULT_K, alpha=DEFAULT_ALPHA,
-            scaling="rotation", scaled_rows=None, other_scaling="none", regularization=1e-9,
-            rest_tail=REST_TAIL):
+            scaling="rotation", scaled_rows=None, other_scaling="none", floors=(DEGENERATE, DEGENERATE),
+            regularization=1e-9, rest_tail=REST_TAIL):
         """Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,
@@ -268,4 +317,4 @@ class DiscreteDMP(Primitive):
             F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
         W = ridge_weights(Phi, F, regularization)
         return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows,
-                   other_scaling=other_scaling)
+                   other_scaling=other_scaling, floors=floors)

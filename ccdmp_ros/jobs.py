@@ -31,7 +31,7 @@ LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg
 
 
 def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml", leader_scaling="rotation",
-                  follower_scaling="uniform", smoothing_s=None):
+                  follower_scaling="approach", smoothing_s=None):
     """Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
     The options are those of :func:`ccdmp_ros.learning.learn_ccdmp`. The file is written

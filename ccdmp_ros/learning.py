@@ -89,7 +89,7 @@ def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
 
 
 def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_scaling="rotation",
-                follower_scaling="uniform", smoothing_s=None):
+                follower_scaling="approach", smoothing_s=None):
     """Fit a :class:`~ccdmp_ros.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
     Parameters
@@ -103,11 +103,12 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
     n_basis : int
     samples : int, optional
         Size of the even grid (default: the follower's number of samples).
-    leader_scaling, follower_scaling : {"rotation", "uniform", "per-axis", "none"}
+    leader_scaling, follower_scaling : {"approach", "uniform", "rotation", "per-axis", "none"}
         Scaling of a discrete leader's and follower's position (see :mod:`ccdmp_ros.discrete_dmp`).
         The leader moves in the world, where a direction means nothing: ``rotation`` (frame
         independent). The follower moves in the leader's frame, where directions are the task
-        (the side of the palm it approaches): ``uniform`` keeps them.
+        (the side of the palm it approaches): ``approach`` sets off towards the goal and arrives
+        along the demonstrated directions.
     smoothing_s : float, optional
         Savitzky-Golay window of the derivatives in seconds (see :func:`smoothing_window`).
 

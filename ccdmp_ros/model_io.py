@@ -45,7 +45,7 @@ from ccdmp_ros.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
 from ccdmp_ros.discrete_dmp import SCALING_MODES, DiscreteDMP
 from ccdmp_ros.errors import CCDMPError
 from ccdmp_ros.periodic_dmp import PeriodicDMP
-from ccdmp_ros.pose_dmp import POSITION, PosePrimitive
+from ccdmp_ros.pose_dmp import POSE_FLOORS, POSITION, PosePrimitive
 
 FORMAT = "ccdmp_ros/model"
 VERSION = 1
@@ -187,7 +187,8 @@ def primitive_from_dict(path, d):
                 raise CCDMPError(f"{path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
         prim = DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
                            alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
-                           scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"])
+                           scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"],
+                           floors=POSE_FLOORS)
     elif kind == "periodic":
         prim = PeriodicDMP(W, f.vector("anchor", 6), duration, f.vector("start", 6),
                            f.vector("start_velocity", 6), K=K, amplitude_rows=POSITION)

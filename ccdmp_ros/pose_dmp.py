@@ -33,6 +33,9 @@ from ccdmp_ros.periodic_dmp import PeriodicDMP
 
 POSITION = slice(0, 3)
 ORIENTATION = slice(3, 6)
+#: Start->goal distances (m, rad) under which a discrete pose primitive keeps S = I: a motion
+#: smaller than tracking noise has no direction to scale by.
+POSE_FLOORS = (1e-3, math.radians(1.0))
 TWO_PI = 2.0 * math.pi
 
 
@@ -268,6 +271,7 @@ class PosePrimitive:
         dy, ddy = derivatives(y, dt, smoothing_window, hold_ends=kind == "discrete", periodic=kind == "periodic")
         if kind == "discrete":
             kwargs.setdefault("other_scaling", "uniform")
+            kwargs.setdefault("floors", POSE_FLOORS)
             prim = DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, scaled_rows=POSITION, **kwargs)
         elif kind == "periodic":
             if frequency is None:

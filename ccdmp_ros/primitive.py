@@ -154,8 +154,9 @@ class Primitive:
         self._last_index = self._scaled.shape[0] - 1.0
 
     def forcing(self, s):
-        """Scaled forcing term ``scale * f`` at progress ``s`` (n,), evaluated from the kernels."""
-        return self._table_values(np.asarray(s, dtype=float)) @ self._scale_matrix().T
+        """Scaled forcing term ``scale * f`` at progress values ``s`` (n,), as the steps read it
+        (the scaled table, interpolated)."""
+        return self._forcing_table_at(np.asarray(s, dtype=float))
 
     def _forcing_into(self, s, out):
         x = self._table_index(s)

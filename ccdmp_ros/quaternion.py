@@ -132,35 +132,50 @@ def angular_velocity(t, q):
     return log(multiply(qb, conjugate(qa))) / (tb - ta)[:, None]
 
 
-def rotation_between(a, b):
-    """Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 2).
+def rotation_plane(a, b):
+    """The plane and angle of the minimal rotation turning direction ``a`` onto ``b`` (any d >= 2).
 
-    The rotation acts in the plane spanned by ``a`` and ``b`` and leaves its orthogonal
-    complement fixed. For antiparallel vectors the plane is completed with the coordinate axis
-    least aligned with ``a`` (a rotation by pi, never a reflection).
+    Returns unit vectors ``u`` (along ``a``) and ``w`` (orthogonal, in the plane of ``a`` and
+    ``b``) and the angle ``theta`` in [0, pi], so that the rotation by ``phi`` in that plane is
+    ``R(phi) = I + sin(phi) (w u^T - u w^T) + (cos(phi) - 1) (u u^T + w w^T)`` and
+    ``R(theta) a`` is along ``b``. For antiparallel vectors the plane is completed with the
+    coordinate axis least aligned with ``a`` (a rotation by pi, never a reflection).
     """
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
-    d = a.size
     ua = a / np.linalg.norm(a)
     ub = b / np.linalg.norm(b)
-    if d == 1:
-        return np.array([[1.0 if ua[0] * ub[0] > 0 else -1.0]])
     c = float(np.clip(ua @ ub, -1.0, 1.0))
     w = ub - c * ua
     nw = np.linalg.norm(w)
     if nw < 1e-12:
         if c > 0:
-            return np.eye(d)
-        e = np.zeros(d)
+            return ua, np.zeros_like(ua), 0.0
+        e = np.zeros(a.size)
         e[int(np.argmin(np.abs(ua)))] = 1.0
         w = e - (e @ ua) * ua
         nw = np.linalg.norm(w)
-    w /= nw
-    s = math.sqrt(max(0.0, 1.0 - c * c))
-    # R = I + s (w a^T - a w^T) + (c - 1)(a a^T + w w^T)
-    return (np.eye(d) + s * (np.outer(w, ua) - np.outer(ua, w))
-            + (c - 1.0) * (np.outer(ua, ua) + np.outer(w, w)))
+    return ua, w / nw, math.acos(c)
+
+
+def rotation_in_plane(u, w, phi):
+    """The rotation matrix by ``phi`` in the plane of unit vectors ``u``, ``w`` (see
+    :func:`rotation_plane`)."""
+    return (np.eye(u.size) + math.sin(phi) * (np.outer(w, u) - np.outer(u, w))
+            + (math.cos(phi) - 1.0) * (np.outer(u, u) + np.outer(w, w)))
+
+
+def rotation_between(a, b):
+    """Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 1).
+
+    The rotation acts in the plane spanned by ``a`` and ``b`` and leaves its orthogonal
+    complement fixed (:func:`rotation_plane`).
+    """
+    a = np.asarray(a, dtype=float)
+    if a.size == 1:
+        return np.array([[1.0 if float(a[0]) * float(np.asarray(b).ravel()[0]) > 0 else -1.0]])
+    u, w, theta = rotation_plane(a, b)
+    return rotation_in_plane(u, w, theta)
 
 
 # ---- scalar helpers for the online step (Python floats, no array allocation) -------------

@@ -120,7 +120,7 @@ def test_learning_options_reach_the_model(learner, tmp_path):
     doc = yaml.safe_load(output.read_text())
     assert [lv["primitive"]["scaling"] for lv in doc["levels"]] == ["none", "rotation"]
     for name, value, words in [("smoothing_s", -1.0, "smoothing_s must be a finite number >= 0"),
-                               ("follower_scaling", "sideways", "follower_scaling must be one of uniform")]:
+                               ("follower_scaling", "sideways", "follower_scaling must be one of approach")]:
         (res,) = h.set_params("ccdmp_learner", {name: value})
         assert not res.successful and words in res.reason, res.reason
 

@@ -107,9 +107,9 @@ def test_docks_from_the_demonstrated_side_with_the_robot_at_its_real_start(hando
     final = compose(lead[-1], HANDOVER_LOCAL)
     assert np.linalg.norm(follower[-1, :3] - final[:3]) < 1e-3
     assert angle_deg(follower[-1, 3:], final[3:]) < 0.5
-    # the leader keeps the frame-independent scaling; the follower's is the uniform one
+    # the leader keeps the frame-independent scaling; the follower's is the approach one
     assert model.levels[0].primitive.primitive.scaling_mode == "rotation"
-    assert model.levels[1].primitive.primitive.scaling_mode == "uniform"
+    assert model.levels[1].primitive.primitive.scaling_mode == "approach"
     # the world-frame rotation scaling is what failed here
     rot, _ = learn_ccdmp("discrete-discrete", (t, robot), leader=(t, hand), follower_scaling="rotation")
     local_rot, _, _ = run_docking(rot, turned(hand, degrees), robot[0])
@@ -146,7 +146,7 @@ def test_path_is_continuous_in_the_start(handover_model):
     assert angle_deg(at[:, 3:], near[:, 3:]).max() < 0.01
 
 
-@pytest.mark.parametrize("mode", ["rotation", "uniform", "per-axis"])
+@pytest.mark.parametrize("mode", ["approach", "rotation", "uniform", "per-axis"])
 def test_world_frame_primitive_started_at_its_goal_stays_put(mode):
     """The same holds for a leader primitive (rotation scaling) started at its goal: S -> 0."""
     t = np.linspace(0.0, 2.0, 401)

@@ -23,9 +23,9 @@ smoothing_s : double, default 0.0
     Savitzky-Golay window of the derivatives in seconds; 0: the default (2 % of the
     demonstration's duration, at most 0.1 s).
 leader_scaling : string, default ``rotation``
-follower_scaling : string, default ``uniform``
-    Spatial scaling of a discrete leader and follower (``uniform``, ``rotation``, ``per-axis``,
-    ``none``; see :mod:`ccdmp_ros.discrete_dmp`).
+follower_scaling : string, default ``approach``
+    Spatial scaling of a discrete leader and follower (``approach``, ``uniform``, ``rotation``,
+    ``per-axis``, ``none``; see :mod:`ccdmp_ros.discrete_dmp`).
 
 Services (std_srvs/srv/Trigger)
 -------------------------------
@@ -109,7 +109,7 @@ PARAMS = (
               check_non_negative(10.0), constraints="0 <= smoothing_s <= 10"),
     ParamSpec("leader_scaling", "rotation", "Spatial scaling of a discrete leader.",
               check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
-    ParamSpec("follower_scaling", "uniform", "Spatial scaling of a discrete follower in the leader's frame.",
+    ParamSpec("follower_scaling", "approach", "Spatial scaling of a discrete follower in the leader's frame.",
               check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
 )
 
