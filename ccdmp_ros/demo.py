@@ -50,7 +50,7 @@ from ccdmp_ros import quaternion as quat
 from ccdmp_ros.errors import CCDMPError
 
 __all__ = ["run_demo", "HANDOVER_OFFSET", "demonstration", "partner_motion", "compose",
-           "to_local"]
+           "to_local", "setup_env", "Child", "Probe", "Recorder"]
 
 #: ROS_DOMAIN_ID used when the caller did not set one.
 DEFAULT_DOMAIN_ID = 17
@@ -160,7 +160,7 @@ def partner_motion(t) -> np.ndarray:
 # --------------------------------------------------------------------------- environment
 
 
-def _setup_env() -> dict:
+def setup_env() -> dict:
     """Set the ROS environment in ``os.environ`` (inherited by the children); return it."""
     os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     domain = os.environ.get("ROS_DOMAIN_ID", "").strip()
@@ -195,7 +195,7 @@ def _param_text(v) -> str:
     return repr(v)
 
 
-class _Child:
+class Child:
     """A node subprocess whose output goes to a log file."""
 
     def __init__(self, name: str, module: str, params: dict, env: dict, log_dir: Path):
@@ -245,7 +245,7 @@ class _Child:
 # --------------------------------------------------------------------------- the demo's node
 
 
-class _Probe:
+class Probe:
     """The demo's own node: partner publisher, goal/leader listeners, service clients."""
 
     def __init__(self, session):
@@ -344,7 +344,7 @@ class _Probe:
         return resp.message
 
 
-class _Recorder:
+class Recorder:
     """``ros_tools.record_main`` in a thread, stopped with an event."""
 
     def __init__(self, path: Path, topics):
@@ -422,7 +422,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
         One-line reason when any step fails (all child processes are stopped first).
     """
     t_begin = time.monotonic()
-    env = _setup_env()
+    env = setup_env()
     out = Path(out_dir).resolve()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -443,20 +443,20 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
     model_path = out / "model.yaml"
     run_bag = out / "run"
 
-    children: list[_Child] = []
+    children: list[Child] = []
     recorder = None
     session = None
     try:
         # 3. the nodes
         log_dir = out / "logs"
-        children.append(_Child("leader_tracker", "leader_tracker", {
+        children.append(Child("leader_tracker", "leader_tracker", {
             "partner_topics": [PARTNER_TOPIC], "output_topic": LEADER_TOPIC,
             "world_frame": FRAME, "rate_hz": RATE_HZ, "stale_timeout_s": 0.5}, env, log_dir))
-        children.append(_Child("ccdmp_learner", "ccdmp_learner", {
+        children.append(Child("ccdmp_learner", "ccdmp_learner", {
             "model_dir": str(out), "output_path": str(model_path),
             "leader_topic": PARTNER_TOPIC, "follower_topic": ROBOT_TOPIC,
             "mode": "discrete-discrete", "n_basis": 30}, env, log_dir))
-        children.append(_Child("ccdmp_node", "ccdmp_node", {
+        children.append(Child("ccdmp_node", "ccdmp_node", {
             "rate_hz": RATE_HZ, "leader_topic": LEADER_TOPIC, "goal_topic": GOAL_TOPIC,
             "leader_source": "topic", "world_frame": FRAME, "autostart": False,
             "stale_timeout_s": 0.5}, env, log_dir))
@@ -464,7 +464,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
         from ccdmp_ros.ros_tools import RosSession
 
         session = RosSession(f"ccdmp_demo_{os.getpid()}")
-        probe = _Probe(session)
+        probe = Probe(session)
         probe.children = children
         graph = session.node
 
@@ -488,7 +488,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
         reload_msg = probe.trigger("/ccdmp/reload")
 
         # 4. record, wait for every reader, then stream the partner
-        recorder = _Recorder(run_bag, [PARTNER_TOPIC, LEADER_TOPIC, GOAL_TOPIC])
+        recorder = Recorder(run_bag, [PARTNER_TOPIC, LEADER_TOPIC, GOAL_TOPIC])
         recorder.start()
         probe.wait(recorder.ready.is_set, 15.0, "the recorder to subscribe", children)
         # readers: /partner/pose tracker + recorder; /ccdmp/leader_pose ccdmp + recorder + probe;

@@ -14,8 +14,10 @@ and goal", Sec. III-A). With ``a = g - y0`` (demonstrated), ``b = g' - y0'`` (ne
 
 * ``"approach"``: ``S(s) = c R^(1 - m(s / s_f))``, the rotation fading out along a minimum-jerk
   profile ``m`` over the first :data:`APPROACH_FADE` of the demonstration's progress ``s``. The
-  motion sets off towards the goal as the rotated demonstration does (no detour at the start) and
-  has turned onto the demonstrated directions for the last part: the follower's scaling, because
+  motion sets off as the rotated demonstration does (towards the goal) and turns onto the
+  demonstrated directions during its first part, so its last part comes in along them; the turn
+  is a detour from the straight path (in the handover experiment up to 0.14 m sideways on a
+  0.71 m motion from a start 23 degrees round): the follower's scaling, because
   in the leader's frame a direction is the task (the side of the palm it docks from, Fig. 5),
   while a start elsewhere in that frame should still head for the goal. The fade trades the two:
   sooner keeps the demonstrated side better, later draws a straighter path; 0.3 keeps the last
