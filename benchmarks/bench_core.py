@@ -30,6 +30,8 @@ from ccdmp_ros.discrete_dmp import DiscreteDMP  # noqa: E402
 from ccdmp_ros.pose_dmp import PosePrimitive  # noqa: E402
 from ccdmp_ros.trajectory import derivatives  # noqa: E402
 
+import readme_tables  # noqa: E402  (beside this script)
+
 from movement_primitives.dmp import DMP, DualCartesianDMP  # noqa: E402
 from pydmps.dmp_discrete import DMPs_discrete  # noqa: E402
 
@@ -223,6 +225,7 @@ def main():
     print(header + table)
     with open(os.path.join(os.path.dirname(os.path.abspath(__file__)), "core_results.md"), "w") as f:
         f.write(header + table + "\n")
+    readme_tables.replace_block("core", header + table)
 
 
 if __name__ == "__main__":

@@ -57,6 +57,8 @@ import time
 
 import numpy as np
 
+import readme_tables  # beside this script
+
 HERE = os.path.dirname(os.path.abspath(__file__))
 REPO = os.path.dirname(HERE)
 DOMAIN = 99
@@ -410,6 +412,7 @@ def main() -> None:
     print("\n" + text)
     with open(args.out, "w") as f:
         f.write(text)
+    readme_tables.replace_block("ros", table)
 
 
 if __name__ == "__main__":

@@ -104,19 +104,6 @@ def block_scaling(mode, a, b, excursion=None, floor=DEGENERATE):
     return c * np.eye(k), (plane if plane[2] > 0.0 else None)
 
 
-def scaling_matrix(mode, demo_start, demo_goal, start, goal, rows=None, excursion=None):
-    """The scaling matrix ``S`` of Eq. 1 (at the end of the motion) for a new start and goal.
-
-    ``rows`` (a slice) restricts the scaling to a block of dimensions (the position of a pose);
-    the other dimensions keep ``S = I``. ``excursion`` (the demonstration's largest distance from
-    its goal in that block) detects loops.
-    """
-    d = demo_start.size
-    S = np.eye(d)
-    rows = slice(0, d) if rows is None else rows
-    S[rows, rows] = block_scaling(mode, demo_goal[rows] - demo_start[rows], goal[rows] - start[rows], excursion)[0]
-    return S
-
 class DiscreteDMP(Primitive):
     """A discrete movement primitive of any dimension (Eq. 1-3).
 
@@ -141,6 +128,8 @@ class DiscreteDMP(Primitive):
     floors : (float, float)
         Start->goal distances below which the scaled block and the other block keep ``S = I``
         (a pose: 1 mm and 1 degree, so that tracking noise is not taken for a direction).
+    excursions : sequence of float, optional
+        The demonstration's largest distance from its goal in each block (loop detection).
     """
 
     kind = DISCRETE
@@ -148,7 +137,7 @@ class DiscreteDMP(Primitive):
 
     def __init__(self, weights, start, goal, duration, K=transformation.DEFAULT_K,
                  alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None, other_scaling="none",
-                 floors=(DEGENERATE, DEGENERATE)):
+                 floors=(DEGENERATE, DEGENERATE), excursions=None):
         check_scaling(scaling)
         check_scaling(other_scaling)
         self.alpha = float(alpha)
@@ -163,7 +152,7 @@ class DiscreteDMP(Primitive):
         self.other_scaling = other_scaling
         self.floors = tuple(float(f) for f in floors)
         self._blocks = self._scaling_blocks()
-        self._excursions = None
+        self._excursions = None if excursions is None else [float(e) for e in excursions]
         self._planes = []  # (rows, scale, (u, w, theta)) of the "approach" blocks
         self.start = self.demo_start.copy()
 
@@ -181,8 +170,8 @@ class DiscreteDMP(Primitive):
     def excursions(self):
         """Largest distance from the goal of the demonstrated motion, per scaling block.
 
-        From the primitive itself (the unscaled response from the demonstrated start), so a model
-        file needs no extra field; computed once per set of weights.
+        Measured on the demonstration by :meth:`fit` (and kept in the model file); otherwise from
+        the primitive itself (its unscaled response from the demonstrated start), once.
         """
         if self._excursions is None:
             self._ensure_table()
@@ -318,5 +307,7 @@ class DiscreteDMP(Primitive):
             Phi = np.vstack([Phi, tail])
             F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
         W = ridge_weights(Phi, F, regularization)
-        return cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows,
-                   other_scaling=other_scaling, floors=floors)
+        model = cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows,
+                    other_scaling=other_scaling, floors=floors)
+        model._excursions = [float(np.linalg.norm((y - g)[:, rows], axis=1).max()) for rows, _ in model._blocks]
+        return model

@@ -19,6 +19,7 @@ Schema ``ccdmp_ros/model`` version 1::
           alpha: 4.605                 # discrete only
           scaling: rotation            # discrete only: of the position (uniform, rotation, ...)
           orientation_scaling: uniform # discrete only: of the orientation (default uniform)
+          excursions: [m, rad]         # discrete only, optional: largest distance from the goal
           start: [6 numbers]           # position (m) and rotation vector (rad) rel. to reference
           goal: [6 numbers]            # discrete only
           anchor: [6 numbers]          # periodic only
@@ -67,7 +68,7 @@ def primitive_to_dict(pp):
          "reference_orientation": _floats(pp.reference)}
     if isinstance(p, DiscreteDMP):
         d.update(alpha=float(p.alpha), scaling=p.scaling_mode, orientation_scaling=p.other_scaling,
-                 start=_floats(p.demo_start),
+                 excursions=_floats(p.excursions()), start=_floats(p.demo_start),
                  goal=_floats(p.demo_goal))
     else:
         d.update(anchor=_floats(p.attractor), start=_floats(p.demo_start),
@@ -185,10 +186,11 @@ def primitive_from_dict(path, d):
             scalings[key] = f.get(key, required=False) or default
             if scalings[key] not in SCALING_MODES:
                 raise CCDMPError(f"{path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
+        excursions = f.vector("excursions", 2) if f.get("excursions", required=False) is not None else None
         prim = DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
                            alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
                            scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"],
-                           floors=POSE_FLOORS)
+                           floors=POSE_FLOORS, excursions=excursions)
     elif kind == "periodic":
         prim = PeriodicDMP(W, f.vector("anchor", 6), duration, f.vector("start", 6),
                            f.vector("start_velocity", 6), K=K, amplitude_rows=POSITION)
