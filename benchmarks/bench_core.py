@@ -24,11 +24,11 @@ import numpy as np
 
 warnings.filterwarnings("ignore")
 
-from ccdmp_ros import quaternion as quat  # noqa: E402
-from ccdmp_ros.ccdmp import CCDMP, Level  # noqa: E402
-from ccdmp_ros.discrete_dmp import DiscreteDMP  # noqa: E402
-from ccdmp_ros.pose_dmp import PosePrimitive  # noqa: E402
-from ccdmp_ros.trajectory import derivatives  # noqa: E402
+from ccdmp_ros.core import quaternion as quat  # noqa: E402
+from ccdmp_ros.core.ccdmp import CCDMP, Level  # noqa: E402
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP  # noqa: E402
+from ccdmp_ros.core.pose_dmp import PosePrimitive  # noqa: E402
+from ccdmp_ros.core.trajectory import derivatives  # noqa: E402
 
 import readme_tables  # noqa: E402  (beside this script)
 

@@ -9,7 +9,7 @@ Set-up (all on localhost-only DDS, one domain of its own)
 * Side by side, in the same run, a trivial **timer relay** (``--timer-relay``): keeps the latest
   input and republishes it from an rclpy timer at the rate under test, the plain rclpy way to
   write a fixed-rate node, without any work (the two nodes schedule their control loop in the
-  spin loop instead, see ``ccdmp_ros.nodes.common.ControlLoop``).
+  spin loop instead, see ``ccdmp_ros.ros.common.ControlLoop``).
 * And a trivial **relay** process (this script with ``--relay``):
   subscribe ``/bench/relay_in`` -> republish on ``/bench/relay``, with the same executor
   (EventsExecutor in a spin_once loop) and the same QoS as the nodes. It is the floor of what
@@ -87,7 +87,7 @@ def relay_main() -> None:
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
 
-    from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
+    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
 
     rclpy.init()
     node = Node("bench_relay")
@@ -104,7 +104,7 @@ def timer_relay_main() -> None:
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
 
-    from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
+    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
 
     rclpy.init()
     node = Node("bench_timer_relay")
@@ -139,7 +139,7 @@ def timer_relay_main() -> None:
 # --------------------------------------------------------------------------- helpers
 def _handover_model(folder: str) -> str:
     """Learn a handover model from a synthetic minimum-jerk demonstration."""
-    from ccdmp_ros import jobs
+    from ccdmp_ros.io import jobs
 
     t = np.arange(201) / 100.0
     s = np.clip(t / 2.0, 0, 1)
@@ -292,7 +292,7 @@ def bench() -> str:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS, make_executor, spin_loop
+    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, make_executor, spin_loop
 
     work = tempfile.mkdtemp(prefix="ccdmp-bench-")
     model = _handover_model(work)

@@ -21,11 +21,11 @@ What :func:`run_demo` does, in order:
    turn plus a slow yaw and sideways drift that goes on until the end) on ``/partner/pose`` at
    100 Hz in real time (stamps = now), through ``leader_tracker`` -> ``/ccdmp/leader_pose`` ->
    ``ccdmp`` -> ``/ccdmp/follower_goal``, and records the three topics into the bag ``DIR/run``
-   (:func:`ccdmp_ros.ros_tools.record_main` in a thread).
+   (:func:`ccdmp_ros.ros.tools.record_main` in a thread).
 5. Writes ``DIR/model.yaml``, ``DIR/plot.png`` and ``DIR/summary.json`` (see :func:`run_demo`);
    node logs go to ``DIR/logs``.
 6. Stops every child process (SIGINT, then SIGTERM, then SIGKILL, with timeouts), also on failure.
-   Failures raise :class:`~ccdmp_ros.errors.CCDMPError` with a one-line reason.
+   Failures raise :class:`~ccdmp_ros.core.errors.CCDMPError` with a one-line reason.
 """
 
 from __future__ import annotations
@@ -46,8 +46,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = ["run_demo", "HANDOVER_OFFSET", "demonstration", "partner_motion", "compose",
            "to_local", "setup_env", "Child", "Probe", "Recorder"]
@@ -251,7 +251,7 @@ class Probe:
     def __init__(self, session):
         from geometry_msgs.msg import PoseStamped
 
-        from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+        from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 
         self.session = session
         self.children = ()
@@ -305,7 +305,7 @@ class Probe:
     def set_params(self, node_name: str, values: dict, timeout: float = 10.0) -> None:
         from rcl_interfaces.srv import SetParameters
 
-        from ccdmp_ros import ros_tools
+        from ccdmp_ros.ros import tools as ros_tools
 
         client = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
         try:
@@ -331,7 +331,7 @@ class Probe:
     def _trigger(self, service: str, timeout: float):
         from std_srvs.srv import Trigger
 
-        from ccdmp_ros import ros_tools
+        from ccdmp_ros.ros import tools as ros_tools
 
         client = self.node.create_client(Trigger, service)
         try:
@@ -348,7 +348,7 @@ class Recorder:
     """``ros_tools.record_main`` in a thread, stopped with an event."""
 
     def __init__(self, path: Path, topics):
-        from ccdmp_ros import ros_tools
+        from ccdmp_ros.ros import tools as ros_tools
 
         self.stop_event = threading.Event()
         self.ready = threading.Event()
@@ -432,7 +432,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
         raise CCDMPError(f"cannot prepare output folder {str(out)!r}: {exc.strerror or exc}") \
             from None
 
-    from ccdmp_ros.bagio import read_pose_topic, write_pose_bag
+    from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
 
     # 2. the demonstration
     t_demo, demo_partner, demo_robot = demonstration()
@@ -461,7 +461,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
             "leader_source": "topic", "world_frame": FRAME, "autostart": False,
             "stale_timeout_s": 0.5}, env, log_dir))
 
-        from ccdmp_ros.ros_tools import RosSession
+        from ccdmp_ros.ros.tools import RosSession
 
         session = RosSession(f"ccdmp_demo_{os.getpid()}")
         probe = Probe(session)

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ccdmp_ros.learning import learn_ccdmp  # noqa: E402
+from ccdmp_ros.core.learning import learn_ccdmp  # noqa: E402
 
 
 def wiping_demo(T=12.0, n=1200, f=1.1):

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = [
     "Float64ArrayEncoder",

@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import struct
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = ["PoseStampedEncoder", "accept_pose_stamped", "decode_pose_stamped", "Float64ArrayEncoder"]
 

@@ -223,7 +223,7 @@ class RosHarness:
 # --------------------------------------------------------------------------- demonstrations
 import numpy as np  # noqa: E402
 
-from ccdmp_ros import quaternion as quat  # noqa: E402
+from ccdmp_ros.core import quaternion as quat  # noqa: E402
 
 #: The robot hand's handover pose in the partner hand's frame: 12 cm in front of the hand,
 #: 2 cm above, facing it (turned by 180 degrees about z).
@@ -282,7 +282,7 @@ def handover_demo(duration: float = 2.0, rate_hz: float = 100.0):
 
 def write_handover_bag(path, duration: float = 2.0, rate_hz: float = 100.0):
     """Write :func:`handover_demo` as /partner/pose and /robot/pose into a new bag ``path``."""
-    from ccdmp_ros.bagio import write_pose_bag
+    from ccdmp_ros.io.bags import write_pose_bag
 
     t, leader, follower = handover_demo(duration, rate_hz)
     write_pose_bag(path, {"/partner/pose": (t, leader, "world"),

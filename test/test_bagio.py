@@ -1,4 +1,4 @@
-"""ccdmp_ros.bagio: pose bags through both storages, raw messages, and clear refusals."""
+"""ccdmp_ros.io.bags: pose bags through both storages, raw messages, and clear refusals."""
 
 import os
 import subprocess
@@ -10,8 +10,8 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from ccdmp_ros import bagio
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.io import bags as bagio
+from ccdmp_ros.core.errors import CCDMPError
 from ros_env import ros_domain  # noqa: F401
 
 STORAGES = ["sqlite3", "mcap"]
@@ -274,7 +274,7 @@ def test_parse_source(tmp_path):
 def test_bagio_does_not_import_rclpy():
     code = (
         "import sys, numpy as np, tempfile, os\n"
-        "from ccdmp_ros import bagio\n"
+        "from ccdmp_ros.io import bags as bagio\n"
         "d = tempfile.mkdtemp()\n"
         "t = np.arange(3) * 0.1\n"
         "p = np.tile([0, 0, 0, 0, 0, 0, 1.0], (3, 1))\n"

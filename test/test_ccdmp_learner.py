@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 
-from ccdmp_ros.bagio import read_pose_topic, write_pose_bag
-from ccdmp_ros.nodes.common import STREAM_PUB_QOS
+from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
+from ccdmp_ros.ros.common import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
 from node_helpers import (
     HANDOVER_OFFSET,
@@ -44,7 +44,7 @@ def learner(tmp_path, request):
 
 def check_handover_model(path):
     """The learned model reproduces the handover: demo leader in, demo handover pose out."""
-    from ccdmp_ros.model_io import load_model
+    from ccdmp_ros.io.model_file import load_model
 
     model = load_model(path)
     assert model.mode == "discrete-discrete" and model.leader_is_observed

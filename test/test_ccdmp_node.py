@@ -13,9 +13,9 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
-from ccdmp_ros.ccdmp import RATIO_RAMP_S
+from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
 from node_helpers import (
     HANDOVER_OFFSET,
@@ -34,7 +34,7 @@ from node_helpers import (
 @pytest.fixture(scope="module")
 def handover_model(tmp_path_factory):
     """A discrete-discrete model learned from :func:`handover_demo`."""
-    from ccdmp_ros import jobs
+    from ccdmp_ros.io import jobs
 
     path = tmp_path_factory.mktemp("models") / "handover.yaml"
     t, leader, follower = handover_demo()
@@ -357,7 +357,7 @@ def test_no_model_then_start_refused(harness):
 
 def test_model_leader_runs_without_topic(tmp_path):
     """A model whose leader is a primitive (decomposed wiping) runs with leader_source auto."""
-    from ccdmp_ros import jobs
+    from ccdmp_ros.io import jobs
 
     t = np.arange(0, 6.0, 0.005)
     # A hand wiping circles of 3 cm at 1 Hz while the arm moves 30 cm along x.

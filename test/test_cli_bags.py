@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from ccdmp_ros import cli
-from ccdmp_ros.bagio import write_pose_bag
-from ccdmp_ros.pose_csv import read_pose_csv, write_pose_csv
+from ccdmp_ros.io.bags import write_pose_bag
+from ccdmp_ros.io.pose_csv import read_pose_csv, write_pose_csv
 from node_helpers import HANDOVER_OFFSET, compose, handover_demo
 
 

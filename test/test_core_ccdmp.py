@@ -4,12 +4,12 @@ import tracemalloc
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import CCDMP, Level
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.pose_dmp import PosePrimitive
-from ccdmp_ros.trajectory import derivatives
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import CCDMP, Level
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.trajectory import derivatives
 
 HYP = settings(max_examples=25, deadline=None)
 

@@ -9,11 +9,11 @@ import re
 import numpy as np
 import pytest
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.decomposition import MIN_CYCLES, average_period, decompose, moving_average
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.decomposition import MIN_CYCLES, average_period, decompose, moving_average
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 
 F_WIPE = 1.37
 
@@ -232,7 +232,7 @@ def test_learning_a_drifting_wipe_fits_the_follower_on_the_measured_phase(drifti
 def test_tempo_profile_survives_the_model_file_and_online_equals_offline(drifting, tmp_path):
     """The tempo profile drives the follower's clock online exactly as in the offline rollout,
     also when the caller steps unevenly, and is kept by the model file."""
-    from ccdmp_ros.model_io import load_model, save_model
+    from ccdmp_ros.io.model_file import load_model, save_model
 
     t, y, _, _, _ = drifting
     poses = np.hstack([y, np.tile([0.0, 0.0, 0.0, 1.0], (t.size, 1))])

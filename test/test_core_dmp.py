@@ -2,10 +2,10 @@
 import numpy as np
 from hypothesis import given, settings, strategies as st
 
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.periodic_dmp import PeriodicDMP
-from ccdmp_ros.quaternion import exp as qexp, to_matrix
-from ccdmp_ros.trajectory import derivatives
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core.quaternion import exp as qexp, to_matrix
+from ccdmp_ros.core.trajectory import derivatives
 
 HYP = settings(max_examples=25, deadline=None)
 

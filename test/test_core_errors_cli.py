@@ -8,15 +8,15 @@ import sys
 import numpy as np
 import pytest
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import CCDMP, Level
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.cli import main
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.periodic_dmp import PeriodicDMP
-from ccdmp_ros.pose_dmp import PosePrimitive
-from ccdmp_ros.trajectory import derivatives
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.trajectory import derivatives
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

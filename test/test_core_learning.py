@@ -5,12 +5,12 @@ import numpy as np
 import pytest
 import yaml
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.decomposition import decompose, dominant_frequency
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.jobs import learn_to_file
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.model_io import load_model, save_model
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.decomposition import decompose, dominant_frequency
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.io.jobs import learn_to_file
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.io.model_file import load_model, save_model
 
 F_WIPE = 1.37
 T_WIPE = 12.0

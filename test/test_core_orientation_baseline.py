@@ -3,10 +3,10 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.baseline import MovingGoalDMP
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.pose_dmp import PosePrimitive
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.baseline import MovingGoalDMP
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.pose_dmp import PosePrimitive
 
 
 def min_jerk(s):
@@ -35,7 +35,7 @@ def test_orientation_is_reproduced_and_stays_unit():
     pp = PosePrimitive.fit("discrete", t, poses, 30)
     pp.start()
     y, _ = pp.primitive.rollout_progress((t - t[0]) / (t[-1] - t[0]))
-    from ccdmp_ros.pose_dmp import states_to_poses
+    from ccdmp_ros.core.pose_dmp import states_to_poses
     rep = states_to_poses(y, pp.reference)
     assert np.max(np.abs(np.linalg.norm(rep[:, 3:], axis=1) - 1.0)) < 1e-12
     assert np.rad2deg(angle_between(rep[:, 3:], poses[:, 3:]).max()) < 0.05
@@ -57,7 +57,7 @@ def test_orientation_converges_to_goal_from_any_start(axis, angle):
     pp.start(start)
     grid = np.linspace(0.0, 2.0, 801)
     y, _ = pp.primitive.rollout_progress(grid)
-    from ccdmp_ros.pose_dmp import states_to_poses
+    from ccdmp_ros.core.pose_dmp import states_to_poses
     rep = states_to_poses(y, pp.reference)
     assert np.max(np.abs(np.linalg.norm(rep[:, 3:], axis=1) - 1.0)) < 1e-12
     assert angle_between(rep[-1, 3:], goal) < 1e-3

@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 import yaml
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import RATIO_RAMP_S
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
 from ccdmp_ros.cli import main
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.trajectory import derivatives
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.trajectory import derivatives
 
 HANDOVER_LOCAL = np.array([0.08, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0])  # 8 cm in front of the palm, facing it
 

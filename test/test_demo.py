@@ -11,7 +11,7 @@ import time
 import numpy as np
 import pytest
 
-from ccdmp_ros.bagio import read_pose_topic
+from ccdmp_ros.io.bags import read_pose_topic
 from ccdmp_ros.demo import compose, to_local
 from ros_env import ros_env
 

@@ -13,7 +13,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 
-from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
 from node_helpers import RosHarness, process_output, start_node_process, stop_process

@@ -10,7 +10,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped
 from std_msgs.msg import Float64MultiArray
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 from msg_adapters import (
     check_pose,
     fill_float64_multi_array,
@@ -174,7 +174,7 @@ def test_fill_float64_multi_array_in_place_and_resize():
 
 
 def test_works_on_rosbags_messages_too():
-    from ccdmp_ros.bagio import get_typestore
+    from ccdmp_ros.io.bags import get_typestore
 
     store = get_typestore()
     T = store.types

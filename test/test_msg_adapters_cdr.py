@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 rclpy_serialization = pytest.importorskip("rclpy.serialization")
 from geometry_msgs.msg import PoseStamped  # noqa: E402

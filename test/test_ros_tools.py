@@ -20,8 +20,10 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from ccdmp_ros import bagio, ros_tools
-from ccdmp_ros.ros_tools import RosSession
+from ccdmp_ros.io import bags as bagio
+
+from ccdmp_ros.ros import tools as ros_tools
+from ccdmp_ros.ros.tools import RosSession
 from msg_adapters import fill_pose_stamped, pose_stamped_to_array, stamp_to_seconds
 from ros_env import ros_domain, ros_env  # noqa: F401
 
@@ -144,7 +146,7 @@ def test_play_refuses_bad_input_in_one_line(tmp_path, ros_domain):
         (["play", str(tmp_path / "missing")], "does not exist"),
         (["play", str(tmp_path), "--rate", "0"], "--rate"),
     ):
-        res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros_tools", *args], env=env,
+        res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros.tools", *args], env=env,
                              capture_output=True, text=True, timeout=30, cwd=REPO)
         assert res.returncode == 2, res.stderr
         assert word in res.stderr
@@ -155,7 +157,7 @@ def test_play_subprocess_exits_when_done(tmp_path, ros_domain):
     t = 0.01 * np.arange(5)
     bag = tmp_path / "b"
     bagio.write_pose_bag(bag, {"/a": (t, _poses(5), "world")})
-    res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros_tools", "play", str(bag), "--wait", "0.2"],
+    res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros.tools", "play", str(bag), "--wait", "0.2"],
                          env=ros_env(ros_domain), capture_output=True, text=True, timeout=30, cwd=REPO)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1])["messages"] == 5
@@ -214,7 +216,7 @@ def test_record_captures_a_stream(tmp_path, ros_domain, storage, capsys):
 
 def test_record_subprocess_closes_bag_on_sigterm(tmp_path, ros_domain):
     out = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, "-m", "ccdmp_ros.ros_tools", "record", "-o", str(out), "/late"],
+    proc = subprocess.Popen([sys.executable, "-m", "ccdmp_ros.ros.tools", "record", "-o", str(out), "/late"],
                             env=ros_env(ros_domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=REPO)
     session = RosSession("late_publisher")
@@ -359,7 +361,7 @@ def test_call_subprocess_prints_json(ros_domain):
     target = _ParamNode()
     try:
         res = subprocess.run(
-            [sys.executable, "-m", "ccdmp_ros.ros_tools", "call", "/param_target/report",
+            [sys.executable, "-m", "ccdmp_ros.ros.tools", "call", "/param_target/report",
              "--set", "param_target:label=from_cli", "--timeout", "5"],
             env=ros_env(ros_domain), capture_output=True, text=True, timeout=30, cwd=REPO)
     finally:

@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from ccdmp_ros.nodes.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped, seconds_to_stamp
 from node_helpers import HANDOVER_OFFSET, RosHarness, compose, handover_demo, partner_motion
@@ -31,7 +31,7 @@ YAW0, YAW1 = np.radians(15), np.radians(-40)
 
 @pytest.fixture(scope="module")
 def model_path(tmp_path_factory):
-    from ccdmp_ros import jobs
+    from ccdmp_ros.io import jobs
 
     path = tmp_path_factory.mktemp("simtime") / "handover.yaml"
     t, leader, follower = handover_demo()
@@ -114,7 +114,7 @@ def test_sim_time_lockstep_is_deterministic_and_reaches_handover(model_path):
 
     # The node is the core, stepped in real time: the same leader sequence fed to the model
     # offline gives the same goals (the leader used at full step k arrived at half step k).
-    from ccdmp_ros.model_io import load_model
+    from ccdmp_ros.io.model_file import load_model
 
     model = load_model(model_path)
     half = leaders1[0::2][:STEPS]  # tracker outputs at the half steps (it also fires at full)

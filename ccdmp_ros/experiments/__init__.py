@@ -10,7 +10,7 @@ import json
 import time
 from pathlib import Path
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 #: Experiment names in the order of the issue; each is a module of this package.
 EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposition", "balls", "nodes")

@@ -21,13 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import CCDMP, Level
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
-from ccdmp_ros.learning import learn_ccdmp, local_poses
-from ccdmp_ros.pose_dmp import PosePrimitive
-from ccdmp_ros.trajectory import resample_poses
+from ccdmp_ros.core.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.trajectory import resample_poses
 
 NAME = "balls"
 TITLE = "Balls of three sizes, one model"

@@ -4,7 +4,7 @@ Generated demonstrations of 10 s at 100 Hz nominal (1000 samples, as the paper's
 discrete part (a 30 cm minimum-jerk path with an arc) plus a periodic part (a 3 cm ellipse with
 an amplitude that swells and fades by 20 %, as a person's does, Fig. 8), uneven stamps and
 noise; once at a constant 1.0 Hz and once with the frequency drifting from 0.85 to 1.15 Hz.
-Because the parts are known, the decomposition (:func:`ccdmp_ros.decomposition.decompose`) is
+Because the parts are known, the decomposition (:func:`ccdmp_ros.core.decomposition.decompose`) is
 measured against them: the detected frequency against the true (mean) one, the RMSE of each
 part, the window; and the learned model's reproduction error (``learn_ccdmp`` report).
 """
@@ -13,12 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros.decomposition import decompose
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.decomposition import decompose
+from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.trajectory import resample_poses
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.trajectory import resample_poses
 
 NAME = "decomposition"
 TITLE = "Decomposition into a discrete and a periodic part"

@@ -9,7 +9,7 @@ states exactly what was generated, for the results page.
 """
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
+from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.demo import compose, to_local  # noqa: F401  (the frame changes, shared)
 
 #: Position noise (standard deviation, m) added to every generated sample.

@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
+from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.demo import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.handover import CCDMPS, COLOURS, LABELS, METHODS, fit_baselines, learn_variants
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.learning import local_poses
+from ccdmp_ros.core.learning import local_poses
 
 NAME = "docking"
 TITLE = "Docking at a turned hand"

@@ -21,12 +21,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
-from ccdmp_ros.learning import learn_ccdmp, smoothing_window
-from ccdmp_ros.trajectory import derivatives
+from ccdmp_ros.core.learning import learn_ccdmp, smoothing_window
+from ccdmp_ros.core.trajectory import derivatives
 
 NAME = "goal3d"
 TITLE = "A goal changed in 3-D"

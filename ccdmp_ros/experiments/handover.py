@@ -7,8 +7,8 @@ four models:
 * the CCDMP (``learn_ccdmp("discrete-discrete", ...)``: the follower's primitive in the hand's
   frame) with the follower's default scaling ``"approach"``,
 * the same CCDMP with ``follower_scaling="rotation"`` ("CCDMP, rotation scaling"),
-* the moving-goal DMP of Eq. 10 (:meth:`~ccdmp_ros.baseline.MovingGoalDMP.fit`),
-* the paper's *original* DMP (:class:`~ccdmp_ros.baseline.OriginalDMP`: force scaled by
+* the moving-goal DMP of Eq. 10 (:meth:`~ccdmp_ros.core.baseline.MovingGoalDMP.fit`),
+* the paper's *original* DMP (:class:`~ccdmp_ros.core.baseline.OriginalDMP`: force scaled by
   ``(g - y0)``, the goal simply moved, no goal-velocity term).
 
 Both DMPs get the same information as the CCDMP: their goal is the hand's current pose composed
@@ -49,12 +49,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.baseline import MovingGoalDMP, OriginalDMP
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.baseline import MovingGoalDMP, OriginalDMP
 from ccdmp_ros.demo import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp, local_poses
 
 NAME = "handover"
 TITLE = "Handover in five situations"

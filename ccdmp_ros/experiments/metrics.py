@@ -32,7 +32,7 @@ Distance to a sphere's surface, normal error (Fig. 9)
 """
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
+from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.experiments.demos import min_jerk
 
 APPROACH_FRACTION = 0.3

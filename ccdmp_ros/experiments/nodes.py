@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from ccdmp_ros.demo import Child
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.experiments import demos, handover, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 
@@ -118,7 +118,7 @@ def replay(work, model_path, bag, first_pose, first_stamp):
     or pause it.
     """
     from ccdmp_ros.demo import GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOPIC, Probe, Recorder, setup_env
-    from ccdmp_ros.ros_tools import RosSession
+    from ccdmp_ros.ros.tools import RosSession
 
     env = setup_env()
     (work / "logs").mkdir(exist_ok=True)
@@ -187,7 +187,7 @@ def _identify(goals, stamps, arrival, lead_pose, local_off):
 
 def compare(model, bag_t, bag_poses, leader, goals):
     """The goals against the offline rollout (see the module docstring); measures and series."""
-    from ccdmp_ros.trajectory import resample_poses
+    from ccdmp_ros.core.trajectory import resample_poses
 
     stamp = np.array([g[1] for g in goals])
     G = np.array([g[2] for g in goals])
@@ -235,9 +235,9 @@ def compare(model, bag_t, bag_poses, leader, goals):
 def compute(work_dir=None):
     """Learn, write the bag, replay it through the nodes, compare. ``work_dir``: where the bags,
     the model and the node logs go (default: a new temporary folder)."""
-    from ccdmp_ros.bagio import write_pose_bag
+    from ccdmp_ros.io.bags import write_pose_bag
     from ccdmp_ros.demo import FRAME, PARTNER_TOPIC
-    from ccdmp_ros.model_io import save_model
+    from ccdmp_ros.io.model_file import save_model
 
     work = Path(work_dir) if work_dir is not None else Path(tempfile.mkdtemp(prefix="ccdmp-experiment-nodes-"))
     work.mkdir(parents=True, exist_ok=True)

@@ -19,11 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import CCDMP, Level
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, pyplot, row, save
-from ccdmp_ros.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp, local_poses
 
 NAME = "surface"
 TITLE = "A moving, turning surface and the three-level chain"

@@ -15,7 +15,7 @@ import numpy as np
 
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp, local_poses
 
 NAME = "wiping"
 TITLE = "Wiping: goal, amplitude and temporal factor ratio"

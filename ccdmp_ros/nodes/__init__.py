@@ -6,9 +6,9 @@
   the node's ROS clock and publishes the follower's goal pose.
 * :mod:`ccdmp_ros.nodes.ccdmp_learner` -- node ``ccdmp_learner``: fits models from bags and
   records demonstrations.
-* :mod:`ccdmp_ros.nodes.common` -- what they share: described and validated parameters, QoS
+* :mod:`ccdmp_ros.ros.common` -- what they share: described and validated parameters, QoS
   profiles, the spin loop.
 
-All numerics live in the core (:mod:`ccdmp_ros.ccdmp`, :mod:`ccdmp_ros.jobs`); all message
+All numerics live in the core (:mod:`ccdmp_ros.core.ccdmp`, :mod:`ccdmp_ros.io.jobs`); all message
 conversions in :mod:`msg_adapters`. Each module runs as ``python -m ccdmp_ros.nodes.<name>``.
 """

@@ -25,12 +25,12 @@ smoothing_s : double, default 0.0
 leader_scaling : string, default ``rotation``
 follower_scaling : string, default ``approach``
     Spatial scaling of a discrete leader and follower (``approach``, ``uniform``, ``rotation``,
-    ``per-axis``, ``none``; see :mod:`ccdmp_ros.discrete_dmp`).
+    ``per-axis``, ``none``; see :mod:`ccdmp_ros.core.discrete_dmp`).
 
 Services (std_srvs/srv/Trigger)
 -------------------------------
 ``/ccdmp_learner/learn``
-    Fits with :func:`ccdmp_ros.jobs.learn_to_file` from ``bag_path``. Success: ``message`` is
+    Fits with :func:`ccdmp_ros.io.jobs.learn_to_file` from ``bag_path``. Success: ``message`` is
     the JSON object of ``ccdmp learn``. Failure (bad bag, missing topic, too short or
     non-periodic demonstration, ...): ``success`` false and a one-line reason; the node keeps
     serving. The node never writes a model itself: ``jobs`` writes atomically and only after a
@@ -68,9 +68,9 @@ from rclpy.node import Node
 from rclpy.qos import ReliabilityPolicy
 from std_srvs.srv import Trigger
 
-from ccdmp_ros.discrete_dmp import SCALING_MODES
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.nodes.common import (
+from ccdmp_ros.core.discrete_dmp import SCALING_MODES
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.ros.common import (
     DescribedParameters,
     ParamSpec,
     check_int_range,
@@ -147,7 +147,7 @@ def _write_bag(rec: _Recording, messages) -> None:
     Messages are buffered in memory and written here, in the thread that closes the bag:
     sqlite3 objects may only be used in the thread that created them.
     """
-    from ccdmp_ros.bagio import RawBagWriter, default_qos
+    from ccdmp_ros.io.bags import RawBagWriter, default_qos
 
     with RawBagWriter(rec.path) as writer:
         for t in rec.topics:
@@ -189,7 +189,7 @@ class LearnerNode(Node):
     # ------------------------------------------------------------------ learn
     def learn(self) -> tuple[bool, str]:
         """Fit from the current parameters. Returns (success, JSON object or one-line reason)."""
-        from ccdmp_ros import jobs
+        from ccdmp_ros.io import jobs
 
         p = self.params
         if self._recording is not None:

@@ -4,7 +4,7 @@ A fixed-rate control loop at ``rate_hz`` on the node's ROS clock (:class:`Contro
 phase-locked deadlines fired by the spin loop; an rclpy timer under ``use_sim_time``) calls
 ``model.step(t, leader_pose)`` with ``t`` the ROS time in seconds and publishes the follower's
 global goal pose, and the canonical clock's state on ``/ccdmp/phase``. All numerics are in the
-core (:class:`ccdmp_ros.ccdmp.CCDMP`); this node only moves data and keeps the run state.
+core (:class:`ccdmp_ros.core.ccdmp.CCDMP`); this node only moves data and keeps the run state.
 
 Parameters
 ----------
@@ -70,8 +70,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.nodes.common import (
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.ros.common import (
     STREAM_PUB_QOS,
     ControlLoop,
     STREAM_SUB_QOS,
@@ -135,7 +135,7 @@ class CCDMPNode(Node):
     ----------
     state : str
         ``idle``, ``waiting``, ``running``, ``paused`` or ``stopped``.
-    model : ccdmp_ros.ccdmp.CCDMP or None
+    model : ccdmp_ros.core.ccdmp.CCDMP or None
         The loaded model.
     stats : dict
         Counters: control-loop ``ticks``, ``goals`` published, accepted ``leader_msgs``, ``overruns``, ``late_ticks``, ``max_callback_s``,
@@ -211,7 +211,7 @@ class CCDMPNode(Node):
 
     def _load(self, path: str):
         """Load ``path``; on failure keep the current model. Returns (ok, one-line message)."""
-        from ccdmp_ros.model_io import load_model
+        from ccdmp_ros.io.model_file import load_model
 
         try:
             model = load_model(path)

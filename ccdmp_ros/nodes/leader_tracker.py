@@ -43,7 +43,7 @@ from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from ccdmp_ros.nodes.common import (
+from ccdmp_ros.ros.common import (
     STREAM_PUB_QOS,
     ControlLoop,
     STREAM_SUB_QOS,

@@ -14,10 +14,10 @@ whole trajectory the rollout is the same IIR filter as every other primitive her
 """
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros import transformation
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core import transformation
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
 
 
 class MovingGoalDMP:
@@ -40,8 +40,8 @@ class MovingGoalDMP:
     @classmethod
     def fit(cls, t, follower_positions, leader_poses, n_basis=30, scaling="rotation"):
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
-        from ccdmp_ros.learning import smoothing_window
-        from ccdmp_ros.trajectory import derivatives
+        from ccdmp_ros.core.learning import smoothing_window
+        from ccdmp_ros.core.trajectory import derivatives
 
         # the same derivatives as the CCDMP's discrete primitives: rest held at both ends
         dt = float(t[1] - t[0])
@@ -105,7 +105,7 @@ class OriginalDMP(MovingGoalDMP):
     Notes
     -----
     The equation is linear in ``y`` with input ``K g + (g - y0) f``, known over the whole
-    trajectory, so the rollout is the exact filter of :mod:`ccdmp_ros.transformation`.
+    trajectory, so the rollout is the exact filter of :mod:`ccdmp_ros.core.transformation`.
     """
 
     MIN_AMPLITUDE_M = 1e-6
@@ -118,8 +118,8 @@ class OriginalDMP(MovingGoalDMP):
     @classmethod
     def fit(cls, t, follower_positions, leader_poses, n_basis=30):
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
-        from ccdmp_ros.learning import smoothing_window
-        from ccdmp_ros.trajectory import derivatives
+        from ccdmp_ros.core.learning import smoothing_window
+        from ccdmp_ros.core.trajectory import derivatives
 
         y = np.asarray(follower_positions, dtype=float)
         amplitude = y[-1] - y[0]

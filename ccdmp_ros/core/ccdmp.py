@@ -11,7 +11,7 @@ the follower's state in leader coordinates and composes it with the leader's cur
 so, whatever the leader does, the follower's trajectory seen from the leader is the learned local
 one, and a leader that only translates superposes its motion on it (Sec. III-C). The follower's
 orientation in the leader's frame (``q_local``) goes beyond the paper, which leaves it to future
-work. The exact integration of :mod:`ccdmp_ros.transformation` replaces the paper's Euler step.
+work. The exact integration of :mod:`ccdmp_ros.core.transformation` replaces the paper's Euler step.
 
 Levels form a chain: level 0 is the leader in the world (a primitive, or an observed agent whose
 pose is passed to :meth:`CCDMP.step`), every next level runs in the frame of the one before
@@ -25,11 +25,11 @@ import numbers
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.canonical_clock import CanonicalClock
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.primitive import check_even_grid
-from ccdmp_ros.profiles import AmplitudeProfile, TempoProfile
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.canonical_clock import CanonicalClock
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.primitive import check_even_grid
+from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
 
 __all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S"]
 

@@ -51,7 +51,7 @@ from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParameters
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = [
     "STREAM_PUB_QOS",

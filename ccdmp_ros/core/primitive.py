@@ -11,10 +11,10 @@ import math
 
 import numpy as np
 
-from ccdmp_ros import transformation
-from ccdmp_ros.basis import TABLE_RESOLUTION
-from ccdmp_ros.canonical_clock import CanonicalClock
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core import transformation
+from ccdmp_ros.core.basis import TABLE_RESOLUTION
+from ccdmp_ros.core.canonical_clock import CanonicalClock
+from ccdmp_ros.core.errors import CCDMPError
 
 MAX_STEP_ROWS = 4  # longest integration step, in forcing-table rows (longer steps are split)
 
@@ -46,8 +46,8 @@ def check_even_grid(x, what):
 
 
 class Primitive:
-    """Base of :class:`~ccdmp_ros.discrete_dmp.DiscreteDMP` and
-    :class:`~ccdmp_ros.periodic_dmp.PeriodicDMP`; not used on its own.
+    """Base of :class:`~ccdmp_ros.core.discrete_dmp.DiscreteDMP` and
+    :class:`~ccdmp_ros.core.periodic_dmp.PeriodicDMP`; not used on its own.
 
     Subclasses set ``kind`` and ``time_scale`` and implement ``features``, ``_table_span``,
     ``_table_index``/``_table_indices`` (progress -> table row) and ``_start``.
@@ -328,7 +328,7 @@ class Primitive:
     def step(self, t):
         """Advance the canonical clock to time ``t`` (s) and return ``(y, dy/dt)``.
 
-        The same meaning as :meth:`ccdmp_ros.ccdmp.CCDMP.step`, with the world as the leader.
+        The same meaning as :meth:`ccdmp_ros.core.ccdmp.CCDMP.step`, with the world as the leader.
         """
         if self._clock is None:
             self.reset(t)

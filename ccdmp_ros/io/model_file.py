@@ -41,12 +41,12 @@ import tempfile
 import numpy as np
 import yaml
 
-from ccdmp_ros.canonical_clock import DEFAULT_ALPHA
-from ccdmp_ros.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
-from ccdmp_ros.discrete_dmp import SCALING_MODES, DiscreteDMP
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.periodic_dmp import PeriodicDMP
-from ccdmp_ros.pose_dmp import POSE_FLOORS, POSITION, PosePrimitive
+from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA
+from ccdmp_ros.core.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
+from ccdmp_ros.core.discrete_dmp import SCALING_MODES, DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core.pose_dmp import POSE_FLOORS, POSITION, PosePrimitive
 
 FORMAT = "ccdmp_ros/model"
 VERSION = 1

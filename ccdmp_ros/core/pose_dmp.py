@@ -19,17 +19,17 @@ learned as a 90-degree turn the other way. Made continuous sample by sample, ``r
 branch nearest the demonstrated start (:meth:`PosePrimitive.state_from_pose`).
 
 A discrete pose primitive scales its position with its ``scaling`` mode and its orientation by the
-ratio of rotation angles (``"uniform"``, see :mod:`ccdmp_ros.discrete_dmp`); the amplitude of a
+ratio of rotation angles (``"uniform"``, see :mod:`ccdmp_ros.core.discrete_dmp`); the amplitude of a
 periodic one acts on the position only.
 """
 import math
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.discrete_dmp import DiscreteDMP
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 
 POSITION = slice(0, 3)
 ORIENTATION = slice(3, 6)
@@ -231,7 +231,7 @@ class PosePrimitive:
 
     def rollout_progress(self, s, rate_factor=1.0, gain=None):
         """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s`` (``gain``:
-        see :meth:`ccdmp_ros.primitive.Primitive.rollout_progress`)."""
+        see :meth:`ccdmp_ros.core.primitive.Primitive.rollout_progress`)."""
         y, dy = self.primitive.rollout_progress(s, gain=gain)
         poses = states_to_poses(y, self.reference)
         twist = np.empty((len(s), 6))
@@ -258,9 +258,9 @@ class PosePrimitive:
 
         ``kind`` is ``"discrete"`` (a movement from rest to rest) or ``"periodic"``: then the
         samples are exactly one period at ``frequency`` Hz (see
-        :func:`ccdmp_ros.decomposition.average_period`).
+        :func:`ccdmp_ros.core.decomposition.average_period`).
         """
-        from ccdmp_ros.trajectory import derivatives
+        from ccdmp_ros.core.trajectory import derivatives
 
         q = quat.make_continuous(poses[:, 3:])
         ref = q[-1] if kind == "discrete" else mean_quaternion(q)

@@ -52,7 +52,7 @@ from scipy.interpolate import make_interp_spline
 from scipy.optimize import minimize_scalar
 from scipy.signal import oaconvolve, savgol_coeffs
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 MIN_CYCLES = 2.5          # a periodic pattern must repeat at least this often in the demonstration
 SEARCH_CYCLES = 1.5       # the spectrum is searched from here, so that too few cycles can be counted

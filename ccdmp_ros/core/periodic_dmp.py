@@ -15,11 +15,11 @@ import math
 
 import numpy as np
 
-from ccdmp_ros import transformation
-from ccdmp_ros.basis import ridge_weights, von_mises_features
-from ccdmp_ros.canonical_clock import PERIODIC
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.primitive import Primitive, check_vector
+from ccdmp_ros.core import transformation
+from ccdmp_ros.core.basis import ridge_weights, von_mises_features
+from ccdmp_ros.core.canonical_clock import PERIODIC
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.primitive import Primitive, check_vector
 
 TWO_PI = 2.0 * math.pi
 
@@ -114,7 +114,7 @@ class PeriodicDMP(Primitive):
         over all periods; the targets invert Eq. 1, ``F = tau^2 ddy - K (g - y) + D tau dy``; the
         anchor is the mean of the demonstration unless given. By default
         ``phi = phase0 + 2 pi f (t - t0)`` and ``tau = 1 / (2 pi f)``; a measured ``phase`` (n,)
-        (radians per sample, e.g. ``2 pi`` times :attr:`ccdmp_ros.decomposition.Decomposition.phase`)
+        (radians per sample, e.g. ``2 pi`` times :attr:`ccdmp_ros.core.decomposition.Decomposition.phase`)
         replaces it for a demonstration whose tempo drifts, with the local
         ``tau = 1 / (dphi/dt)``, so that the periods are not blurred. ``frequency`` stays the
         primitive's (mean) frequency.

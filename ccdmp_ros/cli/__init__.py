@@ -7,13 +7,13 @@ import argparse
 import json
 import sys
 
-from ccdmp_ros.ccdmp import MODES
-from ccdmp_ros.discrete_dmp import SCALING_MODES
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.ccdmp import MODES
+from ccdmp_ros.core.discrete_dmp import SCALING_MODES
+from ccdmp_ros.core.errors import CCDMPError
 
 
 def _learn(args):
-    from ccdmp_ros.jobs import learn_to_file
+    from ccdmp_ros.io.jobs import learn_to_file
 
     result = learn_to_file(args.mode, args.follower, args.leader, n_basis=args.basis, output=args.output,
                            leader_scaling=args.leader_scaling, follower_scaling=args.follower_scaling,
@@ -23,7 +23,7 @@ def _learn(args):
 
 
 def _rollout(args):
-    from ccdmp_ros.jobs import rollout_to_file
+    from ccdmp_ros.io.jobs import rollout_to_file
 
     result = rollout_to_file(args.model, args.output, leader=args.leader, dt=args.dt, duration=args.duration,
                              follower_start=args.follower_start, leader_goal=args.leader_goal,
@@ -58,7 +58,7 @@ def _experiments(args):
 
 def _ros_tool(name):
     def run(args):
-        from ccdmp_ros import ros_tools
+        from ccdmp_ros.ros import tools as ros_tools
 
         return getattr(ros_tools, f"{name}_main")(args)
     return run
@@ -107,7 +107,7 @@ def build_parser():
     ep.set_defaults(func=_experiments)
 
     try:
-        from ccdmp_ros import ros_tools
+        from ccdmp_ros.ros import tools as ros_tools
     except ImportError:  # rclpy missing: the numerical commands still work
         ros_tools = None
     for name, helptext in (("play", "publish a bag's messages with their recorded timing"),

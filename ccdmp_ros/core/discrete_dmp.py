@@ -48,12 +48,12 @@ import math
 
 import numpy as np
 
-from ccdmp_ros import transformation
-from ccdmp_ros.basis import gaussian_features, gaussian_rows_per_spacing, gaussian_sigma, gaussian_table
-from ccdmp_ros.canonical_clock import DEFAULT_ALPHA, DISCRETE
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.primitive import Primitive, check_vector
-from ccdmp_ros.quaternion import rotation_between, rotation_plane
+from ccdmp_ros.core import transformation
+from ccdmp_ros.core.basis import gaussian_features, gaussian_rows_per_spacing, gaussian_sigma, gaussian_table
+from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA, DISCRETE
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.primitive import Primitive, check_vector
+from ccdmp_ros.core.quaternion import rotation_between, rotation_plane
 
 SCALING_MODES = ("approach", "uniform", "rotation", "per-axis", "none")
 REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
@@ -269,7 +269,7 @@ class DiscreteDMP(Primitive):
 
         The forcing targets invert Eq. 1 at every sample,
         ``F = tau^2 ddy - K (g - y) + D tau dy``, and the weights solve the ridge problem of
-        :func:`ccdmp_ros.basis.ridge_weights` for all dimensions at once.
+        :func:`ccdmp_ros.core.basis.ridge_weights` for all dimensions at once.
 
         A discrete DMP's demonstration ends at rest at its goal, and so must the reproduction after
         the demonstration's end (``s > 1``), where the force ``w_N u`` of the last kernel still acts.
@@ -278,8 +278,8 @@ class DiscreteDMP(Primitive):
         derivative (where the features are only ``u ~ 0.01``) can give the last weight a size that
         pushes the follower centimetres off its goal after the end.
         """
-        from ccdmp_ros.basis import ridge_weights
-        from ccdmp_ros.trajectory import check_times, check_values
+        from ccdmp_ros.core.basis import ridge_weights
+        from ccdmp_ros.core.trajectory import check_times, check_values
 
         t = check_times(t, "demonstration times")
         y = check_values(y, t.size, "demonstration positions")

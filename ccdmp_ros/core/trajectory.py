@@ -3,8 +3,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import savgol_filter
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.errors import CCDMPError
 
 
 def check_times(t, what="times"):

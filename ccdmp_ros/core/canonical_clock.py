@@ -17,7 +17,7 @@ the leader's progress* by its ratio of temporal factors::
 
 with ``r_i = 1 / tau_i`` the demonstrated rate (1/duration or the frequency in Hz), ``c_i`` the
 dimension's *rate factor* (``c_last`` is the temporal factor ratio of Fig. 6) and ``w_i`` an
-optional tempo profile (:class:`ccdmp_ros.profiles.TempoProfile`, 1 when absent): the
+optional tempo profile (:class:`ccdmp_ros.core.profiles.TempoProfile`, 1 when absent): the
 demonstration's local frequency over its mean, so that a follower whose demonstration drifted in
 tempo stays in phase with its leader. Whatever drives the leader, the followers keep pace with it.
 
@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 DISCRETE = "discrete"
 PERIODIC = "periodic"
@@ -218,7 +218,7 @@ class CanonicalClock:
 
     def set_warp(self, index, warp):
         """Drive follower dimension ``index`` (>= 1) with a tempo profile over the leader's
-        progress (:class:`ccdmp_ros.profiles.ProgressProfile`), or ``None`` for none."""
+        progress (:class:`ccdmp_ros.core.profiles.ProgressProfile`), or ``None`` for none."""
         if index < 1:
             raise CCDMPError("canonical clock: the leader's dimension takes no tempo profile")
         self._reanchor(self.time)

@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
 

@@ -3,7 +3,7 @@
 The ROS 2 wheels on PyPI have no ``ros2`` command line and no ``rosbag2_py``;
 these three tools give a user what ``ros2 bag play``, ``ros2 bag record``,
 ``ros2 param set`` and ``ros2 service call`` give on a full install, built on
-rclpy and :mod:`ccdmp_ros.bagio`.
+rclpy and :mod:`ccdmp_ros.io.bags`.
 
 * ``play BAG [--rate R] [--clock]`` publishes the bag's serialized messages on
   their topics at their recorded (log-time) spacing divided by ``R``; with
@@ -23,7 +23,7 @@ Exit status: 0 success, 1 the Trigger answered ``success: false``, 2 bad input,
 refused parameters or timeouts, 130 interrupted (play, call). Errors are one
 line on stderr, never a traceback.
 
-Run standalone with ``python -m ccdmp_ros.ros_tools {play,record,call} ...``.
+Run standalone with ``python -m ccdmp_ros.ros.tools {play,record,call} ...``.
 """
 
 from __future__ import annotations
@@ -39,8 +39,8 @@ import sys
 import threading
 import time
 
-from ccdmp_ros import bagio
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.io import bags as bagio
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = [
     "RosSession",
@@ -867,7 +867,7 @@ def build_parser() -> argparse.ArgumentParser:
         The parser; each subparser's ``func`` default is its ``*_main``.
     """
     parser = argparse.ArgumentParser(
-        prog="python -m ccdmp_ros.ros_tools", description="play / record rosbag2 bags, set parameters and call Trigger services"
+        prog="python -m ccdmp_ros.ros.tools", description="play / record rosbag2 bags, set parameters and call Trigger services"
     )
     sub = parser.add_subparsers(dest="command", required=True)
     add_play_arguments(sub.add_parser("play", help="publish a bag's messages with their recorded timing")).set_defaults(

@@ -2,7 +2,7 @@
 
 The leader's DMP is learned directly from the leader's trajectory; the follower's local DMP from
 the follower's states expressed in the leader's frame. A discrete-periodic demonstration given as
-one trajectory is first decomposed (:mod:`ccdmp_ros.decomposition`) into a discrete leader and a
+one trajectory is first decomposed (:mod:`ccdmp_ros.core.decomposition`) into a discrete leader and a
 periodic follower. Timestamps may be uneven: both trajectories are resampled onto one even grid
 (cubic splines for positions, slerp for orientations) before smoothed differentiation.
 """
@@ -10,13 +10,13 @@ import math
 
 import numpy as np
 
-from ccdmp_ros import quaternion as quat
-from ccdmp_ros.ccdmp import MODES, CCDMP, AmplitudeProfile, Level, TempoProfile
-from ccdmp_ros.decomposition import average_period, decompose, dominant_frequency, moving_average
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.pose_dmp import (MAX_TURN_DEG, PosePrimitive, largest_turn_deg, mean_quaternion,
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import MODES, CCDMP, AmplitudeProfile, Level, TempoProfile
+from ccdmp_ros.core.decomposition import average_period, decompose, dominant_frequency, moving_average
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.pose_dmp import (MAX_TURN_DEG, PosePrimitive, largest_turn_deg, mean_quaternion,
                                 unwrap_rotation_vectors)
-from ccdmp_ros.trajectory import check_poses, resample_poses
+from ccdmp_ros.core.trajectory import check_poses, resample_poses
 
 
 #: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
@@ -64,7 +64,7 @@ def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
     The periods are cut and averaged into one mean cycle (positions, and orientations as rotation
     vectors about their mean), which is differentiated as a periodic signal and fitted at
     ``frequency`` (Hz). The periods are cut at ``frequency (t - t0)`` cycles, or on the measured
-    ``phase`` (n,) in cycles when given (:attr:`ccdmp_ros.decomposition.Decomposition.phase`), so
+    ``phase`` (n,) in cycles when given (:attr:`ccdmp_ros.core.decomposition.Decomposition.phase`), so
     that a demonstration whose tempo drifts does not blur the mean cycle.
     """
     q = quat.make_continuous(poses[:, 3:])
@@ -90,7 +90,7 @@ def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
 
 def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_scaling="rotation",
                 follower_scaling="approach", smoothing_s=None):
-    """Fit a :class:`~ccdmp_ros.ccdmp.CCDMP` of ``mode`` from one demonstration.
+    """Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
     Parameters
     ----------
@@ -104,7 +104,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
     samples : int, optional
         Size of the even grid (default: the follower's number of samples).
     leader_scaling, follower_scaling : {"approach", "uniform", "rotation", "per-axis", "none"}
-        Scaling of a discrete leader's and follower's position (see :mod:`ccdmp_ros.discrete_dmp`).
+        Scaling of a discrete leader's and follower's position (see :mod:`ccdmp_ros.core.discrete_dmp`).
         The leader moves in the world, where a direction means nothing: ``rotation`` (frame
         independent). The follower moves in the leader's frame, where directions are the task
         (the side of the palm it approaches): ``approach`` sets off towards the goal and arrives
@@ -124,7 +124,7 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
         primitive is periodic, ``window`` (samples per period, 3 decimals) and
         ``frequency_drift_pct`` (the per-cycle frequencies' range over their mean) for a
         decomposition, whose follower level carries the measured amplitude and tempo profiles
-        (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.canonical_clock`).
+        (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.core.canonical_clock`).
 
     Raises
     ------

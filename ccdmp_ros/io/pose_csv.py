@@ -11,7 +11,7 @@ import tempfile
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 POSE_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
 LEADER_COLUMNS = tuple("leader_" + c for c in POSE_COLUMNS[1:])

@@ -4,18 +4,18 @@ import os
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
-from ccdmp_ros.learning import learn_ccdmp
-from ccdmp_ros.model_io import load_model, save_model
-from ccdmp_ros.pose_csv import read_pose_csv, write_pose_csv
-from ccdmp_ros.trajectory import resample_poses
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.io.model_file import load_model, save_model
+from ccdmp_ros.io.pose_csv import read_pose_csv, write_pose_csv
+from ccdmp_ros.core.trajectory import resample_poses
 
 
 def read_source(source):
     """Poses from a source: a ``(t, poses)`` tuple, a pose CSV path or ``BAG:TOPIC``."""
     if isinstance(source, tuple):
         return source
-    from ccdmp_ros.bagio import parse_source, read_pose_topic
+    from ccdmp_ros.io.bags import parse_source, read_pose_topic
 
     parsed = parse_source(source)
     if parsed[0] == "csv":
@@ -34,7 +34,7 @@ def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml", 
                   follower_scaling="approach", smoothing_s=None):
     """Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
-    The options are those of :func:`ccdmp_ros.learning.learn_ccdmp`. The file is written
+    The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`. The file is written
     (atomically) only after the fit succeeded, so a failure never replaces an existing model.
     """
     f = read_source(follower)

@@ -26,9 +26,9 @@ Raw messages
 ------------
 :func:`iter_raw_messages`, :func:`bag_topics` and :class:`RawBagWriter` move
 serialized CDR messages with their type names; ``ccdmp play`` and
-``ccdmp record`` (:mod:`ccdmp_ros.ros_tools`) are built on them.
+``ccdmp record`` (:mod:`ccdmp_ros.ros.tools`) are built on them.
 
-Every problem is raised as :class:`ccdmp_ros.errors.CCDMPError` with a one-line
+Every problem is raised as :class:`ccdmp_ros.core.errors.CCDMPError` with a one-line
 message that names the bag and the problem.
 """
 
@@ -42,7 +42,7 @@ from typing import Iterator, NamedTuple
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = [
     "POSE_STAMPED",

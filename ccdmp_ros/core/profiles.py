@@ -13,7 +13,7 @@ import bisect
 
 import numpy as np
 
-from ccdmp_ros.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError
 
 
 class ProgressProfile:
