@@ -87,7 +87,8 @@ def relay_main() -> None:
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
 
-    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
+    from ccdmp_ros.ros.executor import run_node
+    from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 
     rclpy.init()
     node = Node("bench_relay")
@@ -104,7 +105,8 @@ def timer_relay_main() -> None:
     from geometry_msgs.msg import PoseStamped
     from rclpy.node import Node
 
-    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, run_node
+    from ccdmp_ros.ros.executor import run_node
+    from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 
     rclpy.init()
     node = Node("bench_timer_relay")
@@ -292,7 +294,8 @@ def bench() -> str:
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 
-    from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS, make_executor, spin_loop
+    from ccdmp_ros.ros.executor import make_executor, spin_loop
+    from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 
     work = tempfile.mkdtemp(prefix="ccdmp-bench-")
     model = _handover_model(work)

@@ -8,9 +8,11 @@ else works on plain numpy arrays:
   quaternion is in ROS order (x, y, z, w);
 * a time stamp is a float in seconds.
 
-Quaternions are normalised on the way in (message -> array). On the way out
-(array -> message) the values are written as given, so that what a node
-computes is what it publishes.
+Quaternions are normalised on the way in (message -> array) when they are
+usable, and passed through as received otherwise, so that :func:`check_pose`
+refuses them with the reason every other reader gives
+(:mod:`ccdmp_ros.core.poses`). On the way out (array -> message) the values
+are written as given, so that what a node computes is what it publishes.
 
 The message classes are imported lazily, so importing this module costs
 nothing when no ROS message is touched; the functions work with any object
@@ -26,11 +28,12 @@ import math
 import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.poses import pose_problem
+from ccdmp_ros.core.quaternion import unit_scalar
 
 __all__ = [
     "Float64ArrayEncoder",
     "PoseStampedEncoder",
-    "QUATERNION_NORM_MIN",
     "accept_pose_stamped",
     "decode_pose_stamped",
     "check_pose",
@@ -41,9 +44,6 @@ __all__ = [
     "seconds_to_stamp",
     "stamp_to_seconds",
 ]
-
-#: Quaternion norms below this are refused as "zero" (the orientation is undefined).
-QUATERNION_NORM_MIN = 1e-6
 
 _INT32_MIN = -(2**31)
 _INT32_MAX = 2**31 - 1
@@ -125,9 +125,10 @@ def pose_stamped_to_array(msg, out=None):
         Header stamp in seconds.
     pose : numpy.ndarray
         Shape (7,): ``x, y, z, qx, qy, qz, qw``. The quaternion is
-        normalised when its norm is at least :data:`QUATERNION_NORM_MIN`;
-        otherwise it is returned as received, so that :func:`check_pose`
-        reports it. NaN and Inf are passed through unchanged.
+        normalised when it is usable
+        (:func:`ccdmp_ros.core.quaternion.unit_scalar`); otherwise it is
+        returned as received, so that :func:`check_pose` reports it. NaN and
+        Inf are passed through unchanged.
     """
     if hasattr(msg, "header"):
         stamp_s = stamp_to_seconds(msg.header.stamp)
@@ -143,13 +144,9 @@ def pose_stamped_to_array(msg, out=None):
     out[0] = pos.x
     out[1] = pos.y
     out[2] = pos.z
-    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if norm >= QUATERNION_NORM_MIN and math.isfinite(norm):
-        inv = 1.0 / norm
-        qx *= inv
-        qy *= inv
-        qz *= inv
-        qw *= inv
+    unit = unit_scalar(qx, qy, qz, qw)
+    if unit is not None:
+        qx, qy, qz, qw = unit
     out[3] = qx
     out[4] = qy
     out[5] = qz
@@ -238,8 +235,9 @@ def check_pose(pose) -> str | None:
     Returns
     -------
     str or None
-        A one-line reason (wrong shape, NaN or Inf, zero or near-zero
-        quaternion norm), or None when the pose is usable.
+        A one-line reason (wrong shape, not numbers, or ``"pose "`` and the
+        reason of :func:`ccdmp_ros.core.poses.pose_problem`: NaN or Inf, a
+        zero quaternion), or None when the pose is usable.
     """
     shape = getattr(pose, "shape", None)
     if shape is None:
@@ -254,14 +252,8 @@ def check_pose(pose) -> str | None:
         vals = [float(v) for v in pose]
     except (TypeError, ValueError):
         return "pose is not a numeric array"
-    for i, v in enumerate(vals):
-        if not math.isfinite(v):
-            name = ("x", "y", "z", "qx", "qy", "qz", "qw")[i]
-            return f"pose contains {'NaN' if math.isnan(v) else 'Inf'} (in {name})"
-    norm = math.sqrt(vals[3] ** 2 + vals[4] ** 2 + vals[5] ** 2 + vals[6] ** 2)
-    if norm < QUATERNION_NORM_MIN:
-        return f"quaternion norm {norm:.3g} is zero or near zero"
-    return None
+    problem = pose_problem(vals)
+    return None if problem is None else f"pose {problem}"
 
 
 def fill_float64_multi_array(msg, values, label: str | None = None) -> None:

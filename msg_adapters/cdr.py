@@ -1,9 +1,10 @@
 """Serialized (CDR) messages for the high-rate streams, without Python message objects.
 
 rclpy turns every received message into a tree of Python objects and every published one back
-into C structures; at 1 kHz that costs more than the node's own work. The leader, partner and
-goal streams therefore subscribe with ``raw=True`` and publish ``bytes``, read and written here
-with :mod:`struct` into preallocated buffers. The layout is the DDS XCDR1 encoding that rclpy
+into C structures: work on every message of a 1 kHz stream that does not depend on the message's
+few numbers. The leader, partner and goal streams therefore subscribe with ``raw=True`` and
+publish ``bytes``, read and written here with :mod:`struct` into preallocated buffers (the node
+benchmark, ``benchmarks/bench_ros.py``, measures the streams). The layout is the DDS XCDR1 encoding that rclpy
 produces (``rclpy.serialization``): a 4-byte encapsulation header (``00 01`` little endian,
 ``00 00`` big endian), then the fields, each aligned to its size counted from the byte after the
 header. The tests check every function here against ``rclpy.serialization``.
@@ -15,6 +16,7 @@ import math
 import struct
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.quaternion import unit_scalar
 
 __all__ = ["PoseStampedEncoder", "accept_pose_stamped", "decode_pose_stamped", "Float64ArrayEncoder"]
 
@@ -45,8 +47,8 @@ def decode_pose_stamped(raw, out):
         The CDR bytes (as a ``raw=True`` subscription delivers them).
     out : numpy.ndarray
         Float64 array (7,) filled with ``x, y, z, qx, qy, qz, qw``; the quaternion is normalised
-        when its norm is at least 1e-6 and finite (otherwise left as received, so that
-        :func:`msg_adapters.check_pose` names the problem), as
+        when it is usable (:func:`ccdmp_ros.core.quaternion.unit_scalar`; otherwise left as
+        received, so that :func:`msg_adapters.check_pose` names the problem), as
         :func:`msg_adapters.pose_stamped_to_array` does.
 
     Returns
@@ -71,10 +73,9 @@ def decode_pose_stamped(raw, out):
     if length < 1 or offset + 56 > n:
         raise CCDMPError(f"PoseStamped: truncated message ({n} bytes)")
     x, y, z, qx, qy, qz, qw = _POSE[order].unpack_from(raw, offset)
-    norm = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if norm >= 1e-6 and math.isfinite(norm):
-        inv = 1.0 / norm
-        qx, qy, qz, qw = qx * inv, qy * inv, qz * inv, qw * inv
+    unit = unit_scalar(qx, qy, qz, qw)
+    if unit is not None:
+        qx, qy, qz, qw = unit
     out[:] = (x, y, z, qx, qy, qz, qw)
     return sec * 1_000_000_000 + nsec, bytes(raw[16:end - 1])
 
@@ -110,7 +111,7 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
                                f"{frame_id.decode('utf-8', 'replace')!r}")
     reason = check_pose(out)
     if reason is not None:
-        return None, ("zero_quaternion" if "quaternion" in reason else "non_finite"), reason
+        return None, ("zero_quaternion" if "zero quaternion" in reason else "non_finite"), reason
     return stamp_ns, None, None
 
 

@@ -1,4 +1,4 @@
-"""Test helpers for the node tests: isolated rclpy contexts, node subprocesses, service calls.
+"""Test helpers for the node tests: the harness (a RosSession), node subprocesses, pose streams, demonstrations.
 
 Every helper keeps DDS on localhost (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``), on the
 test's own ``ROS_DOMAIN_ID`` and logs into a temporary ``ROS_LOG_DIR``.
@@ -13,14 +13,13 @@ import tempfile
 import threading
 import time
 
-import rclpy
-from rcl_interfaces.msg import Parameter as ParameterMsg
-from rcl_interfaces.srv import GetParameters, SetParameters
-from rclpy.context import Context
-from rclpy.executors import SingleThreadedExecutor
-from rclpy.parameter import Parameter
-from std_srvs.srv import Trigger
+import numpy as np
+from geometry_msgs.msg import PoseStamped
 
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
+from ccdmp_ros.ros.session import RosSession
+from msg_adapters import pose_to_pose_stamped
 from ros_env import ros_env  # noqa: F401  (helper-1: localhost-only subprocess environment)
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -81,149 +80,53 @@ def stop_process(proc, timeout: float = 10.0) -> int:
     return proc.returncode
 
 
-class RosHarness:
-    """An isolated rclpy context on one domain with a probe node spun in a thread.
+class RosHarness(RosSession):
+    """The tests' :class:`~ccdmp_ros.ros.session.RosSession`: node ``test_probe`` on its own
+    context on ``domain_id``, a single-threaded executor spun in a thread (unless ``spin`` is
+    false: the test spins ``h.executor`` itself), failures raised as AssertionError.
 
-    Parameters
-    ----------
-    domain_id : int
-        ROS_DOMAIN_ID of this context.
-
-    Attributes
-    ----------
-    context : rclpy.context.Context
-    node : rclpy.node.Node
-        Probe node ``test_probe`` for publishers, subscriptions and clients.
-    executor : SingleThreadedExecutor
+    Nodes under test join with ``h.add_node(Node(context=h.context, ...))``; the helpers
+    (``wait_for``, ``wait_for_service``, ``trigger``, ``set_params``, ``get_params``, ``poses``,
+    ``log``, ``pose_publisher``) are the session's.
     """
 
+    error_type = AssertionError
+
     def __init__(self, domain_id: int, spin: bool = True):
-        self.context = Context()
-        rclpy.init(context=self.context, domain_id=domain_id)
-        self.domain_id = domain_id
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.node = rclpy.create_node("test_probe", context=self.context)
-        self.executor.add_node(self.node)
-        self._nodes = [self.node]
-        self._clients = {}
+        super().__init__("test_probe", domain_id=domain_id, executor="single", spin_thread=spin)
+
+
+class PoseStreamer:
+    """Publishes a (changeable) pose on a topic at a fixed rate from a thread, stamped with the
+    node's clock."""
+
+    def __init__(self, node, topic, pose, rate_hz=100.0, frame="world"):
+        self.pub = node.create_publisher(PoseStamped, topic, STREAM_PUB_QOS)
+        self.pose = np.asarray(pose, dtype=float)
+        self.frame = frame
+        self.period = 1.0 / rate_hz
+        self.clock = node.get_clock()
         self._stop = threading.Event()
         self._thread = None
-        #: An exception that ended the spin thread (a callback raised), or None.
-        self.error = None
-        if spin:
-            self._thread = threading.Thread(target=self._spin, daemon=True)
-            self._thread.start()
 
-    def _spin(self):
-        try:
-            while self.context.ok() and not self._stop.is_set():
-                self.executor.spin_once(timeout_sec=0.05)
-        except Exception as exc:  # noqa: BLE001 - reported by close() unless shutting down
-            if not self._stop.is_set():
-                import traceback
+    def start(self):
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
 
-                self.error = exc
-                traceback.print_exc()
-
-    def add_node(self, node):
-        """Spin ``node`` too (it must use this harness's context)."""
-        self.executor.add_node(node)
-        self._nodes.append(node)
-        return node
-
-    def close(self):
-        """Stop spinning, destroy all nodes, shut the context down."""
+    def stop(self):
         self._stop.set()
-        self.executor.shutdown()
-        if self._thread is not None:
-            self._thread.join(timeout=5)
-        for n in self._nodes:
-            close = getattr(n, "close", None)
-            if close is not None:
-                close()
-            n.destroy_node()
-        rclpy.try_shutdown(context=self.context)
-        if self.error is not None:
-            raise AssertionError(f"a callback raised in the spin thread: {self.error!r}")
+        if self._thread:
+            self._thread.join()
 
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-
-    # ---------------------------------------------------------------- helpers
-    def wait_for(self, predicate, timeout: float = 10.0, period: float = 0.01) -> bool:
-        """Poll ``predicate()`` until it is true or ``timeout`` s passed; return its last value."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if self.error is not None:
-                raise AssertionError(f"a callback raised in the spin thread: {self.error!r}")
-            if predicate():
-                return True
-            time.sleep(period)
-        return bool(predicate())
-
-    def wait_for_service(self, name: str, srv_type=Trigger, timeout: float = 15.0):
-        """A client of ``name``, after the service is available (AssertionError if it is not).
-
-        Clients are kept and reused: each new client is a new discovery, and a request sent
-        just after the service appears can be lost while its endpoints finish matching, so a new
-        client also waits a moment after the service appears.
-        """
-        key = (name, srv_type)
-        client = self._clients.get(key)
-        if client is None:
-            client = self.node.create_client(srv_type, name)
-            assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
-            time.sleep(0.2)
-            self._clients[key] = client
-        else:
-            assert client.wait_for_service(timeout_sec=timeout), f"service {name} did not appear"
-        return client
-
-    def trigger(self, name: str, timeout: float = 60.0):
-        """Call the std_srvs/Trigger service ``name``; return the response."""
-        client = self.wait_for_service(name)
-        future = client.call_async(Trigger.Request())
-        assert self.wait_for(future.done, timeout), f"{name} did not answer in {timeout} s"
-        return future.result()
-
-    def _call_idempotent(self, client, request, timeout: float, what: str):
-        """Call, sending the request again every 2 s until answered: a service can be seen
-        before its request reader has matched this client, and such a request is lost."""
-        deadline = time.monotonic() + timeout
-        while True:
-            future = client.call_async(request)
-            if self.wait_for(future.done, min(2.0, max(0.0, deadline - time.monotonic()))):
-                return future.result()
-            client.remove_pending_request(future)
-            assert time.monotonic() < deadline, f"{what} did not answer in {timeout} s"
-
-    def set_params(self, node_name: str, values: dict, timeout: float = 15.0):
-        """Set parameters of a remote node through its parameter service; return results."""
-        client = self.wait_for_service(f"/{node_name}/set_parameters", SetParameters, timeout)
-        req = SetParameters.Request()
-        req.parameters = [
-            ParameterMsg(name=k, value=Parameter(k, value=v).get_parameter_value())
-            for k, v in values.items()
-        ]
-        result = self._call_idempotent(client, req, timeout, "set_parameters")
-        return result.results
-
-    def get_params(self, node_name: str, names, timeout: float = 15.0):
-        """Get parameter values of a remote node (python values)."""
-        client = self.wait_for_service(f"/{node_name}/get_parameters", GetParameters, timeout)
-        result = self._call_idempotent(client, GetParameters.Request(names=list(names)), timeout,
-                                       "get_parameters")
-        return [Parameter.from_parameter_msg(ParameterMsg(name=n, value=v)).value
-                for n, v in zip(names, result.values)]
+    def _run(self):
+        while not self._stop.is_set():
+            t = self.clock.now().nanoseconds * 1e-9
+            self.pub.publish(pose_to_pose_stamped(self.pose, t, self.frame))
+            time.sleep(self.period)
 
 
 # --------------------------------------------------------------------------- demonstrations
-import numpy as np  # noqa: E402
-
-from ccdmp_ros.core import quaternion as quat  # noqa: E402
 
 #: The robot hand's handover pose in the partner hand's frame: 12 cm in front of the hand,
 #: 2 cm above, facing it (turned by 180 degrees about z).

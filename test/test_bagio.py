@@ -10,8 +10,9 @@ from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
-from ccdmp_ros.io import bags as bagio
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.io import bags as bagio
+from ccdmp_ros.io import sources
 from ros_env import ros_domain  # noqa: F401
 
 STORAGES = ["sqlite3", "mcap"]
@@ -252,12 +253,12 @@ def test_parse_source(tmp_path):
     bag = tmp_path / "bag"
     t, p = _trajectory(3)
     bagio.write_pose_bag(bag, {"/a": (t, p, "world")})
-    assert bagio.parse_source(str(csv)) == ("csv", str(csv))
-    assert bagio.parse_source(str(other)) == ("csv", str(other))
-    assert bagio.parse_source("missing.csv") == ("csv", "missing.csv")
-    assert bagio.parse_source(f"{bag}:/partner/pose") == ("bag", str(bag), "/partner/pose")
-    assert bagio.parse_source("x.mcap:/a") == ("bag", "x.mcap", "/a")
-    assert bagio.parse_source("dir:with:colon:/a/b_c") == ("bag", "dir:with:colon", "/a/b_c")
+    assert sources.parse_source(str(csv)) == ("csv", str(csv))
+    assert sources.parse_source(str(other)) == ("csv", str(other))
+    assert sources.parse_source("missing.csv") == ("csv", "missing.csv")
+    assert sources.parse_source(f"{bag}:/partner/pose") == ("bag", str(bag), "/partner/pose")
+    assert sources.parse_source("x.mcap:/a") == ("bag", "x.mcap", "/a")
+    assert sources.parse_source("dir:with:colon:/a/b_c") == ("bag", "dir:with:colon", "/a/b_c")
     for spec, word in [
         ("", "empty"),
         (str(bag), "name the topic"),
@@ -268,7 +269,30 @@ def test_parse_source(tmp_path):
         (f"{bag}:a", "neither"),
     ]:
         with pytest.raises(CCDMPError, match=word):
-            bagio.parse_source(spec)
+            sources.parse_source(spec)
+
+
+def test_read_source_reads_csv_files_bag_topics_and_arrays(tmp_path):
+    from ccdmp_ros.io.pose_csv import write_pose_csv
+
+    t, p = _trajectory(20)
+    write_pose_csv(str(tmp_path / "p.csv"), t, p)
+    bagio.write_pose_bag(tmp_path / "bag", {"/a": (t, p, "world")})
+    for source in (str(tmp_path / "p.csv"), f"{tmp_path / 'bag'}:/a"):
+        ts, ps = sources.read_source(source)
+        np.testing.assert_allclose(ts, t, atol=1e-9)
+        np.testing.assert_allclose(ps, p, atol=1e-12)
+    got = sources.read_source((t, p))
+    assert got[0] is t and got[1] is p  # arrays in memory are the learner's to check
+    with pytest.raises(CCDMPError, match="no topic '/b'"):
+        sources.read_source(f"{tmp_path / 'bag'}:/b")
+
+
+def test_valid_topic_names():
+    for name in ("/a", "/partner/pose", "/a_1/b2"):
+        assert sources.valid_topic_name(name), name
+    for name in ("a", "/", "/a/", "//a", "/1a", "/a-b", "/a//b", "/ä"):
+        assert not sources.valid_topic_name(name), name
 
 
 def test_bagio_does_not_import_rclpy():

@@ -11,7 +11,7 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 
 from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
-from ccdmp_ros.ros.common import STREAM_PUB_QOS
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
 from node_helpers import (
     HANDOVER_OFFSET,

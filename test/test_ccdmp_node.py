@@ -14,12 +14,13 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
-from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
-from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
+from ccdmp_ros.nodes.ccdmp_node import CCDMPNode, RunState
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
+from msg_adapters import pose_to_pose_stamped
 from node_helpers import (
     HANDOVER_OFFSET,
     REPO,
+    PoseStreamer,
     RosHarness,
     angle_between,
     compose,
@@ -45,64 +46,20 @@ def handover_model(tmp_path_factory):
 
 
 class Goals:
-    """Collects goals (arrival monotonic time, stamp, pose) and phases."""
+    """The node's goals ``(arrival monotonic time, stamp, pose)`` and phases ``(arrival, values)``."""
 
-    def __init__(self, node, topic="/ccdmp/follower_goal"):
-        self.lock = threading.Lock()
-        self.items = []
-        self.phases = []
-        self.sub = node.create_subscription(PoseStamped, topic, self._cb, STREAM_SUB_QOS)
-        self.psub = node.create_subscription(Float64MultiArray, "/ccdmp/phase", self._pcb,
-                                             STREAM_SUB_QOS)
-
-    def _cb(self, msg):
-        stamp, pose = pose_stamped_to_array(msg)
-        with self.lock:
-            self.items.append((time.monotonic(), stamp, pose.copy()))
-
-    def _pcb(self, msg):
-        with self.lock:
-            self.phases.append((time.monotonic(), np.array(msg.data)))
+    def __init__(self, h, topic="/ccdmp/follower_goal"):
+        self.goals = h.poses(topic)
+        self.phases = h.log("/ccdmp/phase", Float64MultiArray, lambda m: (np.array(m.data),))
 
     def since(self, t0):
-        with self.lock:
-            return [it for it in self.items if it[0] >= t0]
+        return self.goals.since(t0)
 
     def phases_since(self, t0):
-        with self.lock:
-            return [p for m, p in self.phases if m >= t0]
+        return [p for _m, p in self.phases.since(t0)]
 
     def count(self):
-        with self.lock:
-            return len(self.items)
-
-
-class LeaderStream:
-    """Publishes a pose on a topic at ``rate_hz`` from a thread; ``pose`` may be changed."""
-
-    def __init__(self, node, topic, pose, rate_hz=100.0):
-        self.pub = node.create_publisher(PoseStamped, topic, STREAM_PUB_QOS)
-        self.pose = np.asarray(pose, dtype=float)
-        self.clock = node.get_clock()
-        self.period = 1.0 / rate_hz
-        self._stop = threading.Event()
-        self._thread = None
-
-    def start(self):
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def stop(self):
-        self._stop.set()
-        if self._thread:
-            self._thread.join()
-
-    def _run(self):
-        while not self._stop.is_set():
-            self.pub.publish(pose_to_pose_stamped(self.pose, self.clock.now().nanoseconds * 1e-9,
-                                                  "world"))
-            time.sleep(self.period)
+        return self.goals.count()
 
 
 def test_handover_across_processes(handover_model):
@@ -119,7 +76,7 @@ def test_handover_across_processes(handover_model):
                                                        "stale_timeout_s": 1.0})
     h = RosHarness(domain_id=domain)
     try:
-        goals = Goals(h.node)
+        goals = Goals(h)
         pub = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
         assert h.wait_for(lambda: pub.get_subscription_count() >= 1, 30), process_output(tracker)
         duration, hold = 2.5, 2.0
@@ -186,8 +143,8 @@ def make_node(h, **params):
 def test_services_stale_pause_and_resume(harness, handover_model):
     h = harness
     node = make_node(h, model_path=handover_model, rate_hz=100.0, stale_timeout_s=0.25)
-    goals = Goals(h.node)
-    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    goals = Goals(h)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
     try:
         _services_stale_pause_and_resume(h, node, goals, leader)
     finally:
@@ -198,21 +155,21 @@ def _services_stale_pause_and_resume(h, node, goals, leader):
     # phase = (leader phase, follower phase u: 1 -> 0.01 over the demonstration, elapsed s)
     # No leader yet: the run waits and publishes nothing.
     time.sleep(0.5)
-    assert node.state == "waiting" and goals.count() == 0
+    assert node.state is RunState.WAITING and goals.count() == 0
     leader.start()
     assert h.wait_for(lambda: goals.count() > 20, 10)
-    assert node.state == "running"
+    assert node.state is RunState.RUNNING
 
     # The leader goes stale: goals stop and the canonical clock is frozen.
     leader.stop()
     t_stop = time.monotonic()
-    assert h.wait_for(lambda: node.state == "paused", 3)
+    assert h.wait_for(lambda: node.state is RunState.PAUSED, 3)
     time.sleep(0.8)
     late = [g for g in goals.since(t_stop) if g[0] > t_stop + 0.5]
     assert late == [], "goals published while the leader was stale"
     frozen = goals.phases_since(0)[-1][1]
     assert 0.2 < frozen < 0.95, frozen
-    assert node.stats["stale_pauses"] == 1
+    assert node.stats.stale_pauses == 1
     # Fresh again: goals resume, the phase continues from where it froze (the paused 0.8 s
     # would have taken u from about 0.4 down to about 0.05).
     leader.start()
@@ -239,14 +196,14 @@ def _services_stale_pause_and_resume(h, node, goals, leader):
     assert h.wait_for(lambda: len(goals.phases_since(t_reset)) > 5, 5)
     first = goals.phases_since(t_reset)[0]
     assert first[2] < 0.05 and first[1] > 0.95, first
-    assert node.stats["runs"] == 2
+    assert node.stats.runs == 2
 
 
 def test_reload_with_broken_file_keeps_model(harness, handover_model, tmp_path):
     h = harness
     node = make_node(h, model_path=handover_model, rate_hz=100.0)
-    goals = Goals(h.node)
-    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    goals = Goals(h)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
     leader.start()
     try:
         assert h.wait_for(lambda: goals.count() > 10, 10)
@@ -295,8 +252,8 @@ def test_parameters_refused_and_applied(harness, handover_model):
         (res,) = h.set_params("ccdmp", {name: value})
         assert not res.successful, (name, value)
         assert words in res.reason, res.reason
-    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
-    goals = Goals(h.node)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    goals = Goals(h)
     leader.start()
     try:
         assert h.wait_for(lambda: len(goals.phases_since(0)) > 30, 10)
@@ -326,14 +283,14 @@ def test_follower_state_gives_start_pose(harness, handover_model):
     """With follower_state_topic, the run starts from the robot's current pose."""
     h = harness
     node = make_node(h, model_path=handover_model, follower_state_topic="/robot/pose")
-    leader = LeaderStream(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0, 0, 0, 1])
     robot = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
-    goals = Goals(h.node)
+    goals = Goals(h)
     leader.start()
     try:
         time.sleep(0.5)
         # The leader is there but not the robot's pose: still waiting.
-        assert node.state == "waiting" and goals.count() == 0
+        assert node.state is RunState.WAITING and goals.count() == 0
         start = np.array([0.3, 0.25, 0.7, 0.0, 0.0, 0.0, 1.0])
         assert h.wait_for(lambda: robot.get_subscription_count() >= 1, 5)
         robot.publish(pose_to_pose_stamped(start, 0.0, "world"))
@@ -350,7 +307,7 @@ def test_no_model_then_start_refused(harness):
     node = make_node(h, model_path="")
     r = h.trigger("/ccdmp/start")
     assert not r.success and "no model loaded" in r.message
-    assert node.state == "idle"
+    assert node.state is RunState.IDLE
     r = h.trigger("/ccdmp/reload")
     assert not r.success and "model_path is empty" in r.message
 
@@ -370,9 +327,9 @@ def test_model_leader_runs_without_topic(tmp_path):
     h = RosHarness(domain_id=86)
     try:
         node = make_node(h, model_path=str(path), rate_hz=100.0)
-        goals = Goals(h.node)
+        goals = Goals(h)
         assert h.wait_for(lambda: goals.count() > 150, 10)
-        assert node.state == "running" and not node._use_topic
+        assert node.state is RunState.RUNNING and not node._use_topic
         xy = np.array([g[2][:2] for g in goals.since(0)])
         # The wiping circle (6 cm across) is drawn around an anchor that moves along +x.
         assert 0.045 < np.ptp(xy[:, 1]) < 0.075, np.ptp(xy[:, 1])
@@ -412,7 +369,7 @@ def test_bad_leader_poses_are_dropped_and_change_nothing(harness, handover_model
     (counted, warned) and the goals keep following the last good leader pose."""
     h = harness
     node = make_node(h, model_path=handover_model, rate_hz=100.0, stale_timeout_s=5.0)
-    goals = Goals(h.node)
+    goals = Goals(h)
     good = np.array([0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
     pub = h.node.create_publisher(PoseStamped, "/ccdmp/leader_pose", STREAM_PUB_QOS)
     assert h.wait_for(lambda: pub.get_subscription_count() >= 1, 10)
@@ -440,12 +397,12 @@ def test_bad_leader_poses_are_dropped_and_change_nothing(harness, handover_model
         bad.append(pose_to_pose_stamped(np.r_[good[:3], 0.0, 0.0, 0.0, 0.0], time.time(), "world"))
         bad.append(pose_to_pose_stamped(good + np.r_[1.0, 0, 0, 0, 0, 0, 0], time.time(), "camera"))
         bad.append(b"\x00\x01\x00\x00" + bytes(12))
-        before = node.stats["dropped_leader"]
+        before = node.stats.dropped_leader
         t0 = time.monotonic()
         for m in bad:
             pub.publish(m)
             time.sleep(0.05)
-        assert h.wait_for(lambda: node.stats["dropped_leader"] == before + len(bad), 5)
+        assert h.wait_for(lambda: node.stats.dropped_leader == before + len(bad), 5)
         after = goals.since(t0)
         assert after, "goals keep coming"
         # every goal is still the one of the last good leader pose: no NaN, no jump towards the

@@ -7,7 +7,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
-from ccdmp_ros.ros.common import ControlLoop  # noqa: E402
+from ccdmp_ros.ros.control_loop import ControlLoop  # noqa: E402
 
 
 @pytest.fixture

@@ -407,3 +407,47 @@ def test_cli_rollout_bad_options_exit_2(hand_model, tmp_path, capsys):
     err = capsys.readouterr().err
     assert rc == 2 and "missing.yaml" in err and len(err.strip().splitlines()) == 1
     assert not os.path.exists(out)
+
+
+# --- the verb modules: one per verb, callable with keyword arguments -----------------------------
+
+def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
+    """``ccdmp_ros.cli.<verb>``: ``add_arguments``, ``main`` and a job taking keyword arguments
+    that returns what the command prints."""
+    from ccdmp_ros.cli import VERBS, build_parser, demo, experiments, learn, rollout
+
+    assert list(VERBS) == ["learn", "rollout", "demo", "experiments", "play", "record", "call"]
+    for module, job in ((learn, learn.learn), (rollout, rollout.rollout), (demo, demo.run),
+                        (experiments, experiments.run)):
+        assert callable(module.add_arguments) and callable(job)
+    parser = build_parser()
+    assert parser.parse_args(["demo"]).func is demo.main
+    assert parser.parse_args(["experiments", "--only", "wiping"]).func is experiments.main
+    assert parser.parse_args(["rollout", "m.yaml", "-o", "x.csv"]).func is rollout.main
+
+    model = tmp_path / "kw.yaml"
+    res = learn.learn("discrete-discrete", files["follower_csv"], model, leader=files["leader_csv"], basis=30,
+                      follower_scaling="approach")
+    assert main(["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"],
+                 "--follower", files["follower_csv"], "-o", str(model)]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1]) == res
+    out = tmp_path / "kw.csv"
+    r = rollout.rollout(model, out, duration=3.0, dt=0.01)
+    assert r["samples"] > 100 and out.is_file()
+
+
+def test_a_chained_error_prints_only_its_first_line(tmp_path, capsys, monkeypatch):
+    """Errors are chained (``raise ... from exc``) and may carry detail lines: the command prints
+    one line ``ccdmp <verb>: error: <first line>``, exits 2."""
+    from ccdmp_ros.io import jobs
+
+    def refuse(*args, **kwargs):
+        try:
+            raise ValueError("the cause")
+        except ValueError as exc:
+            raise CCDMPError("follower.csv: row 3: t is not increasing\ndetail on a second line") from exc
+
+    monkeypatch.setattr(jobs, "learn_to_file", refuse)
+    rc = main(["learn", "--mode", "discrete-discrete", "--follower", "follower.csv", "-o", str(tmp_path / "m.yaml")])
+    err = capsys.readouterr().err
+    assert rc == 2 and err == "ccdmp learn: error: follower.csv: row 3: t is not increasing\n", err

@@ -200,6 +200,38 @@ def test_save_load_round_trip_gives_identical_rollouts(models, name, tmp_path):
     assert sorted(os.listdir(tmp_path)) == ["m.yaml"], "no temporary leftovers"
 
 
+def test_loaded_model_carries_the_file_record(models, tmp_path):
+    """load_model attaches the file's source, fit report and world frame as a typed ModelInfo."""
+    import dataclasses
+
+    from ccdmp_ros.io.model_file import ModelInfo
+
+    model, report = models["hand"]
+    path = tmp_path / "m.yaml"
+    save_model(model, str(path), source={"follower": "demo.csv", "n_basis": 30}, fit=report, world_frame="map")
+    info = load_model(str(path)).info
+    assert isinstance(info, ModelInfo) and dataclasses.is_dataclass(info)
+    assert info.path == str(path) and info.world_frame == "map"
+    assert info.source == {"follower": "demo.csv", "n_basis": "30"}
+    assert info.fit["rmse_m"] == pytest.approx(report["rmse_m"]) and info.fit["mode"] == "discrete-discrete"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        info.world_frame = "world"
+    loaded = load_model(str(path))
+    for loose in ("source", "fit", "world_frame"):  # no loose attributes beside the record
+        assert not hasattr(loaded, loose), loose
+    assert model.info is None, "a learned model has no file record"
+
+
+def test_zero_reference_orientation_is_refused_with_the_field_named(models, tmp_path):
+    path, doc = saved_doc(models, tmp_path)
+    doc["levels"][0]["primitive"]["reference_orientation"] = [0.0, 0.0, 5e-7, 0.0]
+    write_doc(path, doc)
+    with pytest.raises(CCDMPError) as e:
+        load_model(str(path))
+    assert str(e.value) == (f"{path}.levels[0].primitive.reference_orientation has a zero quaternion "
+                            "(norm 5e-07, below 1e-06)")
+
+
 def saved_doc(models, tmp_path, name="hand"):
     path = tmp_path / "m.yaml"
     save_model(models[name][0], str(path))

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.io.bags import read_pose_topic
-from ccdmp_ros.demo import compose, to_local
+from ccdmp_ros.core.poses import compose, to_frame
 from ros_env import ros_env
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -84,7 +84,7 @@ def test_demo_reaches_the_handover_pose(demo):
     # The demonstrated handover: the robot's last pose in the partner's last frame.
     _, d_partner, _ = read_pose_topic(out / "demonstration", "/partner/pose")
     _, d_robot, _ = read_pose_topic(out / "demonstration", "/robot/pose")
-    offset = to_local(d_partner[-1], d_robot[-1])
+    offset = to_frame(d_partner[-1], d_robot[-1])
     assert 0.05 < np.linalg.norm(offset[:3]) < 0.15  # a hand-to-hand distance
 
     # The new partner motion really differs, turns and still moves at the end.
@@ -96,7 +96,7 @@ def test_demo_reaches_the_handover_pose(demo):
     assert np.linalg.norm(partner[-1, :3] - partner[-21, :3]) > 1e-3  # moving in the last 0.2 s
 
     # The follower's final goal, seen from the final partner frame, is the demonstrated offset.
-    local = to_local(partner[-1], goals[-1])
+    local = to_frame(partner[-1], goals[-1])
     assert np.linalg.norm(local[:3] - offset[:3]) < 0.01, (local[:3], offset[:3])
     handover = compose(partner[-1], offset)
     assert np.linalg.norm(goals[-1, :3] - handover[:3]) < 0.01

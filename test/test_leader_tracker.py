@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 import signal
 import subprocess
-import threading
 import time
 
 import numpy as np
@@ -13,10 +12,10 @@ import pytest
 from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 
-from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
-from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped
-from node_helpers import RosHarness, process_output, start_node_process, stop_process
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
+from msg_adapters import pose_to_pose_stamped
+from node_helpers import PoseStreamer, RosHarness, process_output, start_node_process, stop_process
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
@@ -25,55 +24,9 @@ def pose_at(x, y=0.0, z=0.0, q=(0.0, 0.0, 0.0, 1.0)):
     return np.array([x, y, z, *q], dtype=float)
 
 
-class Recorder:
-    """Collects (arrival monotonic time, stamp, pose) of a PoseStamped topic."""
-
-    def __init__(self, node, topic):
-        self.lock = threading.Lock()
-        self.items = []
-        self.sub = node.create_subscription(PoseStamped, topic, self._cb, STREAM_SUB_QOS)
-
-    def _cb(self, msg):
-        stamp, pose = pose_stamped_to_array(msg)
-        with self.lock:
-            self.items.append((time.monotonic(), stamp, pose.copy(), msg.header.frame_id))
-
-    def since(self, t0):
-        with self.lock:
-            return [it for it in self.items if it[0] >= t0]
-
-    def last(self):
-        with self.lock:
-            return self.items[-1] if self.items else None
-
-
-class Streamer:
-    """Publishes a (changeable) pose on a topic at a fixed rate from a thread."""
-
-    def __init__(self, node, topic, x, rate_hz=200.0, frame="world"):
-        self.pub = node.create_publisher(PoseStamped, topic, STREAM_PUB_QOS)
-        self.pose = pose_at(x)
-        self.frame = frame
-        self.period = 1.0 / rate_hz
-        self.clock = node.get_clock()
-        self._stop = threading.Event()
-        self._thread = None
-
-    def start(self):
-        self._stop.clear()
-        self._thread = threading.Thread(target=self._run, daemon=True)
-        self._thread.start()
-
-    def stop(self):
-        self._stop.set()
-        if self._thread:
-            self._thread.join()
-
-    def _run(self):
-        while not self._stop.is_set():
-            t = self.clock.now().nanoseconds * 1e-9
-            self.pub.publish(pose_to_pose_stamped(self.pose, t, self.frame))
-            time.sleep(self.period)
+def stream(h, topic, x, rate_hz=200.0):
+    """A partner pose stream at ``x`` (its ``pose`` can be changed), not started."""
+    return PoseStreamer(h.node, topic, pose_at(x), rate_hz=rate_hz)
 
 
 @pytest.fixture
@@ -92,9 +45,9 @@ def test_priority_and_staleness(harness):
     h = harness
     tracker = make_tracker(h, partner_topics=["/lt/a", "/lt/b"], output_topic="/lt/out",
                            rate_hz=100.0, stale_timeout_s=0.3)
-    out = Recorder(h.node, "/lt/out")
-    a = Streamer(h.node, "/lt/a", x=1.0)
-    b = Streamer(h.node, "/lt/b", x=2.0)
+    out = h.poses("/lt/out", frame=True)
+    a = stream(h, "/lt/a", x=1.0)
+    b = stream(h, "/lt/b", x=2.0)
     assert h.wait_for(lambda: tracker.count_publishers("/lt/b") >= 1
                       and tracker.count_subscribers("/lt/out") >= 1)
 
@@ -141,7 +94,7 @@ def test_drop_rules(harness):
     h = harness
     tracker = make_tracker(h, partner_topics=["/ld/a"], output_topic="/ld/out",
                            rate_hz=200.0, stale_timeout_s=5.0)
-    out = Recorder(h.node, "/ld/out")
+    out = h.poses("/ld/out", frame=True)
     pub = h.node.create_publisher(PoseStamped, "/ld/a", STREAM_PUB_QOS)
     assert h.wait_for(lambda: pub.get_subscription_count() >= 1
                       and tracker.count_subscribers("/ld/out") >= 1)
@@ -206,8 +159,8 @@ def test_bad_parameters_refused_with_reason(harness):
     assert h.get_params("leader_tracker", ["rate_hz"]) == [20]
     assert tracker.params["rate_hz"] == 20.0
 
-    out = Recorder(h.node, "/lp/out")
-    s = Streamer(h.node, "/lp/a", x=0.5)
+    out = h.poses("/lp/out", frame=True)
+    s = stream(h, "/lp/a", x=0.5)
     s.start()
     try:
         assert h.wait_for(lambda: out.last() is not None, 5)
@@ -238,8 +191,8 @@ def test_tracker_process_clean_exit(signum):
                                                      "rate_hz": 50.0})
     h = RosHarness(domain_id=82)
     try:
-        out = Recorder(h.node, "/lx/out")
-        s = Streamer(h.node, "/lx/a", x=4.0, rate_hz=100.0)
+        out = h.poses("/lx/out", frame=True)
+        s = stream(h, "/lx/a", x=4.0, rate_hz=100.0)
         assert h.wait_for(lambda: s.pub.get_subscription_count() >= 1, 20), process_output(proc)
         s.start()
         assert h.wait_for(lambda: len(out.items) >= 20, 10), process_output(proc)

@@ -1,6 +1,5 @@
 """ccdmp play / record / call over real localhost DDS, each test on its own domain."""
 
-import argparse
 import json
 import os
 import signal
@@ -13,17 +12,17 @@ import numpy as np
 import pytest
 from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from ccdmp_ros.cli.call import call
+from ccdmp_ros.cli.play import play
+from ccdmp_ros.cli.record import record
+from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.io import bags as bagio
-
-from ccdmp_ros.ros import tools as ros_tools
-from ccdmp_ros.ros.tools import RosSession
+from ccdmp_ros.ros.session import RosSession
 from msg_adapters import fill_pose_stamped, pose_stamped_to_array, stamp_to_seconds
 from ros_env import ros_domain, ros_env  # noqa: F401
 
@@ -35,10 +34,6 @@ def _poses(n, seed=0):
     q = rng.normal(size=(n, 4))
     q /= np.linalg.norm(q, axis=1)[:, None]
     return np.hstack([rng.normal(size=(n, 3)), q])
-
-
-def _ns(**kw):
-    return argparse.Namespace(**kw)
 
 
 class _Receiver:
@@ -62,11 +57,11 @@ class _Receiver:
         self.session.close()
 
 
-def _run_in_thread(func, args):
+def _run_in_thread(func):
     result = {}
 
     def run():
-        result["rc"] = func(args)
+        result["rc"] = func()
 
     th = threading.Thread(target=run)
     th.start()
@@ -94,7 +89,7 @@ def test_play_keeps_recorded_timing_and_order(tmp_path, ros_domain, capsys):
             w.write("/b", int(t[0] * 1e9) + k * 70_000_000 + 1, serialize_message(String(data=f"s{k}")))
     rx = _Receiver(["/a", "/b"], [PoseStamped, String])
     try:
-        rc = ros_tools.play_main(_ns(bag=str(bag2), rate=1.0, clock=False, wait=3.0))
+        rc = play(str(bag2), rate=1.0, clock=False, wait=3.0)
         time.sleep(0.1)
     finally:
         rx.close()
@@ -121,7 +116,7 @@ def test_play_rate_and_clock(tmp_path, ros_domain, capsys):
     rx = _Receiver(["/a", "/clock"], [PoseStamped, Clock])
     try:
         start = time.monotonic()
-        rc = ros_tools.play_main(_ns(bag=str(bag), rate=2.0, clock=True, clock_rate=100.0, wait=3.0))
+        rc = play(str(bag), rate=2.0, clock=True, clock_rate=100.0, wait=3.0)
         time.sleep(0.1)
     finally:
         rx.close()
@@ -146,7 +141,7 @@ def test_play_refuses_bad_input_in_one_line(tmp_path, ros_domain):
         (["play", str(tmp_path / "missing")], "does not exist"),
         (["play", str(tmp_path), "--rate", "0"], "--rate"),
     ):
-        res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros.tools", *args], env=env,
+        res = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", *args], env=env,
                              capture_output=True, text=True, timeout=30, cwd=REPO)
         assert res.returncode == 2, res.stderr
         assert word in res.stderr
@@ -157,7 +152,7 @@ def test_play_subprocess_exits_when_done(tmp_path, ros_domain):
     t = 0.01 * np.arange(5)
     bag = tmp_path / "b"
     bagio.write_pose_bag(bag, {"/a": (t, _poses(5), "world")})
-    res = subprocess.run([sys.executable, "-m", "ccdmp_ros.ros.tools", "play", str(bag), "--wait", "0.2"],
+    res = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "0.2"],
                          env=ros_env(ros_domain), capture_output=True, text=True, timeout=30, cwd=REPO)
     assert res.returncode == 0, res.stderr
     assert json.loads(res.stdout.strip().splitlines()[-1])["messages"] == 5
@@ -178,9 +173,8 @@ def test_record_captures_a_stream(tmp_path, ros_domain, storage, capsys):
     pub_session = RosSession("test_publisher")
     pub = pub_session.node.create_publisher(PoseStamped, "/partner/pose", 10)
     chatter = pub_session.node.create_publisher(String, "/chatter", 10)
-    args = _ns(output=str(out), topics=["/partner/pose", "chatter"], storage=storage,
-               stop_event=stop, ready_event=ready)
-    th, result = _run_in_thread(ros_tools.record_main, args)
+    th, result = _run_in_thread(lambda: record(str(out), ["/partner/pose", "chatter"], storage=storage,
+                                               stop_event=stop, ready_event=ready))
     try:
         assert ready.wait(5.0), "recorder never subscribed"
         deadline = time.monotonic() + 5.0
@@ -216,7 +210,7 @@ def test_record_captures_a_stream(tmp_path, ros_domain, storage, capsys):
 
 def test_record_subprocess_closes_bag_on_sigterm(tmp_path, ros_domain):
     out = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, "-m", "ccdmp_ros.ros.tools", "record", "-o", str(out), "/late"],
+    proc = subprocess.Popen([sys.executable, "-m", "ccdmp_ros.cli", "record", "-o", str(out), "/late"],
                             env=ros_env(ros_domain), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, cwd=REPO)
     session = RosSession("late_publisher")
@@ -247,9 +241,9 @@ def test_record_subprocess_closes_bag_on_sigterm(tmp_path, ros_domain):
 
 def test_record_refuses_existing_output(tmp_path, ros_domain, capsys):
     (tmp_path / "rec").mkdir()
-    assert ros_tools.record_main(_ns(output=str(tmp_path / "rec"), topics=["/a"])) == 2
+    assert record(str(tmp_path / "rec"), ["/a"]) == 2
     assert "exists already" in capsys.readouterr().err
-    assert ros_tools.record_main(_ns(output=str(tmp_path / "r2"), topics=["/9bad"])) == 2
+    assert record(str(tmp_path / "r2"), ["/9bad"]) == 2
 
 
 # --------------------------------------------------------------------------- call
@@ -297,7 +291,7 @@ class _ParamNode:
 
 
 def _call(capsys, service, *sets, timeout=5.0):
-    rc = ros_tools.call_main(_ns(service=service, set=list(sets), timeout=timeout))
+    rc = call(service, sets=list(sets), timeout=timeout)
     cap = capsys.readouterr()
     return rc, cap.out, cap.err
 
@@ -361,7 +355,7 @@ def test_call_subprocess_prints_json(ros_domain):
     target = _ParamNode()
     try:
         res = subprocess.run(
-            [sys.executable, "-m", "ccdmp_ros.ros.tools", "call", "/param_target/report",
+            [sys.executable, "-m", "ccdmp_ros.cli", "call", "/param_target/report",
              "--set", "param_target:label=from_cli", "--timeout", "5"],
             env=ros_env(ros_domain), capture_output=True, text=True, timeout=30, cwd=REPO)
     finally:
@@ -384,3 +378,39 @@ def test_session_helper_shuts_down_cleanly(ros_domain):
     s2.node.create_timer(0.01, lambda: ticks.append(1))
     assert s2.spin_until(lambda: len(ticks) >= 3, 2.0)
     s2.close()
+
+
+def test_session_drives_a_node_without_a_thread(ros_domain):
+    """What the demo's probe does, spun by the caller: set parameters (refusals raise), trigger,
+    publish poses and log what arrives, wait with a reason."""
+    target = _ParamNode()
+    s = RosSession("probe_like")
+    try:
+        s.set_params("param_target", {"gain": 3.0, "label": "probe"}, timeout=5.0, check=True)
+        assert s.get_params("param_target", ["gain", "label"], timeout=5.0) == [3.0, "probe"]
+        with pytest.raises(CCDMPError, match="param_target refused gain=-2.0: gain must be >= 0"):
+            s.set_params("param_target", {"gain": -2.0}, timeout=5.0, check=True)
+        (res,) = s.set_params("param_target", {"gain": -2.0}, timeout=5.0)
+        assert not res.successful
+        assert s.set_param("/param_target", "gain", 7, "7", timeout=5.0).successful  # int -> double
+        reply = s.trigger("/param_target/report", timeout=5.0, check=True)
+        assert json.loads(reply.message)["gain"] == 7.0
+        s.set_params("param_target", {"gain": 20.0}, timeout=5.0, check=True)
+        assert not s.trigger("/param_target/report", timeout=5.0).success
+        with pytest.raises(CCDMPError, match="/param_target/report failed"):
+            s.trigger("/param_target/report", timeout=5.0, check=True)
+
+        pub = s.pose_publisher("/probe/pose")
+        log = s.poses("/probe/pose", clock=lambda: s.clock.now().nanoseconds, frame=True)
+        s.wait(lambda: pub.subscription_count() >= 1, 5.0, "the log to match")
+        poses = _poses(5, seed=4)
+        stamps = [pub.publish(p) for p in poses]
+        assert s.wait_for(lambda: len(log) == 5, 5.0)
+        assert [row[1] for row in log] == pytest.approx(stamps, abs=1e-9)
+        np.testing.assert_allclose(np.array([row[2] for row in log]), poses, atol=1e-12)
+        assert log.last()[3] == "world" and log[0][0] <= log[-1][0]
+        with pytest.raises(CCDMPError, match="timed out after 0.1 s waiting for nothing"):
+            s.wait(lambda: False, 0.1, "nothing")
+    finally:
+        s.close()
+        target.close()

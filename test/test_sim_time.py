@@ -17,7 +17,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from ccdmp_ros.ros.common import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped, seconds_to_stamp
 from node_helpers import HANDOVER_OFFSET, RosHarness, compose, handover_demo, partner_motion
@@ -82,18 +82,18 @@ def lockstep_run(model_path, domain_id):
             partner.publish(pose_to_pose_stamped(pose, t_half * 1e-9, "world"))
             spin_until(h, lambda: sources[0].accepted == n + 1, "partner pose")
             # half step: only the tracker fires; wait until ccdmp has its output
-            n_leader = node.stats["leader_msgs"]
+            n_leader = node.stats.leader_msgs
             seconds_to_stamp(t_half * 1e-9, out=msg.clock)
             clock_pub.publish(msg)
-            spin_until(h, lambda: node.stats["leader_msgs"] == n_leader + 1
+            spin_until(h, lambda: node.stats.leader_msgs == n_leader + 1
                        and node.get_clock().now().nanoseconds == t_half, "leader")
             # full step: the ccdmp node steps and publishes one goal
             n_goals = len(goals)
             seconds_to_stamp(t_full * 1e-9, out=msg.clock)
             clock_pub.publish(msg)
             spin_until(h, lambda: len(goals) == n_goals + 1, f"the goal of step {k}")
-        assert node.stats["ticks"] == STEPS
-        assert node.stats["late_ticks"] == 0
+        assert node.stats.ticks == STEPS
+        assert node.stats.late_ticks == 0
         return (np.array([g[0] for g in goals]), np.array([g[1] for g in goals]),
                 np.array([p for _s, p in leaders]))
     finally:

@@ -12,12 +12,17 @@ same information as the CCDMP and differs only in running its force term in the 
 In ``y`` the equation is linear with input ``K g + D tau dg/dt + S f``; with the goal known over a
 whole trajectory the rollout is the same IIR filter as every other primitive here.
 """
-import numpy as np
+from __future__ import annotations
 
-from ccdmp_ros.core import quaternion as quat
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
 from ccdmp_ros.core import transformation
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.poses import points_to_frame, transform_points
+
+__all__ = ["MovingGoalDMP", "OriginalDMP"]
 
 
 class MovingGoalDMP:
@@ -31,14 +36,15 @@ class MovingGoalDMP:
         The follower's demonstrated goal in the leader's frame.
     """
 
-    def __init__(self, dmp, local_goal):
+    def __init__(self, dmp: DiscreteDMP, local_goal: ArrayLike) -> None:
         if not isinstance(dmp, DiscreteDMP) or dmp.dim != 3:
             raise CCDMPError("moving-goal baseline: needs a 3-D DiscreteDMP of the follower's position")
         self.dmp = dmp
         self.local_goal = np.asarray(local_goal, dtype=float)
 
     @classmethod
-    def fit(cls, t, follower_positions, leader_poses, n_basis=30, scaling="rotation"):
+    def fit(cls, t: NDArray[np.float64], follower_positions: ArrayLike, leader_poses: NDArray[np.float64],
+            n_basis: int = 30, scaling: str = "rotation") -> MovingGoalDMP:
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
         from ccdmp_ros.core.learning import smoothing_window
         from ccdmp_ros.core.trajectory import derivatives
@@ -47,15 +53,14 @@ class MovingGoalDMP:
         dt = float(t[1] - t[0])
         dy, ddy = derivatives(follower_positions, dt, smoothing_window(len(t), dt), hold_ends=True)
         dmp = DiscreteDMP.fit(t, follower_positions, dy, ddy, n_basis=n_basis, scaling=scaling)
-        L = leader_poses[-1]
-        local_goal = quat.rotate(quat.conjugate(L[3:]), follower_positions[-1] - L[:3])
-        return cls(dmp, local_goal)
+        return cls(dmp, points_to_frame(leader_poses[-1], follower_positions[-1]))
 
-    def goals(self, leader_poses):
+    def goals(self, leader_poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """Global goals (n, 3): the leader's poses composed with the local goal."""
-        return leader_poses[:, :3] + quat.rotate(leader_poses[:, 3:], np.broadcast_to(self.local_goal, (len(leader_poses), 3)))
+        return transform_points(leader_poses, self.local_goal)
 
-    def rollout(self, t, leader_poses, start=None):
+    def rollout(self, t: ArrayLike, leader_poses: NDArray[np.float64],
+                start: ArrayLike | None = None) -> NDArray[np.float64]:
         """Follower positions (n, 3) at even times ``t`` while the goal follows ``leader_poses``."""
         t = np.asarray(t, dtype=float)
         d = self.dmp
@@ -67,7 +72,7 @@ class MovingGoalDMP:
         d.reset(t[0], y0)
         d.set_goal(g[0])
         s = (t - t[0]) / tau
-        F = d._forcing_table_at(s)
+        F = d.forcing(s)
         # Eq. 10 in normalised time: y'' + D y' + K y = K g + D tau dg/dt + F, from rest at y0
         u = d.K * g + d.D * tau * dg + F
         y, _ = transformation.rollout(d.K, float(s[1] - s[0]), y0, np.zeros(3), u)
@@ -110,13 +115,14 @@ class OriginalDMP(MovingGoalDMP):
 
     MIN_AMPLITUDE_M = 1e-6
 
-    def __init__(self, dmp, local_goal, start, moved):
+    def __init__(self, dmp: DiscreteDMP, local_goal: ArrayLike, start: ArrayLike, moved: ArrayLike) -> None:
         super().__init__(dmp, local_goal)
         self.start = np.asarray(start, dtype=float)
         self.moved = np.asarray(moved, dtype=bool)
 
     @classmethod
-    def fit(cls, t, follower_positions, leader_poses, n_basis=30):
+    def fit(cls, t: NDArray[np.float64], follower_positions: ArrayLike, leader_poses: NDArray[np.float64],
+            n_basis: int = 30) -> OriginalDMP:
         """Learn from a demonstration (even times, follower positions (n, 3), leader poses (n, 7))."""
         from ccdmp_ros.core.learning import smoothing_window
         from ccdmp_ros.core.trajectory import derivatives
@@ -128,11 +134,10 @@ class OriginalDMP(MovingGoalDMP):
         dt = float(t[1] - t[0])
         dy, ddy = derivatives(yn, dt, smoothing_window(len(t), dt), hold_ends=True)
         dmp = DiscreteDMP.fit(t, yn, dy, ddy, n_basis=n_basis, scaling="none")
-        L = leader_poses[-1]
-        local_goal = quat.rotate(quat.conjugate(L[3:]), y[-1] - L[:3])
-        return cls(dmp, local_goal, y[0], moved)
+        return cls(dmp, points_to_frame(leader_poses[-1], y[-1]), y[0], moved)
 
-    def rollout(self, t, leader_poses, start=None):
+    def rollout(self, t: ArrayLike, leader_poses: NDArray[np.float64],
+                start: ArrayLike | None = None) -> NDArray[np.float64]:
         """Follower positions (n, 3) at even times ``t`` while the goal follows ``leader_poses``."""
         t = np.asarray(t, dtype=float)
         d = self.dmp
@@ -140,7 +145,7 @@ class OriginalDMP(MovingGoalDMP):
         y0 = self.start if start is None else np.asarray(start, dtype=float)
         d.reset(t[0])
         s = (t - t[0]) / d.duration
-        f = d._forcing_table_at(s)
+        f = d.forcing(s)
         # Ijspeert's scale: the current goal's distance from the start, axis by axis
         scale = np.where(self.moved, g - y0, 1.0)
         u = d.K * g + scale * f

@@ -4,7 +4,13 @@ The forcing term is evaluated online from a table sampled densely in the primiti
 ``s`` and interpolated linearly, so one step costs the same whatever the number of basis
 functions (O(1)); the table is rebuilt only when the weights change.
 """
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["TABLE_RESOLUTION", "GAUSSIAN_BAND", "gaussian_sigma", "gaussian_band", "gaussian_features",
+           "gaussian_rows_per_spacing", "gaussian_table", "von_mises_features", "ridge_weights"]
 
 TABLE_RESOLUTION = 2048   # table samples per unit of progress (demonstration or cycle)
 
@@ -12,12 +18,12 @@ TABLE_RESOLUTION = 2048   # table samples per unit of progress (demonstration or
 GAUSSIAN_BAND = 13  # kernels evaluated around each sample: +-6 widths, beyond them < 1e-7
 
 
-def gaussian_sigma(n_basis):
+def gaussian_sigma(n_basis: int) -> float:
     """Width of the Gaussian kernels in progress units: half their spacing."""
     return 0.5 / max(n_basis - 1, 1)
 
 
-def gaussian_band(s, n_basis, alpha):
+def gaussian_band(s: ArrayLike, n_basis: int, alpha: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
     """The non-negligible part of Eq. 2's features: kernel indices and values (n, band).
 
     Kernels are Gaussians in progress ``s = -ln(u) / alpha`` (evenly spaced in time), width half
@@ -40,7 +46,7 @@ def gaussian_band(s, n_basis, alpha):
     return idx, vals
 
 
-def gaussian_features(s, n_basis, alpha):
+def gaussian_features(s: ArrayLike, n_basis: int, alpha: float) -> NDArray[np.float64]:
     """Dense features (n, n_basis) of Eq. 2 (see :func:`gaussian_band`)."""
     idx, vals = gaussian_band(s, n_basis, alpha)
     out = np.zeros((idx.shape[0], n_basis))
@@ -48,13 +54,13 @@ def gaussian_features(s, n_basis, alpha):
     return out
 
 
-def gaussian_rows_per_spacing(n_basis):
+def gaussian_rows_per_spacing(n_basis: int) -> int:
     """Rows of a discrete DMP's forcing table per kernel spacing: 48, and at least 1024 per
     unit of progress (the phase factor ``u`` must be resolved too when there are few kernels)."""
     return max(48, -(-1024 // max(n_basis - 1, 1)))
 
 
-def gaussian_table(weights, alpha, n_rows):
+def gaussian_table(weights: NDArray[np.float64], alpha: float, n_rows: int) -> NDArray[np.float64]:
     """Eq. 2's forcing term on a fine even grid (the table of a discrete DMP), polyphase.
 
     With ``R = gaussian_rows_per_spacing(n_basis)`` rows per kernel spacing, row ``r = k R + p``
@@ -79,7 +85,7 @@ def gaussian_table(weights, alpha, n_rows):
     return sums[:, :dim] / sums[:, dim:] * np.exp(-alpha * s)[:, None]
 
 
-def von_mises_features(phi, n_basis):
+def von_mises_features(phi: ArrayLike, n_basis: int) -> NDArray[np.float64]:
     """Normalised von Mises kernels ``exp(h (cos(phi - c_i) - 1))`` of the periodic DMP.
 
     Parameters
@@ -99,7 +105,8 @@ def von_mises_features(phi, n_basis):
     return psi / psi.sum(axis=1, keepdims=True)
 
 
-def ridge_weights(features, targets, regularization=1e-9):
+def ridge_weights(features: NDArray[np.float64], targets: NDArray[np.float64],
+                  regularization: float = 1e-9) -> NDArray[np.float64]:
     """Regularised least squares ``W = (Phi^T Phi + lambda I)^-1 Phi^T F``, all dimensions at once.
 
     ``lambda`` is relative to the mean diagonal of ``Phi^T Phi`` so that it does not depend on

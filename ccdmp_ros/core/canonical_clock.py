@@ -29,11 +29,18 @@ continuous too. While a ramp runs or a tempo profile is set, the progress is int
 Simpson's rule, split at the ramps' ends: exact for the piecewise-linear speeds of ramps, and the
 same on any step pattern up to the tempo profile's curvature.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.profiles import ProgressProfile
+
+__all__ = ["CanonicalClock", "DISCRETE", "PERIODIC", "DEFAULT_ALPHA"]
 
 DISCRETE = "discrete"
 PERIODIC = "periodic"
@@ -63,7 +70,7 @@ class CanonicalClock:
         the factor a primitive's velocity is multiplied by (0 while paused).
     """
 
-    def __init__(self, kinds, rates, alpha=DEFAULT_ALPHA):
+    def __init__(self, kinds: Sequence[str], rates: ArrayLike, alpha: float = DEFAULT_ALPHA) -> None:
         kinds = list(kinds)
         rates = np.asarray(rates, dtype=float)
         if rates.shape != (len(kinds),):
@@ -76,7 +83,7 @@ class CanonicalClock:
         n = len(kinds)
         self.kinds = kinds
         self.alpha = float(alpha)
-        # plain lists of floats: indexing them is several times cheaper than numpy scalars
+        # plain lists of floats: the step reads and writes Python floats, no numpy scalars
         self.rates = [float(r) for r in rates]
         self.rate_factors = [1.0] * n
         self.speed_factors = [1.0] * n
@@ -96,7 +103,7 @@ class CanonicalClock:
         self.paused = False
 
     # --- state -------------------------------------------------------------------------------
-    def reset(self, t0):
+    def reset(self, t0: float) -> None:
         """Start every dimension at progress 0 at time ``t0`` (s); ramps in progress end."""
         self._anchor_time = self._start_time = self.time = float(t0)
         for i in range(self._n):
@@ -132,7 +139,7 @@ class CanonicalClock:
             w = self.warps[i]
             sf[i] = self._factor(i, t) * c0 * (1.0 if w is None else w(s0))
 
-    def advance(self, t):
+    def advance(self, t: float) -> list[float]:
         """Move the clock to time ``t`` (s) and return the progress of every dimension.
 
         Times before the last one are refused: the clock never runs backwards. The returned
@@ -195,7 +202,7 @@ class CanonicalClock:
         self._anchor_progress[:] = self.progress
 
     # --- changes -------------------------------------------------------------------------------
-    def set_rate_factor(self, index, factor, t, ramp_s=0.0):
+    def set_rate_factor(self, index: int, factor: float, t: float, ramp_s: float = 0.0) -> None:
         """Set dimension ``index``'s rate factor to ``factor`` from time ``t`` on.
 
         With ``ramp_s > 0`` (s) the factor moves linearly from its current value to ``factor``
@@ -216,7 +223,7 @@ class CanonicalClock:
         self.rate_factors[index] = float(factor)
         self._refresh_constants()
 
-    def set_warp(self, index, warp):
+    def set_warp(self, index: int, warp: ProgressProfile | None) -> None:
         """Drive follower dimension ``index`` (>= 1) with a tempo profile over the leader's
         progress (:class:`ccdmp_ros.core.profiles.ProgressProfile`), or ``None`` for none."""
         if index < 1:
@@ -225,14 +232,14 @@ class CanonicalClock:
         self.warps[index] = warp
         self._refresh_constants()
 
-    def pause(self, t):
+    def pause(self, t: float) -> None:
         """Freeze every phase at its value at time ``t``; the speeds are 0 while paused."""
         self._reanchor(t)
         self.paused = True
         for i in range(self._n):
             self.speed_factors[i] = 0.0
 
-    def resume(self, t):
+    def resume(self, t: float) -> None:
         """Let the phases run again from time ``t``, continuing where they were frozen."""
         if not self.paused:
             return
@@ -244,7 +251,7 @@ class CanonicalClock:
         self._refresh_constants()
 
     # --- reading -------------------------------------------------------------------------------
-    def phase(self, index):
+    def phase(self, index: int) -> float:
         """Phase of dimension ``index``: ``u`` (discrete) or ``phi`` in [0, 2 pi) (periodic)."""
         s = self.progress[index]
         if self.kinds[index] == DISCRETE:
@@ -252,11 +259,11 @@ class CanonicalClock:
         return (2.0 * math.pi * s) % (2.0 * math.pi)
 
     @property
-    def elapsed(self):
+    def elapsed(self) -> float:
         """Seconds since :meth:`reset`."""
         return self.time - self._start_time
 
-    def progress_grid(self, elapsed):
+    def progress_grid(self, elapsed: ArrayLike) -> NDArray[np.float64]:
         """Offline: the progress (n_dims, n) at elapsed times ``elapsed`` (n,) from a reset.
 
         The clock must be as :meth:`reset` left it (no ramp, not paused); the same arithmetic as

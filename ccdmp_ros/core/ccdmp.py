@@ -20,15 +20,20 @@ canonical clock; the *temporal factor ratio* (Fig. 6) is the last level's clock 
 the demonstration's, so a larger ratio draws proportionally more periodic cycles over the same
 leader motion (and a discrete follower finishes its local motion sooner).
 """
+from __future__ import annotations
+
 import math
 import numbers
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ccdmp_ros.core import poses
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.canonical_clock import CanonicalClock
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.primitive import check_even_grid
+from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
 
 __all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S"]
@@ -47,8 +52,9 @@ class Level:
     over the leader's progress, ``tempo_profile`` (a :class:`TempoProfile`) its tempo.
     """
 
-    def __init__(self, primitive, observed=False, demo_duration=None, amplitude_profile=None, name=None,
-                 tempo_profile=None):
+    def __init__(self, primitive: PosePrimitive | None, observed: bool = False, demo_duration: float | None = None,
+                 amplitude_profile: AmplitudeProfile | None = None, name: str | None = None,
+                 tempo_profile: TempoProfile | None = None) -> None:
         self.primitive = primitive
         self.observed = bool(observed)
         if primitive is None and not observed:
@@ -70,7 +76,7 @@ class CCDMP:
         :meth:`step` returns.
     """
 
-    def __init__(self, levels):
+    def __init__(self, levels: list[Level]) -> None:
         if len(levels) < 2:
             raise CCDMPError("a CCDMP needs a leader and at least one follower")
         for lv in levels[1:]:
@@ -95,30 +101,34 @@ class CCDMP:
         self._obs = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]
         self._obs_t = [None, None]
         self._started = False
+        #: The demonstration on its even grid (``t``, ``leader``, ``follower``) when learned here.
+        self.demonstration: dict | None = None
+        #: The model file's record (:class:`ccdmp_ros.io.model_file.ModelInfo`) when loaded from one.
+        self.info = None
 
     # --- properties --------------------------------------------------------------------------
     @property
-    def leader(self):
+    def leader(self) -> Level:
         return self.levels[0]
 
     @property
-    def follower(self):
+    def follower(self) -> Level:
         return self.levels[-1]
 
     @property
-    def leader_is_observed(self):
+    def leader_is_observed(self) -> bool:
         """True when the demonstrated leader was an observed agent (a partner's hand): at run time
         its pose should come from observation. Its primitive, if any, is still there for offline
         rollouts; :meth:`step` without a leader pose needs one."""
         return self.levels[0].observed
 
     @property
-    def leader_pose(self):
+    def leader_pose(self) -> NDArray[np.float64]:
         """The leader's pose (7,) used by the last step."""
         return self._poses[0]
 
     @property
-    def phase(self):
+    def phase(self) -> NDArray[np.float64]:
         """Canonical clock state (3,): leader phase, follower phase, seconds since the start."""
         c = self.clock
         self._phase[0] = c.phase(0)
@@ -127,7 +137,7 @@ class CCDMP:
         return self._phase
 
     # --- configuration -----------------------------------------------------------------------
-    def set_temporal_factor_ratio(self, ratio, t=None, ramp_s=RATIO_RAMP_S):
+    def set_temporal_factor_ratio(self, ratio: float, t: float | None = None, ramp_s: float = RATIO_RAMP_S) -> None:
         """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now).
 
         During a run the ratio moves linearly to its new value over ``ramp_s`` seconds
@@ -141,7 +151,7 @@ class CCDMP:
             self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t,
                                        ramp_s=ramp_s)
 
-    def set_amplitude_scale(self, scale, t=None):
+    def set_amplitude_scale(self, scale: float, t: float | None = None) -> None:
         """Scale the periodic follower's amplitude around its anchor (Fig. 6) from the next step
         (``t`` is accepted for symmetry with :meth:`set_temporal_factor_ratio`)."""
         if not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
@@ -156,7 +166,7 @@ class CCDMP:
             if lv.amplitude_profile is not None:
                 lv.primitive.primitive.set_gain(lv.amplitude_profile(self.clock.progress[0]))
 
-    def set_leader_goal(self, position):
+    def set_leader_goal(self, position: ArrayLike) -> None:
         """Move the leader primitive's goal (discrete) or anchor (periodic) position (3,)."""
         if self.levels[0].primitive is None:
             raise CCDMPError("the leader is an observed agent: it has no goal to move")
@@ -166,26 +176,8 @@ class CCDMP:
         self.levels[0].primitive.set_goal_position(p)
 
     # --- running -------------------------------------------------------------------------------
-    @staticmethod
-    def _leader_values(leader_pose):
-        """The leader pose as 7 floats with a unit quaternion, or a CCDMPError naming the problem."""
-        try:
-            if len(leader_pose) != 7:
-                raise TypeError
-            x, y, z, qx, qy, qz, qw = (leader_pose.tolist() if isinstance(leader_pose, np.ndarray)
-                                       else [float(v) for v in leader_pose])
-        except (TypeError, ValueError):
-            raise CCDMPError("leader pose: expected 7 numbers x, y, z, qx, qy, qz, qw") from None
-        n = qx * qx + qy * qy + qz * qz + qw * qw
-        total = x + y + z + n
-        if not math.isfinite(total):
-            raise CCDMPError("leader pose: contains NaN or Inf")
-        if n < 1e-18:
-            raise CCDMPError("leader pose: zero quaternion")
-        k = 1.0 / math.sqrt(n)
-        return x, y, z, qx * k, qy * k, qz * k, qw * k
-
-    def reset(self, t0, follower_start=None, leader_pose=None):
+    def reset(self, t0: float, follower_start: ArrayLike | None = None,
+              leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Start the canonical clock at ``t0`` (s).
 
         Parameters
@@ -205,7 +197,7 @@ class CCDMP:
         self._apply_amplitude()
         lv0 = self.levels[0]
         if leader_pose is not None:
-            self._poses[0] = self._leader_values(leader_pose)
+            self._poses[0] = poses.normalized_scalar(leader_pose, "leader pose")
             self._twists[0] = 0.0
         elif lv0.primitive is None:
             raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
@@ -219,24 +211,21 @@ class CCDMP:
         for i in range(1, len(self.levels)):
             prim = self.levels[i].primitive
             if i == len(self.levels) - 1 and follower_start is not None:
-                local = self.to_frame(self._poses[i - 1], np.asarray(follower_start, dtype=float))
-                prim.start(local)
+                start = poses.normalize_poses(follower_start, "follower start")
+                prim.start(poses.to_frame(self._poses[i - 1], start))
             else:
                 prim.start()
             self._compose(i, prim.pose, prim.twist)
         self._started = True
         return self.pose, self.twist
 
-    @staticmethod
-    def to_frame(frame_pose, pose):
-        """Express a global ``pose`` (7,) in the frame whose global pose is ``frame_pose`` (7,)."""
-        qf = quat.normalize(frame_pose[3:], "frame orientation")
-        qi = quat.conjugate(qf)
-        q = quat.normalize(pose[3:], "pose orientation")
-        return np.concatenate([quat.rotate(qi, pose[:3] - frame_pose[:3]), quat.multiply(qi, q)])
+    def _compose(self, i: int, local_pose: NDArray[np.float64], local_twist: NDArray[np.float64]) -> None:
+        """Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats.
 
-    def _compose(self, i, local_pose, local_twist):
-        """Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats."""
+        The online step's innermost work, allocation-free. Its three rotations are
+        :func:`ccdmp_ros.core.poses.rotate_scalar` written out: a call per rotation is extra work
+        on every step of every level (``benchmarks/bench_core.py`` times the step).
+        """
         px, py, pz, qx, qy, qz, qw = self._poses[i - 1].tolist()
         vx, vy, vz, wx, wy, wz = self._twists[i - 1].tolist()
         lx, ly, lz, lqx, lqy, lqz, lqw = local_pose.tolist()
@@ -260,7 +249,7 @@ class CCDMP:
         self._twists[i] = (vx + (wy * rz - wz * ry) + vlx, vy + (wz * rx - wx * rz) + vly,
                            vz + (wx * ry - wy * rx) + vlz, wx + wlx, wy + wly, wz + wlz)
 
-    def step(self, t, leader_pose=None):
+    def step(self, t: float, leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Advance the canonical clock to time ``t`` (s) and return the follower's state.
 
         Parameters
@@ -301,14 +290,14 @@ class CCDMP:
             self._compose(i, p, tw)
         return self.pose, self.twist
 
-    def _observe_leader(self, t, leader_pose):
+    def _observe_leader(self, t: float, leader_pose: ArrayLike) -> None:
         """Take the observed leader's pose, and estimate its velocity from the last three
         distinct poses: the derivative at ``t`` of the quadratic through them (exact for a constant
         acceleration; a backward difference would lag half a sample). It amplifies white pose noise
         about 2.5 times as much as a backward difference. A pose equal to the last one is the same
         observation again (a tracker slower than the control loop) and keeps the estimate; no new
         observation for 2.5 sample intervals means the leader is at rest."""
-        pose = self._leader_values(leader_pose)
+        pose = poses.normalized_scalar(leader_pose, "leader pose")
         self._poses[0] = pose
         (p1, p2), (t1, t2) = self._obs, self._obs_t
         if list(pose) == p1:
@@ -339,16 +328,17 @@ class CCDMP:
         p2[:] = pose
         self._obs_t[0], self._obs_t[1] = t, t1
 
-    def pause(self, t):
+    def pause(self, t: float) -> None:
         """Freeze the canonical clock at time ``t`` (the follower keeps following the leader)."""
         self.clock.pause(t)
 
-    def resume(self, t):
+    def resume(self, t: float) -> None:
         """Let the canonical clock run again from ``t``."""
         self.clock.resume(t)
 
     # --- offline --------------------------------------------------------------------------------
-    def rollout(self, t, leader_poses=None, follower_start=None):
+    def rollout(self, t: ArrayLike, leader_poses: ArrayLike | None = None, follower_start: ArrayLike | None = None
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
         """Offline trajectory at an even time grid ``t`` (n,) starting with a reset at ``t[0]``.
 
         Parameters
@@ -377,7 +367,7 @@ class CCDMP:
             leader_poses = np.asarray(leader_poses, dtype=float)
             if leader_poses.shape != (t.size, 7):
                 raise CCDMPError(f"rollout: leader poses must have shape ({t.size}, 7), got {leader_poses.shape}")
-            leader_poses = np.hstack([leader_poses[:, :3], quat.normalize(leader_poses[:, 3:], "leader poses")])
+            leader_poses = poses.normalize_poses(leader_poses, "rollout: leader poses")
             self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
         else:
             if self.levels[0].primitive is None:
@@ -386,12 +376,11 @@ class CCDMP:
         # elapsed time on an exactly even grid (t may be seconds since 1970, resolved to ~0.2 us)
         el = np.linspace(0.0, t[-1] - t[0], t.size)
         progress = self.clock.progress_grid(el)
-        poses = []
         if leader_poses is None:
             lp, _ = self.levels[0].primitive.rollout_progress(progress[0])
         else:
             lp = leader_poses
-        poses.append(lp)
+        in_world = [lp]  # every level's global poses
         for i in range(1, len(self.levels)):
             lv = self.levels[i]
             prim = lv.primitive
@@ -400,11 +389,7 @@ class CCDMP:
                 # the gain follows the leader's progress sample by sample, as in step()
                 gain = lv.amplitude_profile.at(progress[0])
             local, _ = prim.rollout_progress(progress[i], gain=gain)
-            parent = poses[-1]
-            g = np.empty_like(local)
-            g[:, :3] = parent[:, :3] + quat.rotate(parent[:, 3:], local[:, :3])
-            g[:, 3:] = quat.multiply(parent[:, 3:], local[:, 3:])
-            poses.append(g)
+            in_world.append(poses.compose(in_world[-1], local))
         self.reset(t[0], follower_start=follower_start,
                    leader_pose=None if leader_poses is None else leader_poses[0])
-        return poses[-1], poses[0], poses
+        return in_world[-1], in_world[0], in_world

@@ -47,12 +47,19 @@ Fewer than :data:`MIN_CYCLES` = 2.5 cycles (as counted on the refined frequency,
 for 2.5 true cycles) are refused: the mean cycle needs two full periods, and below that the
 discrete part and the pattern are no longer told apart.
 """
+from __future__ import annotations
+
+from dataclasses import dataclass
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import make_interp_spline
 from scipy.optimize import minimize_scalar
 from scipy.signal import oaconvolve, savgol_coeffs
 
 from ccdmp_ros.core.errors import CCDMPError
+
+__all__ = ["Decomposition", "decompose", "dominant_frequency", "moving_average", "average_period", "MIN_CYCLES"]
 
 MIN_CYCLES = 2.5          # a periodic pattern must repeat at least this often in the demonstration
 SEARCH_CYCLES = 1.5       # the spectrum is searched from here, so that too few cycles can be counted
@@ -106,7 +113,8 @@ def _fundamental(power, freqs, k, fmin, bin_width):
     return best
 
 
-def dominant_frequency(t, y, min_cycles=MIN_CYCLES, max_frequency=None):
+def dominant_frequency(t: ArrayLike, y: ArrayLike, min_cycles: float = MIN_CYCLES,
+                       max_frequency: float | None = None) -> float:
     """Dominant (fundamental) frequency (Hz) of an evenly sampled signal ``y`` (n, d), the power
     summed over dimensions.
 
@@ -224,7 +232,7 @@ def _box_mean(y, a, b):
     return (ends[1] - ends[0]) / (b - a)
 
 
-def moving_average(y, window):
+def moving_average(y: ArrayLike, window: float) -> NDArray[np.float64]:
     """Centred moving average of ``y`` (n, d) over exactly one period of ``window`` samples (a real
     number, Sec. III-E).
 
@@ -265,6 +273,7 @@ def _interpolate(y, x):
     return np.stack([np.interp(x, idx, y[:, j]) for j in range(y.shape[1])], axis=1)
 
 
+@dataclass(frozen=True)
 class Decomposition:
     """Result of :func:`decompose`: the parts of a discrete-periodic demonstration.
 
@@ -297,11 +306,22 @@ class Decomposition:
         ``(max - min) / mean`` of ``cycle_frequencies``.
     """
 
-    def __init__(self, **kw):
-        self.__dict__.update(kw)
+    frequency: float
+    window: float
+    discrete: NDArray[np.float64]
+    periodic: NDArray[np.float64]
+    phase: NDArray[np.float64]
+    mean_cycle: NDArray[np.float64]
+    amplitude_progress: NDArray[np.float64]
+    amplitude_gain: NDArray[np.float64]
+    tempo_progress: NDArray[np.float64]
+    tempo_gain: NDArray[np.float64]
+    cycle_frequencies: NDArray[np.float64]
+    frequency_drift: float
 
 
-def average_period(t, y, frequency, samples=None, phase=None):
+def average_period(t: ArrayLike, y: ArrayLike, frequency: float, samples: int | None = None,
+                   phase: ArrayLike | None = None) -> NDArray[np.float64]:
     """The periods of ``y(t)`` (n, d) cut and averaged: one mean cycle (m, d).
 
     Period ``k`` covers the phases ``[k, k + 1)`` cycles: the phase is ``frequency (t - t0)``, or
@@ -538,7 +558,7 @@ def _tempo(tt, model, phase):
                 tempo_progress=at / T, tempo_gain=np.clip(rate / f_mean, 1e-3, None))
 
 
-def decompose(t, y):
+def decompose(t: ArrayLike, y: ArrayLike) -> Decomposition:
     """Split an evenly sampled discrete-periodic trajectory ``y(t)`` (n, d) into a discrete and a
     periodic part, with the pattern's phase, amplitude and tempo profiles (module docstring,
     Sec. III-E, IV-B): a :class:`Decomposition`."""
@@ -555,8 +575,8 @@ def decompose(t, y):
         phase -= phase[0]  # 0 up to rounding already (the gauge)
         W = _Design(model.gain(tt)[:, None] * _harmonics(phase, H))
         discrete, p = _profile_discrete(y, W, _smoother(1.0 / (f0 * dt)))
-    except np.linalg.LinAlgError:
-        raise CCDMPError("periodic demonstration: the pattern cannot be told apart from the discrete motion") from None
+    except np.linalg.LinAlgError as exc:
+        raise CCDMPError("periodic demonstration: the pattern cannot be told apart from the discrete motion") from exc
     if np.any(np.diff(phase) <= 0):
         at = tt[1:][np.diff(phase) <= 0][0]
         raise CCDMPError(f"periodic demonstration: the pattern's phase runs backwards at {at:.2f} s "

@@ -44,9 +44,13 @@ distance is below its block's floor (it did not move: a noise-level distance is 
 under :data:`LOOP_RATIO` of its largest excursion from the goal (a loop: that distance does not
 measure its size).
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import transformation
 from ccdmp_ros.core.basis import gaussian_features, gaussian_rows_per_spacing, gaussian_sigma, gaussian_table
@@ -54,6 +58,9 @@ from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA, DISCRETE
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.primitive import Primitive, check_vector
 from ccdmp_ros.core.quaternion import rotation_between, rotation_plane
+
+__all__ = ["DiscreteDMP", "SCALING_MODES", "REST_TAIL", "LOOP_RATIO", "DEGENERATE", "MAX_SCALE", "APPROACH_FADE",
+           "approach_weight", "check_scaling", "block_scaling"]
 
 SCALING_MODES = ("approach", "uniform", "rotation", "per-axis", "none")
 REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
@@ -63,21 +70,22 @@ MAX_SCALE = 10.0  # largest size ratio |b| / |a|
 APPROACH_FADE = 0.3  # progress over which the "approach" scaling's rotation fades out
 
 
-def approach_weight(s):
+def approach_weight(s: ArrayLike) -> NDArray[np.float64]:
     """Share of the rotation left in the ``"approach"`` scaling at progress ``s``: 1 at the start,
     0 from :data:`APPROACH_FADE` on, a minimum-jerk profile between."""
     x = np.clip(np.asarray(s, dtype=float) / APPROACH_FADE, 0.0, 1.0)
     return 1.0 - x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
 
-def check_scaling(mode):
+def check_scaling(mode: str) -> str:
     """``mode`` if it is one of :data:`SCALING_MODES`, else a :class:`CCDMPError`."""
     if mode not in SCALING_MODES:
         raise CCDMPError(f"scaling: unknown mode {mode!r}, expected one of {', '.join(SCALING_MODES)}")
     return mode
 
 
-def block_scaling(mode, a, b, excursion=None, floor=DEGENERATE):
+def block_scaling(mode: str, a: NDArray[np.float64], b: NDArray[np.float64], excursion: float | None = None,
+                  floor: float = DEGENERATE) -> tuple[NDArray[np.float64], tuple | None]:
     """The scaling of one block mapping the demonstrated start->goal vector ``a`` (k,) onto ``b``.
 
     Returns ``(S, plane)``: ``S`` (k, k) at the end of the motion, and for ``"approach"`` the plane
@@ -135,9 +143,11 @@ class DiscreteDMP(Primitive):
     kind = DISCRETE
     time_scale = 1.0
 
-    def __init__(self, weights, start, goal, duration, K=transformation.DEFAULT_K,
-                 alpha=DEFAULT_ALPHA, scaling="rotation", scaled_rows=None, other_scaling="none",
-                 floors=(DEGENERATE, DEGENERATE), excursions=None):
+    def __init__(self, weights: ArrayLike, start: ArrayLike, goal: ArrayLike, duration: float,
+                 K: float = transformation.DEFAULT_K, alpha: float = DEFAULT_ALPHA, scaling: str = "rotation",
+                 scaled_rows: slice | None = None, other_scaling: str = "none",
+                 floors: tuple[float, float] = (DEGENERATE, DEGENERATE),
+                 excursions: Sequence[float] | None = None) -> None:
         check_scaling(scaling)
         check_scaling(other_scaling)
         self.alpha = float(alpha)
@@ -167,7 +177,7 @@ class DiscreteDMP(Primitive):
             blocks.append((other, self.other_scaling))
         return blocks
 
-    def excursions(self):
+    def excursions(self) -> list[float]:
         """Largest distance from the goal of the demonstrated motion, per scaling block.
 
         Measured on the demonstration by :meth:`fit` (and kept in the model file); otherwise from
@@ -182,7 +192,7 @@ class DiscreteDMP(Primitive):
 
     # The forcing table covers s in [0, 1 + 6 sigma]; beyond, only the last kernel counts
     # (the next is below 1e-6 of it) and f = w_N u decays with the phase.
-    def features(self, s):
+    def features(self, s: ArrayLike) -> NDArray[np.float64]:
         return gaussian_features(s, self.n_basis, self.alpha)
 
     def _table_span(self):
@@ -217,7 +227,7 @@ class DiscreteDMP(Primitive):
 
     # --- goal, start and scaling ------------------------------------------------------------
     @property
-    def goal(self):
+    def goal(self) -> NDArray[np.float64]:
         return self.attractor
 
     def _update_scaling(self):
@@ -246,7 +256,7 @@ class DiscreteDMP(Primitive):
             self._scaled[:, rows] = c * (f + np.sin(phi) * (fu * w - fw * u) + (np.cos(phi) - 1.0) * (fu * u + fw * w))
         self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
 
-    def set_goal(self, goal):
+    def set_goal(self, goal: ArrayLike) -> None:
         """Move the goal; the current position is kept, the scaling follows the new start->goal."""
         goal = check_vector("goal", goal, self.dim)
         self.attractor = goal.copy()
@@ -254,7 +264,9 @@ class DiscreteDMP(Primitive):
         self._update_scaling()
         self._refresh_force()
 
-    def _start(self, y0=None, dy0=None):
+    def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
+        """Start at progress 0 from ``y0`` (default: the demonstrated start), the scaling following
+        the new start->goal."""
         self.start = self.demo_start.copy() if y0 is None else check_vector("start", y0, self.dim)
         dy0 = np.zeros(self.dim) if dy0 is None else check_vector("start velocity", dy0, self.dim)
         self._update_scaling()
@@ -262,9 +274,11 @@ class DiscreteDMP(Primitive):
 
     # --- learning ------------------------------------------------------------------------------
     @classmethod
-    def fit(cls, t, y, dy, ddy, n_basis=30, K=transformation.DEFAULT_K, alpha=DEFAULT_ALPHA,
-            scaling="rotation", scaled_rows=None, other_scaling="none", floors=(DEGENERATE, DEGENERATE),
-            regularization=1e-9, rest_tail=REST_TAIL):
+    def fit(cls, t: ArrayLike, y: ArrayLike, dy: ArrayLike, ddy: ArrayLike, n_basis: int = 30,
+            K: float = transformation.DEFAULT_K, alpha: float = DEFAULT_ALPHA, scaling: str = "rotation",
+            scaled_rows: slice | None = None, other_scaling: str = "none",
+            floors: tuple[float, float] = (DEGENERATE, DEGENERATE), regularization: float = 1e-9,
+            rest_tail: float = REST_TAIL) -> DiscreteDMP:
         """Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,

@@ -6,9 +6,13 @@ one trajectory is first decomposed (:mod:`ccdmp_ros.core.decomposition`) into a 
 periodic follower. Timestamps may be uneven: both trajectories are resampled onto one even grid
 (cubic splines for positions, slerp for orientations) before smoothed differentiation.
 """
+from __future__ import annotations
+
 import math
+from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import MODES, CCDMP, AmplitudeProfile, Level, TempoProfile
@@ -16,7 +20,14 @@ from ccdmp_ros.core.decomposition import average_period, decompose, dominant_fre
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.pose_dmp import (MAX_TURN_DEG, PosePrimitive, largest_turn_deg, mean_quaternion,
                                 unwrap_rotation_vectors)
+from ccdmp_ros.core.poses import angle_between, to_frame
 from ccdmp_ros.core.trajectory import check_poses, resample_poses
+
+__all__ = ["learn_ccdmp", "fit_periodic_poses", "smoothing_window", "reproduction_errors", "check_reproduction",
+           "pose_rmse", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S", "MAX_RMSE_M", "MAX_RMSE_DEG"]
+
+#: A demonstration: sample times (n,) in seconds and global poses (n, 7) ``x y z qx qy qz qw``.
+PoseSamples = tuple[ArrayLike, ArrayLike]
 
 
 #: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
@@ -26,7 +37,7 @@ MAX_RMSE_M = 0.05
 MAX_RMSE_DEG = 10.0
 
 
-def smoothing_window(n, dt=None, smoothing_s=None):
+def smoothing_window(n: int, dt: float | None = None, smoothing_s: float | None = None) -> int:
     """Savitzky-Golay window (samples, odd, at least 5) for the derivatives of ``n`` samples ``dt``
     apart: ``smoothing_s`` seconds, by default 2 % of the duration but at most
     :data:`MAX_DEFAULT_SMOOTHING_S` (a 0.4 s window on a 20 s demonstration loses a fifth of a
@@ -45,20 +56,14 @@ def smoothing_window(n, dt=None, smoothing_s=None):
     return w
 
 
-def local_poses(leader, follower):
-    """The follower's poses (n, 7) in the leader's frame: ``T_leader^-1 T_follower``."""
-    qi = quat.conjugate(leader[:, 3:])
-    return np.hstack([quat.rotate(qi, follower[:, :3] - leader[:, :3]),
-                      quat.make_continuous(quat.multiply(qi, follower[:, 3:]))])
-
-
-def _frequency_of(t, poses):
+def _frequency_of(t: NDArray[np.float64], poses: NDArray[np.float64]) -> float:
     q = poses[:, 3:]
     r = quat.log(quat.multiply(q, quat.conjugate(mean_quaternion(q))))
     return dominant_frequency(t, np.hstack([poses[:, :3], 0.05 * r]))  # 0.05 m per rad
 
 
-def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
+def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_basis: int, frequency: float,
+                       phase: NDArray[np.float64] | None = None) -> PosePrimitive:
     """A periodic pose primitive from a trajectory of several periods (Sec. III-E, IV-B).
 
     The periods are cut and averaged into one mean cycle (positions, and orientations as rotation
@@ -88,8 +93,9 @@ def fit_periodic_poses(t, poses, n_basis, frequency, phase=None):
                              smoothing_window=max(5, (m // 16) | 1))
 
 
-def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_scaling="rotation",
-                follower_scaling="approach", smoothing_s=None):
+def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = None, n_basis: int = 30,
+                samples: int | None = None, leader_scaling: str = "rotation", follower_scaling: str = "approach",
+                smoothing_s: float | None = None) -> tuple[CCDMP, dict]:
     """Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
     Parameters
@@ -132,11 +138,44 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
         On bad input, and when a fitted primitive does not reproduce its demonstration (RMSE over
         :data:`MAX_RMSE_M` or :data:`MAX_RMSE_DEG`): never a silently wrong model.
     """
+    _check_options(mode, n_basis, leader is not None)
+    t, follower_poses, leader_poses = _on_even_grid(follower, leader, n_basis, samples)
+    window = smoothing_window(t.size, float(t[1] - t[0]), smoothing_s)
+    report = {"mode": mode, "samples": int(t.size), "smoothing_s": round(window * float(t[1] - t[0]), 6)}
+    parts = _Parts(leader_poses) if leader is not None else _decomposed(t, follower_poses, report)
+    leader_kind, follower_kind = mode.split("-")
+    lead = _fit_leader(leader_kind, t, parts.leader, n_basis, leader_scaling, window, report)
+    local = to_frame(parts.leader, follower_poses)
+    local[:, 3:] = quat.make_continuous(local[:, 3:])
+    fol = _fit_follower(follower_kind, t, local, n_basis, follower_scaling, window, parts, report)
+    model = CCDMP([Level(lead, observed=leader is not None, name="leader"),
+                   Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)])
+    model.demonstration = {"t": t, "leader": parts.leader, "follower": follower_poses}
+    report.update(reproduction_errors(model, t, parts.leader, follower_poses))
+    check_reproduction(report)
+    return model, report
+
+
+def _check_options(mode: str, n_basis: int, has_leader: bool) -> None:
+    """Refuse an unknown mode, a bad number of basis functions, or a missing leader demonstration
+    (only ``discrete-periodic`` is decomposed from the follower's alone)."""
     if mode not in MODES:
         raise CCDMPError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     if not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
         raise CCDMPError(f"number of basis functions must be an integer >= 2, got {n_basis!r}")
-    leader_kind, follower_kind = mode.split("-")
+    if not has_leader and mode != "discrete-periodic":
+        raise CCDMPError(f"mode {mode} needs a leader demonstration (only discrete-periodic is decomposed)")
+
+
+def _on_even_grid(follower: PoseSamples, leader: PoseSamples | None, n_basis: int, samples: int | None = None
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
+    """The demonstration checked and resampled onto one even grid over the time both cover.
+
+    Returns the grid ``t`` (n,) in seconds since its start (bag stamps are ~1.7e9 s, where float64
+    resolves only ~2e-7 s and a grid in absolute time would not be even), the follower's poses
+    (n, 7) and the leader's (n, 7, or None without a leader). ``n`` is ``samples``, by default
+    the follower's number of samples in the common time.
+    """
     tf, pf = check_poses(*follower, what="follower")
     if leader is not None:
         tl, pl = check_poses(*leader, what="leader")
@@ -149,71 +188,73 @@ def learn_ccdmp(mode, follower, leader=None, n_basis=30, samples=None, leader_sc
         n = samples or tf.size
     if n < n_basis:
         raise CCDMPError(f"demonstration has {n} samples, fewer than the {n_basis} basis functions")
-    # work in seconds since the demonstration's start: bag stamps are ~1.7e9 s, where float64
-    # resolves only ~2e-7 s and an even grid would not be even
     t = np.linspace(0.0, t1 - t0, n)
-    tf = tf - t0
-    F = resample_poses(tf, pf, t)
-    win = smoothing_window(n, float(t[1] - t[0]), smoothing_s)
-    report = {"mode": mode, "samples": int(n), "smoothing_s": round(win * float(t[1] - t[0]), 6)}
-    observed = leader is not None
-    profile = None
-    pattern_phase = tempo = None
-    if leader is None:
-        if mode != "discrete-periodic":
-            raise CCDMPError(f"mode {mode} needs a leader demonstration (only discrete-periodic is decomposed)")
-        dec = decompose(t, F[:, :3])
-        q_mean = mean_quaternion(F[:, 3:])
-        r = quat.log(quat.multiply(F[:, 3:], quat.conjugate(q_mean)))
-        r_smooth = moving_average(r, dec.window)
-        L = np.hstack([dec.discrete, quat.multiply(quat.exp(r_smooth), q_mean)])
-        report.update(frequency_hz=dec.frequency, window=round(float(dec.window), 3),
-                      frequency_drift_pct=100.0 * dec.frequency_drift)
-        profile = AmplitudeProfile(dec.amplitude_progress, dec.amplitude_gain)
-        # the follower's periods are cut on the measured phase; its tempo over the leader's progress
-        pattern_phase, tempo = dec.phase, (dec.tempo_progress, dec.tempo_gain)
-    else:
-        L = resample_poses(tl - t0, pl, t)
-    local = local_poses(L, F)
-    fit_kw = dict(smoothing_window=win)
-    if leader_kind == "discrete":
-        lead = PosePrimitive.fit("discrete", t, L, n_basis, scaling=leader_scaling, **fit_kw)
-    else:
-        f_l = _frequency_of(t, L)
-        lead = fit_periodic_poses(t, L, n_basis, f_l)
-        report["leader_frequency_hz"] = f_l
-    if follower_kind == "discrete":
-        fol = PosePrimitive.fit("discrete", t, local, n_basis, scaling=follower_scaling, **fit_kw)
-    else:
-        f_f = report.get("frequency_hz") or _frequency_of(t, local)
-        report["frequency_hz"] = f_f
-        target = local
-        if profile is not None:
-            # learn the pattern at unit amplitude; the profile restores it over the leader's progress
-            g_t = np.array([profile(s) for s in (t - t[0]) / (t[-1] - t[0])])
-            c = local[:, :3].mean(axis=0)
-            target = local.copy()
-            target[:, :3] = c + (local[:, :3] - c) / g_t[:, None]
-        fol = fit_periodic_poses(t, target, n_basis, f_f, phase=pattern_phase)
-    levels = [Level(lead, observed=observed, name="leader"),
-              Level(fol, amplitude_profile=profile, name="follower",
-                    tempo_profile=None if tempo is None else TempoProfile(*tempo))]
-    model = CCDMP(levels)
-    model.demonstration = {"t": t, "leader": L, "follower": F}
-    report.update(reproduction_errors(model, t, L, F))
-    check_reproduction(report)
-    return model, report
+    leader_poses = None if leader is None else resample_poses(tl - t0, pl, t)
+    return t, resample_poses(tf - t0, pf, t), leader_poses
 
 
-def _pose_rmse(a, b):
+@dataclass
+class _Parts:
+    """The leader's poses on the grid, and what a decomposition measured of the follower's
+    pattern: its amplitude and tempo over the leader's progress and the phase of every sample (cycles)."""
+
+    leader: NDArray[np.float64]
+    amplitude: AmplitudeProfile | None = None
+    tempo: TempoProfile | None = None
+    phase: NDArray[np.float64] | None = None
+
+
+def _decomposed(t: NDArray[np.float64], follower: NDArray[np.float64], report: dict) -> _Parts:
+    """Split one discrete-periodic trajectory (n, 7) into a discrete leader and the measured
+    profiles of the periodic follower (:func:`ccdmp_ros.core.decomposition.decompose`); adds the
+    frequency, the window and the frequency drift to ``report``."""
+    dec = decompose(t, follower[:, :3])
+    q_mean = mean_quaternion(follower[:, 3:])
+    r = quat.log(quat.multiply(follower[:, 3:], quat.conjugate(q_mean)))
+    leader = np.hstack([dec.discrete, quat.multiply(quat.exp(moving_average(r, dec.window)), q_mean)])
+    report.update(frequency_hz=dec.frequency, window=round(float(dec.window), 3),
+                  frequency_drift_pct=100.0 * dec.frequency_drift)
+    # the follower's periods are cut on the measured phase; its tempo over the leader's progress
+    return _Parts(leader, AmplitudeProfile(dec.amplitude_progress, dec.amplitude_gain),
+                  TempoProfile(dec.tempo_progress, dec.tempo_gain), dec.phase)
+
+
+def _fit_leader(kind: str, t: NDArray[np.float64], leader: NDArray[np.float64], n_basis: int, scaling: str,
+                window: int, report: dict) -> PosePrimitive:
+    """The leader's pose primitive; a periodic one adds ``leader_frequency_hz`` to ``report``."""
+    if kind == "discrete":
+        return PosePrimitive.fit("discrete", t, leader, n_basis, scaling=scaling, smoothing_window=window)
+    frequency = _frequency_of(t, leader)
+    report["leader_frequency_hz"] = frequency
+    return fit_periodic_poses(t, leader, n_basis, frequency)
+
+
+def _fit_follower(kind: str, t: NDArray[np.float64], local: NDArray[np.float64], n_basis: int, scaling: str,
+                  window: int, parts: _Parts, report: dict) -> PosePrimitive:
+    """The follower's pose primitive from its poses in the leader's frame (n, 7); a periodic one
+    is learned at unit amplitude when a profile restores the amplitude over the leader's progress,
+    and adds ``frequency_hz`` to ``report`` (a decomposition's, else measured)."""
+    if kind == "discrete":
+        return PosePrimitive.fit("discrete", t, local, n_basis, scaling=scaling, smoothing_window=window)
+    frequency = report.get("frequency_hz") or _frequency_of(t, local)
+    report["frequency_hz"] = frequency
+    target = local
+    if parts.amplitude is not None:
+        g_t = np.array([parts.amplitude(s) for s in (t - t[0]) / (t[-1] - t[0])])
+        c = local[:, :3].mean(axis=0)
+        target = local.copy()
+        target[:, :3] = c + (local[:, :3] - c) / g_t[:, None]
+    return fit_periodic_poses(t, target, n_basis, frequency, phase=parts.phase)
+
+
+def pose_rmse(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[float, float]:
     """Position (m) and orientation (degrees) RMSE between pose trajectories (n, 7)."""
     p = float(np.sqrt(np.mean(np.sum((a[:, :3] - b[:, :3]) ** 2, axis=1))))
-    rel = quat.multiply(quat.conjugate(a[:, 3:]), b[:, 3:])
-    ang = 2.0 * np.arctan2(np.linalg.norm(rel[:, :3], axis=1), np.abs(rel[:, 3]))
-    return p, float(np.degrees(np.sqrt(np.mean(ang ** 2))))
+    return p, float(np.degrees(np.sqrt(np.mean(angle_between(a[:, 3:], b[:, 3:]) ** 2))))
 
 
-def reproduction_errors(model, t, leader, follower):
+def reproduction_errors(model: CCDMP, t: NDArray[np.float64], leader: NDArray[np.float64],
+                        follower: NDArray[np.float64]) -> dict[str, float]:
     """Measured reproduction errors of a learned model on its demonstration (see
     :func:`learn_ccdmp`): the leader primitive rolled out on its own, the follower with the
     demonstrated leader where it is an observed agent (as at run time), else with the primitive."""
@@ -221,18 +262,18 @@ def reproduction_errors(model, t, leader, follower):
     out = {}
     observed = lead0.observed
     rep, rep_leader, _ = model.rollout(t, leader_poses=leader if observed else None)
-    out["rmse_m"], out["follower_orientation_rmse_deg"] = _pose_rmse(rep, follower)
+    out["rmse_m"], out["follower_orientation_rmse_deg"] = pose_rmse(rep, follower)
     if observed:
         # the leader primitive itself, not the observed poses the rollout was given
         pp = lead0.primitive
         pp.start()
         rep_leader, _ = pp.rollout_progress(np.linspace(0.0, (t[-1] - t[0]) / lead0.duration, t.size))
         pp.start()
-    out["leader_rmse_m"], out["leader_orientation_rmse_deg"] = _pose_rmse(rep_leader, leader)
+    out["leader_rmse_m"], out["leader_orientation_rmse_deg"] = pose_rmse(rep_leader, leader)
     return out
 
 
-def check_reproduction(report):
+def check_reproduction(report: dict) -> None:
     """Refuse a model whose primitives do not reproduce the demonstration."""
     for who, p_key, q_key in (("leader", "leader_rmse_m", "leader_orientation_rmse_deg"),
                               ("follower", "rmse_m", "follower_orientation_rmse_deg")):
@@ -240,3 +281,4 @@ def check_reproduction(report):
             raise CCDMPError(f"the fitted {who} primitive reproduces the demonstration only within "
                              f"{report[p_key] * 1000:.0f} mm and {report[q_key]:.1f} degrees RMSE "
                              f"(limits {MAX_RMSE_M * 1000:.0f} mm, {MAX_RMSE_DEG:g} degrees): not saved")
+

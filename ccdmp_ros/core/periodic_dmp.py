@@ -11,15 +11,20 @@ linear in ``z = y - g``, the steady pattern around the anchor scales exactly by 
 The frequency ``f`` is the canonical clock's rate, so changing it (or the temporal factor ratio)
 changes how fast the pattern is drawn and not its shape.
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import transformation
 from ccdmp_ros.core.basis import ridge_weights, von_mises_features
 from ccdmp_ros.core.canonical_clock import PERIODIC
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.primitive import Primitive, check_vector
+
+__all__ = ["PeriodicDMP", "TWO_PI"]
 
 TWO_PI = 2.0 * math.pi
 
@@ -44,22 +49,23 @@ class PeriodicDMP(Primitive):
     kind = PERIODIC
     time_scale = TWO_PI
 
-    def __init__(self, weights, anchor, period, start, start_velocity, K=transformation.DEFAULT_K,
-                 amplitude_rows=None):
+    def __init__(self, weights: ArrayLike, anchor: ArrayLike, period: float, start: ArrayLike,
+                 start_velocity: ArrayLike, K: float = transformation.DEFAULT_K,
+                 amplitude_rows: slice | None = None) -> None:
         super().__init__(weights, anchor, period, K)
         self.demo_start = check_vector("start", start, self.dim)
         self.demo_start_velocity = check_vector("start velocity", start_velocity, self.dim)
         self.amplitude_rows = amplitude_rows
 
     @property
-    def frequency(self):
+    def frequency(self) -> float:
         return 1.0 / self.duration
 
     @property
-    def anchor(self):
+    def anchor(self) -> NDArray[np.float64]:
         return self.attractor
 
-    def features(self, s):
+    def features(self, s: ArrayLike) -> NDArray[np.float64]:
         return von_mises_features(TWO_PI * np.asarray(s, dtype=float), self.n_basis)
 
     def _table_span(self):
@@ -77,7 +83,7 @@ class PeriodicDMP(Primitive):
         A[rows, rows] *= self.amplitude
         return A @ self.scaling
 
-    def set_amplitude(self, r):
+    def set_amplitude(self, r: float) -> None:
         """Scale the pattern around the anchor by ``r`` (> 0) from now on."""
         if not (math.isfinite(r) and r > 0):
             raise CCDMPError(f"amplitude must be finite and positive, got {r!r}")
@@ -85,13 +91,15 @@ class PeriodicDMP(Primitive):
         self._apply_scaling()
         self._refresh_force()
 
-    def set_anchor(self, anchor):
+    def set_anchor(self, anchor: ArrayLike) -> None:
         """Move the anchor; the pattern is drawn around the new one after a short transient."""
         anchor = check_vector("anchor", anchor, self.dim)
         self.attractor = anchor.copy()
         self._B[4] = anchor
 
-    def _start(self, y0=None, dy0=None):
+    def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
+        """Start at phase 0 from ``y0`` (default: the learned limit cycle's state at phase 0, at the
+        current amplitude: no transient)."""
         if y0 is None:
             # the limit-cycle state at phase 0, with the current amplitude
             rows = self._gain_rows()
@@ -106,8 +114,10 @@ class PeriodicDMP(Primitive):
         self.set_state(0.0, y0, dy0)
 
     @classmethod
-    def fit(cls, t, y, dy, ddy, frequency, n_basis=30, K=transformation.DEFAULT_K, phase0=0.0,
-            anchor=None, amplitude_rows=None, regularization=1e-9, phase=None):
+    def fit(cls, t: ArrayLike, y: ArrayLike, dy: ArrayLike, ddy: ArrayLike, frequency: float, n_basis: int = 30,
+            K: float = transformation.DEFAULT_K, phase0: float = 0.0, anchor: ArrayLike | None = None,
+            amplitude_rows: slice | None = None, regularization: float = 1e-9,
+            phase: ArrayLike | None = None) -> PeriodicDMP:
         """Learn from an evenly sampled demonstration of several periods (Sec. III-E).
 
         Every sample contributes at its phase ``phi``, so the weights are the least-squares average

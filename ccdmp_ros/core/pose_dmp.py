@@ -22,14 +22,23 @@ A discrete pose primitive scales its position with its ``scaling`` mode and its 
 ratio of rotation angles (``"uniform"``, see :mod:`ccdmp_ros.core.discrete_dmp`); the amplitude of a
 periodic one acts on the position only.
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
+from ccdmp_ros.core.poses import normalize_poses
+
+__all__ = ["PosePrimitive", "POSITION", "ORIENTATION", "POSE_FLOORS", "MAX_TURN_DEG", "TWO_PI", "mean_quaternion",
+           "unwrap_rotation_vectors", "largest_turn_deg", "nearest_branch", "poses_to_state", "states_to_poses",
+           "angular_velocity_of", "check_closed_cycle"]
 
 POSITION = slice(0, 3)
 ORIENTATION = slice(3, 6)
@@ -39,7 +48,7 @@ POSE_FLOORS = (1e-3, math.radians(1.0))
 TWO_PI = 2.0 * math.pi
 
 
-def mean_quaternion(q):
+def mean_quaternion(q: NDArray[np.float64]) -> NDArray[np.float64]:
     """Average orientation of unit quaternions (n, 4): the principal eigenvector of sum q q^T."""
     M = q.T @ q
     w, v = np.linalg.eigh(M)
@@ -53,7 +62,7 @@ def mean_quaternion(q):
 MAX_TURN_DEG = 330.0
 
 
-def unwrap_rotation_vectors(r, anchor=0):
+def unwrap_rotation_vectors(r: ArrayLike, anchor: int = 0) -> NDArray[np.float64]:
     """Continuous rotation vectors (n, 3) of a trajectory given by principal ones ``r`` (n, 3).
 
     ``r`` and ``r + 2 pi k r/|r|`` are the same rotation. Going away from sample ``anchor`` (which
@@ -72,7 +81,7 @@ def unwrap_rotation_vectors(r, anchor=0):
     return out
 
 
-def _unwrap_signed(r):
+def _unwrap_signed(r: NDArray[np.float64]) -> NDArray[np.float64]:
     angle = np.linalg.norm(r, axis=1)
     defined = angle > 1e-9
     if not np.any(defined):
@@ -89,12 +98,12 @@ def _unwrap_signed(r):
     return np.unwrap(signed, period=TWO_PI)[:, None] * axis
 
 
-def largest_turn_deg(r):
+def largest_turn_deg(r: NDArray[np.float64]) -> float:
     """The largest rotation angle (degrees) of rotation vectors ``r`` (n, 3)."""
     return float(np.degrees(np.linalg.norm(r, axis=1).max(initial=0.0)))
 
 
-def nearest_branch(r, demo_start):
+def nearest_branch(r: ArrayLike, demo_start: NDArray[np.float64]) -> NDArray[np.float64]:
     """The rotation vector equivalent to ``r`` (3,) (``r + 2 pi k r/|r|``) closest to the
     demonstrated turn, the segment from 0 (the goal) to ``demo_start`` (3,) in rotation-vector
     space: a start on the demonstrated turn continues it (270 degrees stay 270), a start at the
@@ -116,7 +125,8 @@ def nearest_branch(r, demo_start):
     return best
 
 
-def poses_to_state(poses, q_ref, anchor=None):
+def poses_to_state(poses: NDArray[np.float64], q_ref: NDArray[np.float64],
+                   anchor: int | None = None) -> NDArray[np.float64]:
     """Six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7), the rotation
     vectors unwrapped from sample ``anchor`` (default: the one closest to ``q_ref``)."""
     r = quat.log(quat.multiply(poses[:, 3:], quat.conjugate(q_ref)))
@@ -130,12 +140,12 @@ def poses_to_state(poses, q_ref, anchor=None):
     return np.hstack([poses[:, :3], r])
 
 
-def states_to_poses(y, q_ref):
+def states_to_poses(y: NDArray[np.float64], q_ref: NDArray[np.float64]) -> NDArray[np.float64]:
     """Poses (n, 7) of states (n, 6)."""
     return np.hstack([y[:, :3], quat.multiply(quat.exp(y[:, 3:]), q_ref)])
 
 
-def angular_velocity_of(r, dr):
+def angular_velocity_of(r: Sequence[float], dr: Sequence[float]) -> tuple[float, float, float]:
     """World angular velocity of ``q = exp(r) q_ref`` given ``dr/dt``: ``J_l(r) dr``, on floats.
 
     ``J_l(r) = I + (1 - cos a)/a^2 [r]x + (a - sin a)/a^3 [r]x^2`` is the left Jacobian of SO(3).
@@ -155,7 +165,7 @@ def angular_velocity_of(r, dr):
     return ax + c1 * cx + c2 * ccx, ay + c1 * cy + c2 * ccy, az + c1 * cz + c2 * ccz
 
 
-def check_closed_cycle(r):
+def check_closed_cycle(r: NDArray[np.float64]) -> None:
     """Refuse one period of rotation vectors (m, 3) whose orientation does not come back: a
     partner that keeps turning (a turntable) has no periodic orientation pattern to learn."""
     gap = float(np.linalg.norm(r[-1] - r[0]))
@@ -176,7 +186,7 @@ class PosePrimitive:
         ``q_ref``, unit quaternion (x, y, z, w).
     """
 
-    def __init__(self, primitive, reference):
+    def __init__(self, primitive: DiscreteDMP | PeriodicDMP, reference: ArrayLike) -> None:
         if primitive.dim != 6:
             raise CCDMPError(f"pose primitive: expected a 6-dimensional primitive, got {primitive.dim}")
         self.primitive = primitive
@@ -188,15 +198,16 @@ class PosePrimitive:
         self.pose_from_state(primitive.y, primitive.dy, 1.0)
 
     @property
-    def duration(self):
+    def duration(self) -> float:
         return self.primitive.duration
 
     # --- conversions, on floats for the online path ---------------------------------------------
-    def pose_from_state(self, y, dy, rate_factor):
+    def pose_from_state(self, y: NDArray[np.float64], dy: NDArray[np.float64],
+                        rate_factor: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied).
 
-        Scalar math on Python floats (numpy scalars are several times slower); no array is
-        allocated.
+        Scalar math on Python floats, not numpy scalars: the online step's path, where no array
+        is allocated.
         """
         y0, y1, y2, r0, r1, r2 = y.tolist()
         d0, d1, d2, e0, e1, e2 = dy.tolist()
@@ -209,27 +220,27 @@ class PosePrimitive:
         self.twist[:] = (d0 * k, d1 * k, d2 * k, wx * k, wy * k, wz * k)
         return self.pose, self.twist
 
-    def state_from_pose(self, pose):
+    def state_from_pose(self, pose: ArrayLike) -> NDArray[np.float64]:
         """The six-dimensional state of a pose (7,), its rotation vector on the branch nearest the
         demonstrated start's (so a 270-degree turn started again turns 270 degrees)."""
-        pose = np.asarray(pose, dtype=float)
-        q = quat.normalize(pose[3:], "pose orientation")
-        r = quat.log(quat.multiply(q, quat.conjugate(self.reference)))
+        pose = normalize_poses(pose, "start pose")
+        r = quat.log(quat.multiply(pose[3:], quat.conjugate(self.reference)))
         return np.concatenate([pose[:3], nearest_branch(r, self.primitive.demo_start[3:])])
 
     # --- running ------------------------------------------------------------------------------------
-    def start(self, pose=None):
+    def start(self, pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Start at progress 0 from ``pose`` (default: the demonstration's start)."""
         y0 = None if pose is None else self.state_from_pose(pose)
-        self.primitive._start(y0)
+        self.primitive.start_from(y0)
         return self.pose_from_state(self.primitive.y, self.primitive.dy, 1.0)
 
-    def advance_to(self, s, rate_factor=1.0):
+    def advance_to(self, s: float, rate_factor: float = 1.0) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Integrate to progress ``s``; return views ``(pose, twist)`` in the primitive's frame."""
         y, dy = self.primitive.advance_to(s)
         return self.pose_from_state(y, dy, rate_factor)
 
-    def rollout_progress(self, s, rate_factor=1.0, gain=None):
+    def rollout_progress(self, s: ArrayLike, rate_factor: float = 1.0,
+                         gain: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s`` (``gain``:
         see :meth:`ccdmp_ros.core.primitive.Primitive.rollout_progress`)."""
         y, dy = self.primitive.rollout_progress(s, gain=gain)
@@ -241,7 +252,7 @@ class PosePrimitive:
         twist[:, 3:] *= rate_factor
         return poses, twist
 
-    def set_goal_position(self, position):
+    def set_goal_position(self, position: ArrayLike) -> None:
         """Move the goal (discrete) or anchor (periodic) position, keeping the orientation goal."""
         p = self.primitive
         g = p.attractor.copy()
@@ -253,7 +264,8 @@ class PosePrimitive:
 
     # --- learning -----------------------------------------------------------------------------------
     @classmethod
-    def fit(cls, kind, t, poses, n_basis, frequency=None, smoothing_window=None, **kwargs):
+    def fit(cls, kind: str, t: NDArray[np.float64], poses: NDArray[np.float64], n_basis: int,
+            frequency: float | None = None, smoothing_window: int | None = None, **kwargs) -> PosePrimitive:
         """Learn from an evenly sampled pose trajectory (n, 7).
 
         ``kind`` is ``"discrete"`` (a movement from rest to rest) or ``"periodic"``: then the

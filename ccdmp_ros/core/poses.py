@@ -1,120 +1,162 @@
 """Poses ``(x, y, z, qx, qy, qz, qw)``: validation, composition and change of frame.
 
 The one pose toolkit of the package: the core, the file readers, the message adapters, the nodes,
-the demo and the tests use these functions, so that a pose is accepted or refused the same way
-wherever it comes from (a CSV row, a bag message, a topic, a model file, an API call).
+the demo and the tests use these functions, so that a pose is accepted or refused the same way,
+with the same one-line reason, wherever it comes from (a CSV row, a bag message, a topic, a model
+file, an API call).
 
-Positions are in metres, quaternions in ROS order ``(x, y, z, w)``. A quaternion is usable when
-its components are finite and its norm is at least :data:`MIN_QUATERNION_NORM`; it is then
-normalised. The vectorised functions take arrays ``(..., 7)`` and broadcast; the ``*_scalar``
-ones work on Python floats and allocate no arrays (the online step's hot path).
+Positions are in metres, quaternions in ROS order ``(x, y, z, w)``. A pose is usable when its
+position is finite and its quaternion usable (:mod:`ccdmp_ros.core.quaternion`: finite, with a
+finite norm of at least :data:`MIN_QUATERNION_NORM`); it is then normalised. A reason is the
+predicate of a sentence (``"contains NaN (in x)"``, ``"has a zero quaternion (norm 5e-07, below
+1e-06)"``) that the caller completes with its subject (``"bag 'b': topic '/a' message 3 ..."``).
+
+The vectorised functions take arrays ``(..., 7)`` and broadcast; the ``*_scalar`` ones work on
+Python floats and allocate no arrays (the online step's hot path).
 """
+from __future__ import annotations
+
 import math
+from collections.abc import Sequence
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.quaternion import MIN_QUATERNION_NORM
 
-#: Smallest quaternion norm accepted anywhere (below it the orientation is noise or a zero).
-MIN_QUATERNION_NORM = 1e-6
+__all__ = [
+    "MIN_QUATERNION_NORM", "POSE_FIELDS", "IDENTITY",
+    "pose_problem", "first_pose_problem", "normalized_scalar", "normalize_quaternions",
+    "normalize_poses", "compose", "to_frame", "transform_points", "points_to_frame",
+    "angle_between", "rotate_scalar",
+]
+
 #: Names of the seven numbers of a pose, in order.
 POSE_FIELDS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 IDENTITY = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+_INF = math.inf
+
+#: Unit quaternions (..., 4), refusing the unusable ones: :func:`ccdmp_ros.core.quaternion.normalize`.
+normalize_quaternions = quat.normalize
 
 
-def pose_problem(values):
-    """Why 7 numbers are not a usable pose (one line), or None. Allocation-free on floats.
+# ---- validation -------------------------------------------------------------------------------
+
+def pose_problem(values: Sequence[float]) -> str | None:
+    """Why 7 numbers are not a usable pose (the predicate of a one-line sentence), or None.
 
     Parameters
     ----------
     values : sequence of 7 float
-        ``x, y, z, qx, qy, qz, qw``.
+        ``x, y, z, qx, qy, qz, qw``. Allocation-free on floats.
     """
     x, y, z, qx, qy, qz, qw = values
-    for name, v in zip(POSE_FIELDS, values):
+    for name, v in zip(POSE_FIELDS, (x, y, z)):
         if not math.isfinite(v):
-            return f"{name} is {v!r}"
-    if abs(qx) > 1e150 or abs(qy) > 1e150 or abs(qz) > 1e150 or abs(qw) > 1e150:
-        return "quaternion components beyond 1e150"  # their squares would overflow
-    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if n < MIN_QUATERNION_NORM:
-        return f"quaternion norm {n:.3g} is below {MIN_QUATERNION_NORM:g}"
-    return None
+            return f"contains {'NaN' if math.isnan(v) else 'Inf'} (in {name})"
+    return quat.quaternion_problem(qx, qy, qz, qw)
 
 
-def normalized_scalar(values, what="pose"):
-    """The pose as 7 floats with a unit quaternion, or a :class:`CCDMPError` naming the problem.
+def first_pose_problem(poses: ArrayLike) -> tuple[int, str] | None:
+    """The first pose of ``poses`` (..., 7) that is not usable, as ``(flat index, reason)``, or None.
 
-    The scalar hot path (no arrays): used by the online step for an observed leader.
+    Vectorised; the reason is :func:`pose_problem`'s for that pose, so that an array and a single
+    pose are refused with the same words.
+    """
+    flat = np.asarray(poses, dtype=float).reshape(-1, 7)
+    n = quat.norm(flat[:, 3:])
+    usable = np.all(np.isfinite(flat[:, :3]), axis=1) & (n >= MIN_QUATERNION_NORM) & (n < math.inf)
+    if np.all(usable):
+        return None
+    i = int(np.argmin(usable))
+    return i, pose_problem(flat[i].tolist())
+
+
+def normalized_scalar(values: Sequence[float] | NDArray[np.float64],
+                      what: str = "pose") -> tuple[float, float, float, float, float, float, float]:
+    """The pose as 7 floats with a unit quaternion, or a :class:`CCDMPError` ``"<what> <reason>"``.
+
+    The scalar hot path (no arrays): used by the online step for an observed leader, so the
+    rule of :func:`ccdmp_ros.core.quaternion.unit_scalar` is written out here (no call per step).
+    The usual pose passes one norm and one finiteness test; only a refused one (or one whose
+    coordinates' sum overflows) goes through :func:`pose_problem` for its reason.
     """
     try:
         if len(values) != 7:
-            raise TypeError
-        vals = values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]
-    except (TypeError, ValueError):
-        raise CCDMPError(f"{what}: expected 7 numbers x, y, z, qx, qy, qz, qw") from None
-    problem = pose_problem(vals)
-    if problem is not None:
-        raise CCDMPError(f"{what}: {problem}")
-    x, y, z, qx, qy, qz, qw = vals
-    k = 1.0 / math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+            raise TypeError(f"{len(values)} values")
+        x, y, z, qx, qy, qz, qw = values.tolist() if isinstance(values, np.ndarray) else [float(v) for v in values]
+    except (TypeError, ValueError) as exc:
+        raise CCDMPError(f"{what}: expected 7 numbers x, y, z, qx, qy, qz, qw") from exc
+    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+    if not (MIN_QUATERNION_NORM <= n < _INF and math.isfinite(x + y + z)):
+        problem = pose_problem((x, y, z, qx, qy, qz, qw))
+        if problem is not None:
+            raise CCDMPError(f"{what} {problem}")
+    k = 1.0 / n
     return x, y, z, qx * k, qy * k, qz * k, qw * k
 
 
-def normalize_quaternions(q, what="quaternion"):
-    """Unit quaternions (..., 4); refuse non-finite ones or norms below :data:`MIN_QUATERNION_NORM`
-    with a :class:`CCDMPError` naming the first bad index."""
-    q = np.asarray(q, dtype=float)
-    if q.shape[-1] != 4:
-        raise CCDMPError(f"{what}: expected 4 components (x, y, z, w), got shape {q.shape}")
-    with np.errstate(over="ignore", invalid="ignore"):
-        n = np.linalg.norm(q, axis=-1, keepdims=True)
-    bad = ~np.isfinite(n[..., 0]) | (n[..., 0] < MIN_QUATERNION_NORM)
-    if np.any(bad):
-        idx = int(np.flatnonzero(bad.ravel())[0])
-        raise CCDMPError(f"{what}: zero, NaN or Inf quaternion at index {idx}")
-    return q / n
+def normalize_poses(poses: ArrayLike, what: str = "poses") -> NDArray[np.float64]:
+    """Poses (..., 7) with unit quaternions, or a :class:`CCDMPError` naming the first unusable one.
 
-
-def normalize_poses(poses, what="poses"):
-    """Poses (..., 7) with unit quaternions, or a :class:`CCDMPError` (NaN/Inf positions too)."""
+    The message is ``"<what> <reason>"`` for one pose (7,) and ``"<what>: pose <i> <reason>"`` for
+    several (``i`` the flat index), the reason from :func:`pose_problem`.
+    """
     p = np.asarray(poses, dtype=float)
-    if p.shape[-1] != 7:
+    if p.shape[-1:] != (7,):
         raise CCDMPError(f"{what}: expected 7 columns x, y, z, qx, qy, qz, qw, got shape {p.shape}")
-    bad = ~np.all(np.isfinite(p[..., :3]), axis=-1)
-    if np.any(bad):
-        raise CCDMPError(f"{what}: NaN or Inf position at index {int(np.flatnonzero(bad.ravel())[0])}")
-    return np.concatenate([p[..., :3], normalize_quaternions(p[..., 3:], what)], axis=-1)
+    found = first_pose_problem(p)
+    if found is not None:
+        i, reason = found
+        raise CCDMPError(f"{what} {reason}" if p.ndim == 1 else f"{what}: pose {i} {reason}")
+    return np.concatenate([p[..., :3], p[..., 3:] / quat.norm(p[..., 3:])[..., None]], axis=-1)
 
 
-def compose(frame, local):
+# ---- frames -----------------------------------------------------------------------------------
+
+def transform_points(frame: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
+    """Global positions (..., 3) of ``points`` given in the frame whose global pose is ``frame``
+    (..., 7): ``p = p_f + R_f p_l``."""
+    frame = np.asarray(frame, dtype=float)
+    return frame[..., :3] + quat.rotate(frame[..., 3:], points)
+
+
+def points_to_frame(frame: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
+    """Global positions ``points`` (..., 3) in the frame whose global pose is ``frame`` (..., 7):
+    ``p_l = R_f^T (p - p_f)``, the inverse of :func:`transform_points`."""
+    frame = np.asarray(frame, dtype=float)
+    return quat.rotate(quat.conjugate(frame[..., 3:]), np.asarray(points, dtype=float) - frame[..., :3])
+
+
+def compose(frame: ArrayLike, local: ArrayLike) -> NDArray[np.float64]:
     """Global poses (..., 7) of ``local`` poses given in the frame whose global pose is ``frame``:
-    ``p = p_f + R_f p_l``, ``q = q_f q_l``."""
+    ``p = p_f + R_f p_l``, ``q = q_f q_l`` (unit quaternions in, unit quaternions out)."""
     frame = np.asarray(frame, dtype=float)
     local = np.asarray(local, dtype=float)
-    return np.concatenate([frame[..., :3] + quat.rotate(frame[..., 3:], local[..., :3]),
+    return np.concatenate([transform_points(frame, local[..., :3]),
                            quat.multiply(frame[..., 3:], local[..., 3:])], axis=-1)
 
 
-def to_frame(frame, pose):
+def to_frame(frame: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
     """``pose`` (..., 7) expressed in the frame whose global pose is ``frame``: the inverse of
     :func:`compose`, ``p_l = R_f^T (p - p_f)``, ``q_l = q_f^-1 q``."""
     frame = np.asarray(frame, dtype=float)
     pose = np.asarray(pose, dtype=float)
-    inv = quat.conjugate(frame[..., 3:])
-    return np.concatenate([quat.rotate(inv, pose[..., :3] - frame[..., :3]),
-                           quat.multiply(inv, pose[..., 3:])], axis=-1)
+    return np.concatenate([points_to_frame(frame, pose[..., :3]),
+                           quat.multiply(quat.conjugate(frame[..., 3:]), pose[..., 3:])], axis=-1)
 
 
-def angle_between(qa, qb):
+def angle_between(qa: ArrayLike, qb: ArrayLike) -> NDArray[np.float64]:
     """Rotation angles (rad) between unit quaternions (..., 4), in [0, pi]."""
     rel = quat.multiply(quat.conjugate(np.asarray(qa, dtype=float)), np.asarray(qb, dtype=float))
     return 2.0 * np.arctan2(np.linalg.norm(rel[..., :3], axis=-1), np.abs(rel[..., 3]))
 
 
-def rotate_scalar(qx, qy, qz, qw, vx, vy, vz):
-    """``R(q) v`` on floats: ``v + w t + u x t`` with ``t = 2 u x v`` (``u``, ``w``: the
+def rotate_scalar(qx: float, qy: float, qz: float, qw: float,
+                  vx: float, vy: float, vz: float) -> tuple[float, float, float]:
+    """``R(q) v`` on floats: ``v + w t + u x t`` with ``t = 2 u x v`` (``u``, ``w``: the unit
     quaternion's vector and scalar parts)."""
     tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
     return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),

@@ -7,19 +7,24 @@ preallocated buffer, so that :meth:`Primitive.advance_to` allocates no arrays, a
 term is read from a dense table (linear interpolation), so a step costs the same whatever the
 number of basis functions.
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import transformation
 from ccdmp_ros.core.basis import TABLE_RESOLUTION
 from ccdmp_ros.core.canonical_clock import CanonicalClock
 from ccdmp_ros.core.errors import CCDMPError
 
+__all__ = ["Primitive", "MAX_STEP_ROWS", "check_vector", "is_even_grid", "check_even_grid"]
+
 MAX_STEP_ROWS = 4  # longest integration step, in forcing-table rows (longer steps are split)
 
 
-def check_vector(name, value, dim):
+def check_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
     """A finite float vector of length ``dim`` or a :class:`CCDMPError`."""
     v = np.asarray(value, dtype=float)
     if v.shape != (dim,):
@@ -29,7 +34,7 @@ def check_vector(name, value, dim):
     return v
 
 
-def is_even_grid(x):
+def is_even_grid(x: NDArray[np.float64]) -> bool:
     """True if ``x`` is strictly increasing and evenly spaced, within the float resolution of its
     magnitude (stamps of ~1.7e9 s resolve only ~0.2 us)."""
     if x.size < 2:
@@ -39,7 +44,7 @@ def is_even_grid(x):
     return not (np.any(h <= 0) or np.ptp(h) > tol)
 
 
-def check_even_grid(x, what):
+def check_even_grid(x: NDArray[np.float64], what: str) -> None:
     """Refuse (CCDMPError) values that are not strictly increasing and evenly spaced."""
     if not is_even_grid(x):
         raise CCDMPError(f"{what} must be strictly increasing and evenly spaced")
@@ -50,13 +55,14 @@ class Primitive:
     :class:`~ccdmp_ros.core.periodic_dmp.PeriodicDMP`; not used on its own.
 
     Subclasses set ``kind`` and ``time_scale`` and implement ``features``, ``_table_span``,
-    ``_table_index``/``_table_indices`` (progress -> table row) and ``_start``.
+    ``_table_index``/``_table_indices`` (progress -> table row) and :meth:`start_from`.
     """
 
     kind = None
     time_scale = 1.0
 
-    def __init__(self, weights, attractor, duration, K=transformation.DEFAULT_K):
+    def __init__(self, weights: ArrayLike, attractor: ArrayLike, duration: float,
+                 K: float = transformation.DEFAULT_K) -> None:
         self.weights = np.array(weights, dtype=float)
         if self.weights.ndim != 2 or self.weights.shape[0] < 1:
             raise CCDMPError(f"weights: expected shape (n_basis, dim), got {self.weights.shape}")
@@ -97,8 +103,13 @@ class Primitive:
         self._rebuild_table()
 
     # --- forcing term ------------------------------------------------------------------------
-    def features(self, s):
+    def features(self, s: ArrayLike) -> NDArray[np.float64]:
         """Kernel features (n, n_basis) at progress ``s`` (n,)."""
+        raise NotImplementedError
+
+    def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
+        """Place the primitive at progress 0 with position ``y0`` and velocity ``dy0`` (dy/dt)
+        (defaults: the subclass's demonstrated start)."""
         raise NotImplementedError
 
     def _table_index(self, s):
@@ -120,7 +131,7 @@ class Primitive:
         """Forget the forcing table; it is rebuilt when the primitive is next started.
 
         Fitting computes only the weights; the table is a run-time structure, built once per
-        set of weights (a few hundred microseconds) by :meth:`_ensure_table`.
+        set of weights by :meth:`_ensure_table` (``benchmarks/bench_core.py`` times both).
         """
         self._table = None
         self._scaled = None
@@ -153,7 +164,7 @@ class Primitive:
         self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
         self._last_index = self._scaled.shape[0] - 1.0
 
-    def forcing(self, s):
+    def forcing(self, s: ArrayLike) -> NDArray[np.float64]:
         """Scaled forcing term ``scale * f`` at progress values ``s`` (n,), as the steps read it
         (the scaled table, interpolated)."""
         return self._forcing_table_at(np.asarray(s, dtype=float))
@@ -179,7 +190,7 @@ class Primitive:
             odd[r, :] = (row[3], row[2], row[4], row[0], row[1])
         self._h = h
 
-    def set_state(self, s, y, dy):
+    def set_state(self, s: float, y: ArrayLike, dy: ArrayLike) -> None:
         """Place the primitive at progress ``s`` with position ``y`` and velocity ``dy/dt``."""
         self._ensure_table()
         self._s = float(s)
@@ -196,7 +207,7 @@ class Primitive:
         if self._gain is not None:
             np.multiply(out, self._gain, out=out)
 
-    def set_gain(self, gain, rows=None):
+    def set_gain(self, gain: float | ArrayLike, rows: slice | None = None) -> None:
         """Multiply the forcing samples from now on by ``gain`` on ``rows`` (default: the
         primitive's amplitude rows, else all). Used for an amplitude that varies over time."""
         if self._gain is None:
@@ -214,7 +225,7 @@ class Primitive:
         row = self._B[2] if self._parity == 0 else self._B[3]
         self._force_sample(self._s, row)
 
-    def advance_to(self, s):
+    def advance_to(self, s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Integrate exactly to progress ``s`` (>= the current one); return ``(y, dy/dt)``.
 
         ``dy/dt`` is for the base rate (1 / duration); an owner that runs the clock at another
@@ -256,7 +267,8 @@ class Primitive:
             self._s = s
         return self.y, self.dy
 
-    def rollout_progress(self, s, gain=None):
+    def rollout_progress(self, s: ArrayLike,
+                         gain: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Offline: states at an even grid of progress values ``s`` (n,) from the current state.
 
         Uses the linearity of Eq. 1 (an IIR filter, :func:`transformation.rollout`): the forcing
@@ -319,13 +331,13 @@ class Primitive:
         return self._scaled[i] + self._dscaled[i] * (x - i)[:, None]
 
     # --- standalone use with its own one-dimensional clock --------------------------------------
-    def reset(self, t0=0.0, y0=None, dy0=None):
+    def reset(self, t0: float = 0.0, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
         """Start the primitive at time ``t0`` (s) from ``y0`` (default: the demonstration's start)."""
         self._clock = CanonicalClock([self.kind], [1.0 / self.duration])
         self._clock.reset(t0)
-        self._start(y0, dy0)
+        self.start_from(y0, dy0)
 
-    def step(self, t):
+    def step(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Advance the canonical clock to time ``t`` (s) and return ``(y, dy/dt)``.
 
         The same meaning as :meth:`ccdmp_ros.core.ccdmp.CCDMP.step`, with the world as the leader.
@@ -335,7 +347,7 @@ class Primitive:
         s = self._clock.advance(t)[0]
         return self.advance_to(s)
 
-    def rollout(self, t):
+    def rollout(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Offline trajectory at an even time grid ``t`` (n,) starting at the last reset/step time."""
         if self._clock is None:
             self.reset(t[0])

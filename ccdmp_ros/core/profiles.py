@@ -9,11 +9,16 @@ demonstration:
 * the tempo profile multiplies the follower's clock rate relative to the leader's (the pattern's
   local frequency over its mean), so that a reproduction stays in phase with the demonstration.
 """
+from __future__ import annotations
+
 import bisect
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.errors import CCDMPError
+
+__all__ = ["ProgressProfile", "AmplitudeProfile", "TempoProfile"]
 
 
 class ProgressProfile:
@@ -29,7 +34,7 @@ class ProgressProfile:
         The profile's name in error messages.
     """
 
-    def __init__(self, progress, gain, what="profile"):
+    def __init__(self, progress: ArrayLike, gain: ArrayLike, what: str = "profile") -> None:
         self.progress = np.asarray(progress, dtype=float)
         self.gain = np.asarray(gain, dtype=float)
         if self.progress.ndim != 1 or self.progress.shape != self.gain.shape or self.progress.size < 1:
@@ -38,11 +43,11 @@ class ProgressProfile:
             raise CCDMPError(f"{what}: progress must be finite and gains finite and positive")
         if self.progress.size > 1 and np.any(np.diff(self.progress) <= 0):
             raise CCDMPError(f"{what}: progress must be strictly increasing")
-        # plain lists: the online step reads them with bisect, several times faster than np.interp
+        # plain lists of floats: the online step reads them with bisect, no numpy scalars
         self._x = self.progress.tolist()
         self._y = self.gain.tolist()
 
-    def __call__(self, s):
+    def __call__(self, s: float) -> float:
         """The gain at progress ``s`` (a float); allocation-free."""
         x, y = self._x, self._y
         i = bisect.bisect_right(x, s)
@@ -53,19 +58,19 @@ class ProgressProfile:
         x0 = x[i - 1]
         return y[i - 1] + (y[i] - y[i - 1]) * (s - x0) / (x[i] - x0)
 
-    def at(self, s):
+    def at(self, s: ArrayLike) -> NDArray[np.float64]:
         """The gains at progress values ``s`` (ndarray), vectorised."""
         return np.interp(s, self.progress, self.gain)
 
     @property
-    def is_constant(self):
+    def is_constant(self) -> bool:
         return bool(np.all(self.gain == self.gain[0]))
 
 
 class AmplitudeProfile(ProgressProfile):
     """Amplitude gain of a periodic follower over its leader's progress (from the decomposition)."""
 
-    def __init__(self, progress, gain):
+    def __init__(self, progress: ArrayLike, gain: ArrayLike) -> None:
         super().__init__(progress, gain, "amplitude profile")
 
 
@@ -73,5 +78,5 @@ class TempoProfile(ProgressProfile):
     """Tempo of a periodic follower over its leader's progress: the demonstrated pattern's local
     frequency over its mean frequency (1 for a strictly periodic demonstration)."""
 
-    def __init__(self, progress, gain):
+    def __init__(self, progress: ArrayLike, gain: ArrayLike) -> None:
         super().__init__(progress, gain, "tempo profile")

@@ -1,32 +1,98 @@
 """Unit quaternions in ROS order ``(x, y, z, w)``, vectorised over leading axes.
 
 Every function accepts arrays of shape ``(..., 4)`` (quaternions) or ``(..., 3)`` (rotation
-vectors, axis times angle in radians) and broadcasts. The scalar helpers at the end work on
-plain Python floats; the online ``step`` paths use them because they allocate no arrays.
+vectors, axis times angle in radians) and broadcasts. The ``*_scalar`` helpers at the end work on
+plain Python floats and allocate no arrays: the online ``step`` paths use them.
+
+A quaternion is *usable* when its components are finite and its norm ``sqrt(x² + y² + z² + w²)``
+is finite and at least :data:`MIN_QUATERNION_NORM`; it is then normalised. This is the one rule
+of the package (:mod:`ccdmp_ros.core.poses` applies it to poses): :func:`norm`,
+:func:`quaternion_problem` and :func:`unit_scalar` compute the norm with the same arithmetic, so
+an array and a float path accept and refuse exactly the same quaternions.
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.errors import CCDMPError
 
+__all__ = [
+    "IDENTITY", "MIN_QUATERNION_NORM", "QUATERNION_FIELDS",
+    "norm", "quaternion_problem", "unit_scalar", "normalize",
+    "multiply", "conjugate", "rotate", "to_matrix", "log", "exp", "make_continuous", "slerp",
+    "angular_velocity", "rotation_plane", "rotation_in_plane", "rotation_between",
+    "mul_scalar", "exp_scalar", "log_scalar",
+]
+
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+#: Smallest quaternion norm accepted anywhere (below it the orientation is noise or a zero).
+MIN_QUATERNION_NORM = 1e-6
+#: Names of a quaternion's components in messages, in order.
+QUATERNION_FIELDS = ("qx", "qy", "qz", "qw")
 
 
-def normalize(q, what="quaternion"):
-    """Return unit quaternions; refuse zero, NaN or Inf ones with :class:`CCDMPError`."""
+# ---- the usability rule ---------------------------------------------------------------------
+
+def norm(q: ArrayLike) -> NDArray[np.float64]:
+    """Norms (...) of quaternions (..., 4), summed as ``((x² + y²) + z²) + w²`` like the scalar
+    helpers (overflow gives ``inf``, a NaN component ``nan``; no warnings)."""
     q = np.asarray(q, dtype=float)
-    if q.shape[-1] != 4:
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.sqrt(x * x + y * y + z * z + w * w)
+
+
+def quaternion_problem(x: float, y: float, z: float, w: float,
+                       names: tuple[str, ...] = QUATERNION_FIELDS) -> str | None:
+    """Why a quaternion is not usable, as the predicate of a one-line sentence, or None.
+
+    ``"contains NaN (in qx)"``, ``"contains Inf (in qw)"``, ``"has a quaternion whose norm
+    overflows"`` or ``"has a zero quaternion (norm 5e-07, below 1e-06)"``: the caller puts the
+    subject in front (``"pose 3 has a zero quaternion ..."``). Allocation-free.
+    """
+    for name, v in zip(names, (x, y, z, w)):
+        if not math.isfinite(v):
+            return f"contains {'NaN' if math.isnan(v) else 'Inf'} (in {name})"
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if n == math.inf:
+        return "has a quaternion whose norm overflows"
+    if n < MIN_QUATERNION_NORM:
+        return f"has a zero quaternion (norm {n:.3g}, below {MIN_QUATERNION_NORM:g})"
+    return None
+
+
+def unit_scalar(x: float, y: float, z: float, w: float) -> tuple[float, float, float, float] | None:
+    """The quaternion divided by its norm, on floats, or None when it is not usable."""
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    if MIN_QUATERNION_NORM <= n < math.inf:  # False for NaN
+        k = 1.0 / n
+        return x * k, y * k, z * k, w * k
+    return None
+
+
+def normalize(q: ArrayLike, what: str = "quaternion") -> NDArray[np.float64]:
+    """Unit quaternions (..., 4); a :class:`CCDMPError` naming the first one that is not usable.
+
+    The message is ``"<what> <reason>"`` for one quaternion and ``"<what>: quaternion <i>
+    <reason>"`` for several (``i`` the flat index), the reason from :func:`quaternion_problem`.
+    """
+    q = np.asarray(q, dtype=float)
+    if q.shape[-1:] != (4,):
         raise CCDMPError(f"{what}: expected 4 components (x, y, z, w), got shape {q.shape}")
-    n = np.linalg.norm(q, axis=-1, keepdims=True)
-    bad = ~np.isfinite(n[..., 0]) | (n[..., 0] < 1e-9)
-    if np.any(bad):
-        idx = int(np.flatnonzero(bad.ravel())[0])
-        raise CCDMPError(f"{what}: zero, NaN or Inf quaternion at index {idx}")
-    return q / n
+    n = norm(q)
+    usable = (n >= MIN_QUATERNION_NORM) & (n < math.inf)
+    if not np.all(usable):
+        i = int(np.argmin(usable.ravel()))
+        reason = quaternion_problem(*q.reshape(-1, 4)[i].tolist())
+        raise CCDMPError(f"{what} {reason}" if q.ndim == 1 else f"{what}: quaternion {i} {reason}")
+    return q / n[..., None]
 
 
-def multiply(a, b):
+# ---- vectorised algebra ---------------------------------------------------------------------
+def multiply(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     """Hamilton product ``a * b`` (apply ``b`` first, then ``a``)."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
@@ -40,14 +106,14 @@ def multiply(a, b):
     ], axis=-1)
 
 
-def conjugate(q):
+def conjugate(q: ArrayLike) -> NDArray[np.float64]:
     """Inverse of a unit quaternion."""
     q = np.array(q, dtype=float)
     q[..., :3] *= -1.0
     return q
 
 
-def rotate(q, v):
+def rotate(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """Rotate vectors ``v`` (..., 3) by unit quaternions ``q`` (..., 4)."""
     q = np.asarray(q, dtype=float)
     v = np.asarray(v, dtype=float)
@@ -57,7 +123,7 @@ def rotate(q, v):
     return v + w * t + np.cross(u, t)
 
 
-def to_matrix(q):
+def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
     """Rotation matrices (..., 3, 3) of unit quaternions."""
     q = np.asarray(q, dtype=float)
     x, y, z, w = np.moveaxis(q, -1, 0)
@@ -68,7 +134,7 @@ def to_matrix(q):
     ], -2)
 
 
-def log(q):
+def log(q: ArrayLike) -> NDArray[np.float64]:
     """Rotation vector (axis * angle) of unit quaternions, angle in [0, pi].
 
     The double cover is resolved by taking the shortest rotation (``w >= 0``).
@@ -84,7 +150,7 @@ def log(q):
     return k * v
 
 
-def exp(r):
+def exp(r: ArrayLike) -> NDArray[np.float64]:
     """Unit quaternions of rotation vectors ``r`` (..., 3)."""
     r = np.asarray(r, dtype=float)
     angle = np.linalg.norm(r, axis=-1, keepdims=True)
@@ -94,7 +160,7 @@ def exp(r):
     return np.concatenate([k * r, np.cos(half)], axis=-1)
 
 
-def make_continuous(q):
+def make_continuous(q: ArrayLike) -> NDArray[np.float64]:
     """Flip signs along axis 0 so that consecutive quaternions are in the same hemisphere."""
     q = np.array(q, dtype=float)
     dots = np.sum(q[1:] * q[:-1], axis=-1)
@@ -103,7 +169,7 @@ def make_continuous(q):
     return q
 
 
-def slerp(t_new, t, q):
+def slerp(t_new: ArrayLike, t: NDArray[np.float64], q: ArrayLike) -> NDArray[np.float64]:
     """Spherical linear interpolation of a quaternion trajectory ``q(t)`` at times ``t_new``.
 
     Times outside ``[t[0], t[-1]]`` are clamped to the end samples.
@@ -118,7 +184,7 @@ def slerp(t_new, t, q):
     return multiply(q0, exp(s * rel))
 
 
-def angular_velocity(t, q):
+def angular_velocity(t: NDArray[np.float64], q: ArrayLike) -> NDArray[np.float64]:
     """World-frame angular velocity (N, 3) of a quaternion trajectory by central differences."""
     q = make_continuous(q)
     w = np.zeros((len(t), 3))
@@ -132,7 +198,7 @@ def angular_velocity(t, q):
     return log(multiply(qb, conjugate(qa))) / (tb - ta)[:, None]
 
 
-def rotation_plane(a, b):
+def rotation_plane(a: ArrayLike, b: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
     """The plane and angle of the minimal rotation turning direction ``a`` onto ``b`` (any d >= 2).
 
     Returns unit vectors ``u`` (along ``a``) and ``w`` (orthogonal, in the plane of ``a`` and
@@ -158,14 +224,14 @@ def rotation_plane(a, b):
     return ua, w / nw, math.acos(c)
 
 
-def rotation_in_plane(u, w, phi):
+def rotation_in_plane(u: NDArray[np.float64], w: NDArray[np.float64], phi: float) -> NDArray[np.float64]:
     """The rotation matrix by ``phi`` in the plane of unit vectors ``u``, ``w`` (see
     :func:`rotation_plane`)."""
     return (np.eye(u.size) + math.sin(phi) * (np.outer(w, u) - np.outer(u, w))
             + (math.cos(phi) - 1.0) * (np.outer(u, u) + np.outer(w, w)))
 
 
-def rotation_between(a, b):
+def rotation_between(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
     """Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 1).
 
     The rotation acts in the plane spanned by ``a`` and ``b`` and leaves its orthogonal
@@ -180,7 +246,8 @@ def rotation_between(a, b):
 
 # ---- scalar helpers for the online step (Python floats, no array allocation) -------------
 
-def mul_scalar(ax, ay, az, aw, bx, by, bz, bw):
+def mul_scalar(ax: float, ay: float, az: float, aw: float,
+               bx: float, by: float, bz: float, bw: float) -> tuple[float, float, float, float]:
     """Hamilton product on floats; returns a 4-tuple (x, y, z, w)."""
     return (aw * bx + ax * bw + ay * bz - az * by,
             aw * by - ax * bz + ay * bw + az * bx,
@@ -188,7 +255,7 @@ def mul_scalar(ax, ay, az, aw, bx, by, bz, bw):
             aw * bw - ax * bx - ay * by - az * bz)
 
 
-def exp_scalar(rx, ry, rz):
+def exp_scalar(rx: float, ry: float, rz: float) -> tuple[float, float, float, float]:
     """Quaternion of a rotation vector, on floats."""
     angle = math.sqrt(rx * rx + ry * ry + rz * rz)
     if angle < 1e-12:
@@ -197,7 +264,7 @@ def exp_scalar(rx, ry, rz):
     return k * rx, k * ry, k * rz, math.cos(0.5 * angle)
 
 
-def log_scalar(x, y, z, w):
+def log_scalar(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
     """Rotation vector of a unit quaternion, on floats (shortest rotation)."""
     if w < 0.0:
         x, y, z, w = -x, -y, -z, -w

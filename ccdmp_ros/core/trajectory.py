@@ -1,13 +1,19 @@
 """Demonstration signals: validation, resampling onto an even grid, smoothed derivatives."""
+from __future__ import annotations
+
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
 from scipy.signal import savgol_filter
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.poses import normalize_poses
+
+__all__ = ["check_times", "check_values", "check_poses", "resample_poses", "derivatives"]
 
 
-def check_times(t, what="times"):
+def check_times(t: ArrayLike, what: str = "times") -> NDArray[np.float64]:
     """Finite, strictly increasing sample times (n,) or a :class:`CCDMPError` naming the row."""
     t = np.asarray(t, dtype=float)
     if t.ndim != 1:
@@ -23,7 +29,7 @@ def check_times(t, what="times"):
     return t
 
 
-def check_values(y, n, what="positions"):
+def check_values(y: ArrayLike, n: int, what: str = "positions") -> NDArray[np.float64]:
     """Finite values (n, d) or a :class:`CCDMPError` naming the sample."""
     y = np.asarray(y, dtype=float)
     if y.ndim == 1:
@@ -36,30 +42,36 @@ def check_values(y, n, what="positions"):
     return y
 
 
-def check_poses(t, poses, what="poses"):
-    """Validate a pose trajectory: times (n,), poses (n, 7) x y z qx qy qz qw; returns unit quats."""
+def check_poses(t: ArrayLike, poses: ArrayLike,
+                what: str = "poses") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """A pose trajectory checked: times (n,) as :func:`check_times`, poses (n, 7) ``x y z qx qy qz
+    qw`` as :func:`ccdmp_ros.core.poses.normalize_poses`, with unit quaternions made continuous
+    (no sign flips between samples)."""
     t = check_times(t, f"{what} times")
-    p = check_values(poses, t.size, what)
-    if p.shape[1] != 7:
-        raise CCDMPError(f"{what}: expected 7 columns x,y,z,qx,qy,qz,qw, got {p.shape[1]}")
-    q = quat.normalize(p[:, 3:], what)
-    return t, np.hstack([p[:, :3], quat.make_continuous(q)])
+    p = np.asarray(poses, dtype=float)
+    if p.ndim != 2 or p.shape[0] != t.size:
+        raise CCDMPError(f"{what}: expected {t.size} samples of shape (n, 7), got shape {p.shape}")
+    p = normalize_poses(p, what)
+    p[:, 3:] = quat.make_continuous(p[:, 3:])
+    return t, p
 
 
-def resample_poses(t, poses, t_new):
+def resample_poses(t: NDArray[np.float64], poses: NDArray[np.float64],
+                   t_new: ArrayLike) -> NDArray[np.float64]:
     """Poses at ``t_new``: cubic splines for position, slerp for orientation."""
     pos = CubicSpline(t, poses[:, :3], axis=0)(np.clip(t_new, t[0], t[-1]))
     return np.hstack([pos, quat.slerp(t_new, t, poses[:, 3:])])
 
 
-def derivatives(y, dt, smoothing_window=None, hold_ends=False, periodic=False):
+def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None = None, hold_ends: bool = False,
+                periodic: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """First and second time derivatives of evenly sampled ``y`` (n, d).
 
     With ``smoothing_window`` (odd number of samples) a cubic Savitzky-Golay filter smooths the
     noise and differentiates in one pass; without, second-order central differences are used.
     With ``hold_ends`` the signal is extended by one window of rest at its first and last value
     (a discrete demonstration starts and ends at rest), so that the ends are smoothed with
-    centred windows too instead of extrapolated polynomials, which amplify noise several times.
+    centred windows too instead of extrapolated polynomials, which amplify the noise there.
     With ``periodic`` the samples are one period of a periodic signal and wrap around.
     """
     if periodic:

@@ -18,15 +18,20 @@ For a whole trajectory on an even grid the same recursion is a second-order IIR 
 double pole at ``exp(-sqrt(K) h)``; :func:`rollout` runs it with :func:`scipy.signal.lfilter`
 (no Python loop per step).
 """
+from __future__ import annotations
+
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 from scipy.signal import lfilter, lfiltic
+
+__all__ = ["DEFAULT_K", "step_coefficients", "rollout"]
 
 DEFAULT_K = 156.25  # alpha_y = 25, beta_y = alpha_y / 4: the usual critically damped DMP gains
 
 
-def step_coefficients(K, h, out=None):
+def step_coefficients(K: float, h: float, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """Exact first-order-hold coefficients ``C(h)`` (2, 4) of the system ``z'' + D z' + K z = F``.
 
     Rows give ``z`` and ``z'`` after the step; columns weigh ``z, z', F_k, F_{k+1}``.
@@ -65,7 +70,8 @@ def step_coefficients(K, h, out=None):
     return c
 
 
-def rollout(K, h, z0, dz0, forcing):
+def rollout(K: float, h: float, z0: ArrayLike, dz0: ArrayLike,
+            forcing: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Exact response of the system to forcing samples on an even grid of step ``h``.
 
     Parameters

@@ -54,7 +54,7 @@ def run_all(out_dir, only=None):
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise CCDMPError(f"cannot create {str(out)!r}: {exc.strerror or exc}") from None
+        raise CCDMPError(f"cannot create {str(out)!r}: {exc.strerror or exc}") from exc
     rows = _previous(out) if only else {}
     t0 = time.monotonic()
     for m in modules:

@@ -25,8 +25,9 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
-from ccdmp_ros.core.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.poses import to_frame
 from ccdmp_ros.core.trajectory import resample_poses
 
 NAME = "balls"
@@ -72,7 +73,7 @@ def learn():
 def measure(t, follower, leader, k):
     """Distances from the k-times ball's surface and the normal error, for one run."""
     centre = TOP - np.array([0.0, 0.0, k * RADIUS_M])
-    local = local_poses(leader, follower)[:, :2]
+    local = to_frame(leader, follower)[:, :2]
     r = float(np.max(np.linalg.norm(local - local.mean(axis=0), axis=1)))
     return {"size": k, "radius_m": k * RADIUS_M,
             "pattern_max_distance_m": float(np.max(metrics.sphere_distance(follower, centre, k * RADIUS_M))),

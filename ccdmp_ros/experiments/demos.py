@@ -10,7 +10,6 @@ states exactly what was generated, for the results page.
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
-from ccdmp_ros.demo import compose, to_local  # noqa: F401  (the frame changes, shared)
 
 #: Position noise (standard deviation, m) added to every generated sample.
 NOISE_M = 3e-4

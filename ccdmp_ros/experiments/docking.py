@@ -19,11 +19,11 @@ from pathlib import Path
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
-from ccdmp_ros.demo import HANDOVER_OFFSET
+from ccdmp_ros.core.poses import compose, to_frame
+from ccdmp_ros.demo.scenario import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.handover import CCDMPS, COLOURS, LABELS, METHODS, fit_baselines, learn_variants
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.core.learning import local_poses
 
 NAME = "docking"
 TITLE = "Docking at a turned hand"
@@ -59,7 +59,7 @@ def demonstration():
 
     def robot(t):
         local = demos.poses(local_demo_path(t / DEMO_S), HANDOVER_OFFSET[3:])
-        return demos.compose(hand, local)
+        return compose(hand, local)
 
     g = demos.rng(2)
     t = demos.uneven_times(DEMO_S, g)
@@ -67,7 +67,7 @@ def demonstration():
 
 
 def _local(hand, path):
-    return local_poses(np.tile(hand, (len(path), 1)), demos.poses(path))[:, :3]
+    return to_frame(np.tile(hand, (len(path), 1)), demos.poses(path))[:, :3]
 
 
 def compute():
@@ -76,7 +76,7 @@ def compute():
     model = models["ccdmp"]
     baselines = fit_baselines(model)
     d = model.demonstration
-    demo_local = local_poses(d["leader"], d["follower"])[:, :3]
+    demo_local = to_frame(d["leader"], d["follower"])[:, :3]
     goal_local = HANDOVER_OFFSET[:3]
     demo_dist = float(np.linalg.norm(demo_local[0] - goal_local))
     demo_dir = metrics.approach_direction(demo_local, goal_local, demo_dist)
@@ -86,7 +86,7 @@ def compute():
     for angle in ANGLES_DEG:
         hand = hand_pose(angle)
         hands = np.tile(hand, (t.size, 1))
-        target = demos.compose(hand, HANDOVER_OFFSET)
+        target = compose(hand, HANDOVER_OFFSET)
         poses = {k: m.rollout(t, leader_poses=hands, follower_start=start)[0] for k, m in models.items()}
         paths = {**{k: p[:, :3] for k, p in poses.items()},
                  **{k: b.rollout(t, hands, start=start[:3]) for k, b in baselines.items()}}
@@ -111,28 +111,38 @@ REACH_M = 3e-3
 ORIENTATION_DEG = 1.0
 
 
+def _angle_or(x, m, missing):
+    """Method ``m``'s approach angle in row ``x``; ``missing`` where it never came close."""
+    a = x[m]["approach_angle_deg"]
+    return missing if a is None else a
+
+
+def _by_angle(rows, method, key):
+    """``{turn: rows' value of key for method}``."""
+    return {x["angle_deg"]: x[method][key] for x in rows}
+
+
 def claims(r):
     """Fig. 5's statement (the follower docks from the palm's side), judged on the numbers."""
     rows = r["rows"]
     small = [x for x in rows if x["angle_deg"] <= UP_TO_DEG]
     wide = [x for x in rows if x["angle_deg"] >= 60]
-    cc_angle = {x["angle_deg"]: x["ccdmp"]["approach_angle_deg"] for x in rows}
     return [
         claim(f"CCDMP (the default approach scaling) approaches within {APPROACH_DEG:g} deg of the demonstrated "
               f"direction (hand frame) for turns up to {UP_TO_DEG:g} deg, the robot at its real start",
-              all(x["ccdmp"]["approach_angle_deg"] is not None and x["ccdmp"]["approach_angle_deg"] <= APPROACH_DEG
-                  for x in small), approach_deg=cc_angle),
+              all(_angle_or(x, "ccdmp", np.inf) <= APPROACH_DEG for x in small),
+              approach_deg=_by_angle(rows, "ccdmp", "approach_angle_deg")),
         claim(f"both DMPs approach more than {APPROACH_DEG:g} deg off for turns of 60 deg and more (they do not "
               "see the hand's turn)",
-              all((x[m]["approach_angle_deg"] or 180.0) > APPROACH_DEG for x in wide for m in ("eq10", "original")),
-              eq10_deg={x["angle_deg"]: x["eq10"]["approach_angle_deg"] for x in rows},
-              original_deg={x["angle_deg"]: x["original"]["approach_angle_deg"] for x in rows}),
+              all(_angle_or(x, m, 180.0) > APPROACH_DEG for x in wide for m in ("eq10", "original")),
+              eq10_deg=_by_angle(rows, "eq10", "approach_angle_deg"),
+              original_deg=_by_angle(rows, "original", "approach_angle_deg")),
         claim(f"CCDMP ends within {mm(REACH_M, 0)} mm of the handover position at every turn",
               all(x["ccdmp"]["final_position_error_m"] < REACH_M for x in rows),
-              final_m={x["angle_deg"]: x["ccdmp"]["final_position_error_m"] for x in rows}),
+              final_m=_by_angle(rows, "ccdmp", "final_position_error_m")),
         claim(f"CCDMP ends within {ORIENTATION_DEG:g} deg of the handover orientation at every turn",
               all(x["ccdmp"]["final_orientation_error_deg"] < ORIENTATION_DEG for x in rows),
-              final_deg={x["angle_deg"]: x["ccdmp"]["final_orientation_error_deg"] for x in rows}),
+              final_deg=_by_angle(rows, "ccdmp", "final_orientation_error_deg")),
     ]
 
 

@@ -51,10 +51,11 @@ import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.baseline import MovingGoalDMP, OriginalDMP
-from ccdmp_ros.demo import HANDOVER_OFFSET
+from ccdmp_ros.core.poses import compose, to_frame
+from ccdmp_ros.demo.scenario import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.core.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp
 
 NAME = "handover"
 TITLE = "Handover in five situations"
@@ -79,7 +80,7 @@ LABELS = {"ccdmp": "CCDMP", "ccdmp_rotation": "CCDMP, rotation scaling", "eq10":
 def demonstration():
     """Generated demonstration: ``(t, hand poses)``, ``(t, robot poses)`` (uneven, noisy)."""
     hand_q = demos.yaw_quat(HAND_YAW)
-    goal = demos.compose(np.r_[HAND, hand_q], HANDOVER_OFFSET)
+    goal = compose(np.r_[HAND, hand_q], HANDOVER_OFFSET)
 
     def hand(t):
         return demos.poses(np.tile(HAND, (len(t), 1)), hand_q)
@@ -164,7 +165,7 @@ def run_case(models, baselines, t, start, hand):
 def demonstrated_approach(model):
     """``(local goal, demonstrated start-goal distance, approach direction)`` in the hand's frame."""
     d = model.demonstration
-    local = local_poses(d["leader"], d["follower"])[:, :3]
+    local = to_frame(d["leader"], d["follower"])[:, :3]
     goal = HANDOVER_OFFSET[:3]
     dist = float(np.linalg.norm(local[0] - goal))
     return goal, dist, metrics.approach_direction(local, goal, dist)
@@ -178,7 +179,7 @@ def measure(t, path, goals, desired, hand=None, approach=None):
            "time_within_1cm_s": metrics.time_within(t, d)}
     if approach is not None:
         goal, dist, direction = approach
-        local = local_poses(hand, demos.poses(path))[:, :3]
+        local = to_frame(hand, demos.poses(path))[:, :3]
         out["approach_angle_deg"] = metrics.angle_deg(metrics.approach_direction(local, goal, dist), direction)
     return out
 
@@ -234,39 +235,49 @@ def _tie_then_closer(v):
     return v["static"] == "tie" and all(v[k] == "closer" for k in MOVING)
 
 
-def claims(r):
-    """The paper's statements about Fig. 4, judged on the numbers (criteria in the text), for
-    both CCDMPs, and the trade-off between them."""
-    c = r["cases"]
-    v = verdicts(c)
-    rmse = {k: {m: c[k][m]["rmse_m"] for m in METHODS} for k in FIRST_FOUR}
-    late = r["demo_duration_s"]
-    cc = {(m, k): c[k][m] for m in CCDMPS for k in c}
-    fast, steady = c["fast"], c["fast_steady"]
-    side = {m: {k: c[k][m]["approach_angle_deg"] for k in c} for m in CCDMPS}
+def _tie_text():
+    return f"a tie (RMSEs within {mm(TIE_M, 0)} mm: the straight desired path is what any start->goal mapping draws)"
+
+
+def _path_claims(c, v):
+    """Criterion 2 (RMSE to the desired path): both CCDMPs against both DMPs, cases 1-4."""
     better = f"RMSE to the desired path at most {100 * BETTER:.0f} % of"
-    tie = f"a tie (RMSEs within {mm(TIE_M, 0)} mm: the straight desired path is what any start->goal mapping draws)"
+    rmse = {k: {m: c[k][m]["rmse_m"] for m in METHODS} for k in FIRST_FOUR}
     return [
         claim(f"Fig. 4: CCDMP (approach scaling, the default) is closer to the desired path than the original DMP in the first four cases "
               f"({better} the original DMP's)", all(x == "closer" for x in v["ccdmp"]["original"].values()),
               verdict=v["ccdmp"]["original"], rmse_m=rmse),
-        claim(f"the same for CCDMP, rotation scaling: closer than the original DMP in cases 2-4, case 1 {tie}",
+        claim(f"the same for CCDMP, rotation scaling: closer than the original DMP in cases 2-4, case 1 {_tie_text()}",
               _tie_then_closer(v["ccdmp_rotation"]["original"]), verdict=v["ccdmp_rotation"]["original"]),
         claim(f"beyond the paper: CCDMP (approach scaling) is closer than the Eq. 10 DMP in the moving-goal cases 2-4 ({better} "
               "Eq. 10's)", all(v["ccdmp"]["eq10"][k] == "closer" for k in MOVING), verdict=v["ccdmp"]["eq10"]),
-        claim(f"beyond the paper: CCDMP, rotation scaling, is closer than the Eq. 10 DMP in cases 2-4, case 1 {tie}",
+        claim(f"beyond the paper: CCDMP, rotation scaling, is closer than the Eq. 10 DMP in cases 2-4, case 1 {_tie_text()}",
               _tie_then_closer(v["ccdmp_rotation"]["eq10"]), verdict=v["ccdmp_rotation"]["eq10"]),
-        claim(f"criterion 1: both CCDMPs end within {mm(REACH_M, 0)} mm of the goal and stay within 1 cm from "
-              f"t <= {late:g} s (the demonstrated duration) in every case",
-              all(x["final_distance_m"] < REACH_M and x["time_within_1cm_s"] is not None
-                  and x["time_within_1cm_s"] <= late for x in cc.values()),
-              final_m={f"{m} {k}": x["final_distance_m"] for (m, k), x in cc.items()},
-              within_s={f"{m} {k}": x["time_within_1cm_s"] for (m, k), x in cc.items()}),
+    ]
+
+
+def _settles(x, late):
+    """Within 1 cm from ``t <= late`` on, and within :data:`REACH_M` at the end."""
+    return x["time_within_1cm_s"] is not None and x["time_within_1cm_s"] <= late and x["final_distance_m"] < REACH_M
+
+
+def _reach_claim(c, late):
+    """Criterion 1 for both CCDMPs in every case."""
+    cc = {(m, k): c[k][m] for m in CCDMPS for k in c}
+    return claim(f"criterion 1: both CCDMPs end within {mm(REACH_M, 0)} mm of the goal and stay within 1 cm from "
+                 f"t <= {late:g} s (the demonstrated duration) in every case",
+                 all(_settles(x, late) for x in cc.values()),
+                 final_m={f"{m} {k}": x["final_distance_m"] for (m, k), x in cc.items()},
+                 within_s={f"{m} {k}": x["time_within_1cm_s"] for (m, k), x in cc.items()})
+
+
+def _fast_claims(c, late):
+    """The fast partner: the CCDMPs follow it, the DMPs do not (Eq. 10 does at constant velocity)."""
+    fast, steady = c["fast"], c["fast_steady"]
+    return [
         claim(f"Fig. 4, last case: both CCDMPs reach the fast partner early (within 1 cm from t <= {late:g} s of "
               f"{RUN_S:g} s) and follow it (end within {mm(REACH_M, 0)} mm); the original DMP never stays within "
-              "1 cm", fast["original"]["time_within_1cm_s"] is None
-              and all(fast[m]["time_within_1cm_s"] is not None and fast[m]["time_within_1cm_s"] <= late
-                      and fast[m]["final_distance_m"] < REACH_M for m in CCDMPS),
+              "1 cm", fast["original"]["time_within_1cm_s"] is None and all(_settles(fast[m], late) for m in CCDMPS),
               within_s={m: fast[m]["time_within_1cm_s"] for m in METHODS},
               final_m={m: fast[m]["final_distance_m"] for m in METHODS}),
         claim(f"fast swaying partner: the Eq. 10 DMP trails it by more than {mm(TRAIL_M, 0)} mm at the end",
@@ -274,13 +285,25 @@ def claims(r):
         claim(f"fast partner at constant velocity: the Eq. 10 DMP ends within {mm(REACH_M, 0)} mm too (its "
               "goal-velocity term tracks a ramp): CCDMP ties", steady["eq10"]["final_distance_m"] < REACH_M,
               eq10_final_m=steady["eq10"]["final_distance_m"]),
-        claim(f"the trade-off: CCDMP arrives within {SIDE_DEG:g} deg of the demonstrated direction in the hand's "
-              f"frame in every case; the rotation scaling arrives more than {OFF_DEG:g} deg off from a start in "
-              "another direction (cases 1 and 3)",
-              all(x is not None and x <= SIDE_DEG for x in side["ccdmp"].values())
-              and all((side["ccdmp_rotation"][k] or 0.0) > OFF_DEG for k in OTHER_DIRECTION),
-              approach_deg=side),
     ]
+
+
+def _side_claim(c):
+    """The trade-off between the two follower scalings: the side the robot arrives from."""
+    side = {m: {k: c[k][m]["approach_angle_deg"] for k in c} for m in CCDMPS}
+    keeps = all(x is not None and x <= SIDE_DEG for x in side["ccdmp"].values())
+    loses = all((side["ccdmp_rotation"][k] or 0.0) > OFF_DEG for k in OTHER_DIRECTION)
+    return claim(f"the trade-off: CCDMP arrives within {SIDE_DEG:g} deg of the demonstrated direction in the hand's "
+                 f"frame in every case; the rotation scaling arrives more than {OFF_DEG:g} deg off from a start in "
+                 "another direction (cases 1 and 3)", keeps and loses, approach_deg=side)
+
+
+def claims(r):
+    """The paper's statements about Fig. 4, judged on the numbers (criteria in the text), for
+    both CCDMPs, and the trade-off between them."""
+    c = r["cases"]
+    late = r["demo_duration_s"]
+    return [*_path_claims(c, verdicts(c)), _reach_claim(c, late), *_fast_claims(c, late), _side_claim(c)]
 
 
 COLOURS = {"ccdmp": "tab:red", "ccdmp_rotation": "tab:orange", "eq10": "tab:purple", "original": "tab:blue"}
@@ -326,19 +349,19 @@ def _phrase(v):
     return "; ".join(parts)
 
 
-def run(out_dir):
-    """Compute, draw ``handover.png``, return the result row."""
-    r = compute()
-    plot(r, Path(out_dir) / FIGURE)
-    c = r["cases"]
+def _table(c):
+    """Columns and rows of the results table: one row per case."""
     rows = [[v["label"]] + [mm(v[m]["rmse_m"]) for m in METHODS] + [mm(v[m]["final_distance_m"]) for m in METHODS]
             + [_time(v[m]["time_within_1cm_s"]) for m in METHODS] + [num(v[m]["approach_angle_deg"], 1) for m in CCDMPS]
             for v in c.values()]
     cols = (["case"] + [f"RMSE {LABELS[m]} [mm]" for m in METHODS] + [f"final {LABELS[m]} [mm]" for m in METHODS]
             + [f"within 1 cm {LABELS[m]} [s]" for m in METHODS]
             + [f"approach angle {LABELS[m]} [deg]" for m in CCDMPS])
-    v = verdicts(c)
+    return cols, rows
 
+
+def headline(c, v):
+    """The one-paragraph result of the results page."""
     def quad(key):
         return " / ".join(mm(c[key][m]["rmse_m"], 1) for m in METHODS)
 
@@ -347,15 +370,24 @@ def run(out_dir):
 
     side = {m: max(c[k][m]["approach_angle_deg"] or 180.0 for k in c) for m in CCDMPS}
     fast = c["fast"]
-    headline = (f"RMSE to the desired path, CCDMP / CCDMP rotation scaling / Eq. 10 / original [mm]: 1 static goal "
-                f"{quad('static')}, 2 moving goal {quad('moving')}, 3 new start {quad('new_start')}, 4 exchanged "
-                f"{quad('exchanged')}. CCDMP (approach scaling, the default) {against('ccdmp')}. CCDMP, rotation "
-                f"scaling, {against('ccdmp_rotation')}. Arrival off the demonstrated direction in the hand's frame, "
-                f"worst case: CCDMP {num(side['ccdmp'], 1)} deg, rotation scaling {num(side['ccdmp_rotation'], 1)} "
-                f"deg. Fast partner: both CCDMPs within 1 cm from "
-                f"{_time(max(fast[m]['time_within_1cm_s'] or np.inf for m in CCDMPS))} s and end "
-                f"{mm(max(fast[m]['final_distance_m'] for m in CCDMPS), 1)} mm off; Eq. 10 ends "
-                f"{mm(fast['eq10']['final_distance_m'], 1)} mm behind, the original DMP "
-                f"{mm(fast['original']['final_distance_m'], 0)} mm")
-    return row(sys.modules[__name__], headline, claims(r), cols, rows,
+    return (f"RMSE to the desired path, CCDMP / CCDMP rotation scaling / Eq. 10 / original [mm]: 1 static goal "
+            f"{quad('static')}, 2 moving goal {quad('moving')}, 3 new start {quad('new_start')}, 4 exchanged "
+            f"{quad('exchanged')}. CCDMP (approach scaling, the default) {against('ccdmp')}. CCDMP, rotation "
+            f"scaling, {against('ccdmp_rotation')}. Arrival off the demonstrated direction in the hand's frame, "
+            f"worst case: CCDMP {num(side['ccdmp'], 1)} deg, rotation scaling {num(side['ccdmp_rotation'], 1)} "
+            f"deg. Fast partner: both CCDMPs within 1 cm from "
+            f"{_time(max(fast[m]['time_within_1cm_s'] or np.inf for m in CCDMPS))} s and end "
+            f"{mm(max(fast[m]['final_distance_m'] for m in CCDMPS), 1)} mm off; Eq. 10 ends "
+            f"{mm(fast['eq10']['final_distance_m'], 1)} mm behind, the original DMP "
+            f"{mm(fast['original']['final_distance_m'], 0)} mm")
+
+
+def run(out_dir):
+    """Compute, draw ``handover.png``, return the result row."""
+    r = compute()
+    plot(r, Path(out_dir) / FIGURE)
+    c = r["cases"]
+    v = verdicts(c)
+    cols, rows = _table(c)
+    return row(sys.modules[__name__], headline(c, v), claims(r), cols, rows,
                {"cases": c, "verdicts": v, "learn": r["report"], "follower_scaling": r["follower_scaling"]})

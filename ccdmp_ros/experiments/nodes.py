@@ -20,14 +20,13 @@ depend on the probe's process):
   all tracked poses the probe received as the one that explains the goal (any other is off by
   the partner's motion between them); its age at the goal is reported;
 * **global**: the goal against the offline rollout at the same time. The node's leader lags the
-  bag by the tracker's and the node's sampling, which varies by about a period of 10 ms either
-  side of the median, so the stated tolerance is the partner's top speed times two periods
-  (20 ms) plus 1 mm;
+  bag by the tracker's and the node's sampling, two fixed-rate stages that each add between
+  nothing and one period, so the lag moves by up to a period either side of its median: the
+  stated tolerance is the partner's top speed times two periods (:data:`TOLERANCE_PERIODS`)
+  plus 1 mm (:data:`TOLERANCE_EXTRA_M`);
 * **final**: the last goal against the offline rollout's, after the partner stopped.
 """
-import contextlib
 import gc
-import subprocess
 import sys
 import tempfile
 import time
@@ -35,9 +34,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ccdmp_ros.demo import Child
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.experiments import demos, handover, metrics
+from ccdmp_ros.core.poses import to_frame
+from ccdmp_ros.demo.probe import Probe, Recorder, close_all
+from ccdmp_ros.demo.processes import Child, check_all, check_clean_exit, setup_env, start_nodes
+from ccdmp_ros.demo.scenario import FRAME, GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOPIC
+from ccdmp_ros.experiments import handover, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 
 NAME = "nodes"
@@ -52,6 +54,8 @@ TAIL_S = 0.3
 BAG_T0 = 100.0
 TOLERANCE_PERIODS = 2.0
 TOLERANCE_EXTRA_M = 1e-3
+#: Fewer goals than this: the run did not happen.
+MIN_GOALS = 50
 
 
 def partner_series():
@@ -62,36 +66,25 @@ def partner_series():
     return BAG_T0 + t, hands["moving"]
 
 
-def _children(env, log_dir, model_path):
-    from ccdmp_ros.demo import FRAME, GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOPIC
-
-    return [Child("leader_tracker", "leader_tracker", {
+def _node_specs(model_path):
+    """``(name, module, parameters)`` of the tracker and the ccdmp node (autostart)."""
+    return [("leader_tracker", "leader_tracker", {
                 "partner_topics": [PARTNER_TOPIC], "output_topic": LEADER_TOPIC, "world_frame": FRAME,
-                "rate_hz": RATE_HZ, "stale_timeout_s": 0.5}, env, log_dir),
-            Child("ccdmp_node", "ccdmp_node", {
+                "rate_hz": RATE_HZ, "stale_timeout_s": 0.5}),
+            ("ccdmp_node", "ccdmp_node", {
                 "model_path": str(model_path), "rate_hz": RATE_HZ, "leader_topic": LEADER_TOPIC,
                 "goal_topic": GOAL_TOPIC, "leader_source": "topic", "world_frame": FRAME,
-                "autostart": True, "stale_timeout_s": 0.5}, env, log_dir)]
+                "autostart": True, "stale_timeout_s": 0.5})]
 
 
-class _Player(Child):
+def _player(bag, env, log_dir):
     """``ccdmp play BAG`` in a process of its own, so that its timing does not depend on ours."""
-
-    def __init__(self, bag, env, log_dir):
-        self.name = "ccdmp_play"
-        self.log_path = log_dir / "ccdmp_play.log"
-        self._log = open(self.log_path, "wb")
-        try:
-            self.proc = subprocess.Popen([sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "10"],
-                                         env=env, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        except OSError as exc:
-            self._log.close()
-            raise CCDMPError(f"cannot start ccdmp play: {exc}") from None
+    return Child.command("ccdmp_play", [sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "10"],
+                         env, log_dir)
 
 
 def _hold(probe, pose, stamp, until, children, what, timeout=20.0):
     """Publish the partner's first pose (with the bag's first stamp) at the rate until ``until()``."""
-    from ccdmp_ros.demo import FRAME
     from msg_adapters import fill_pose_stamped
 
     t0 = time.monotonic()
@@ -104,8 +97,30 @@ def _hold(probe, pose, stamp, until, children, what, timeout=20.0):
         k += 1
         probe.spin_until_time(t0 + k / RATE_HZ)
         if k % 25 == 0:
-            for c in children:
-                c.check_alive()
+            check_all(children)
+
+
+def _wait_for_readers(probe, recorder):
+    """Wait for the recorder, then for every reader and the goals' publisher to match."""
+    graph, children = probe.node, probe.children
+    probe.wait(recorder.ready.is_set, 20.0, "the recorder to subscribe", children)
+    probe.wait(lambda: (graph.count_subscribers(PARTNER_TOPIC) >= 2 and graph.count_subscribers(LEADER_TOPIC) >= 3
+                        and graph.count_publishers(GOAL_TOPIC) >= 1 and graph.count_subscribers(GOAL_TOPIC) >= 2),
+               20.0, "the nodes' topics to match", children)
+
+
+def _play(probe, player, bag, first_pose, first_stamp):
+    """Hold the first pose until the bag's own samples come through the tracker, then let the
+    bag play to its end and collect :data:`TAIL_S` more."""
+    children = probe.children
+    _hold(probe, first_pose, first_stamp, lambda: any(m[1] > first_stamp for m in probe.leader[-5:]),
+          [*children, player], "the bag's poses through leader_tracker", timeout=30.0)
+    while player.proc.poll() is None:
+        probe.spin_until_time(time.monotonic() + 0.05)
+        check_all(children)
+    probe.spin_until_time(time.monotonic() + TAIL_S)
+    if player.proc.returncode != 0:
+        raise CCDMPError(f"ccdmp play {bag} failed (status {player.proc.returncode}): {player.last_line()}")
 
 
 def replay(work, model_path, bag, first_pose, first_stamp):
@@ -117,12 +132,11 @@ def replay(work, model_path, bag, first_pose, first_stamp):
     of any process or a late DDS match cannot make the node start in the middle of the motion
     or pause it.
     """
-    from ccdmp_ros.demo import GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOPIC, Probe, Recorder, setup_env
-    from ccdmp_ros.ros.tools import RosSession
+    from ccdmp_ros.ros.session import RosSession
 
     env = setup_env()
     (work / "logs").mkdir(exist_ok=True)
-    children = _children(env, work / "logs", model_path)
+    children = start_nodes(_node_specs(model_path), env, work / "logs")
     session = recorder = player = None
     gc.collect()
     gc.disable()  # the probe's arrival times are measurements: no collection pauses while it listens
@@ -130,39 +144,21 @@ def replay(work, model_path, bag, first_pose, first_stamp):
         session = RosSession(f"ccdmp_experiments_{id(work) % 100000}")
         probe = Probe(session)
         probe.children = children
-        graph = session.node
         recorder = Recorder(work / "run", [PARTNER_TOPIC, LEADER_TOPIC, GOAL_TOPIC])
         recorder.start()
-        probe.wait(recorder.ready.is_set, 20.0, "the recorder to subscribe", children)
-        probe.wait(lambda: (graph.count_subscribers(PARTNER_TOPIC) >= 2 and graph.count_subscribers(LEADER_TOPIC) >= 3
-                            and graph.count_publishers(GOAL_TOPIC) >= 1 and graph.count_subscribers(GOAL_TOPIC) >= 2),
-                   20.0, "the nodes' topics to match", children)
+        _wait_for_readers(probe, recorder)
         _hold(probe, first_pose, first_stamp, lambda: bool(probe.goals), children, f"goals on {GOAL_TOPIC}")
-        player = _Player(bag, env, work / "logs")
-        _hold(probe, first_pose, first_stamp, lambda: any(m[1] > first_stamp for m in probe.leader[-5:]),
-              children + [player], "the bag's poses through leader_tracker", timeout=30.0)
-        while player.proc.poll() is None:
-            probe.spin_until_time(time.monotonic() + 0.05)
-            for c in children:
-                c.check_alive()
-        probe.spin_until_time(time.monotonic() + TAIL_S)
-        if player.proc.returncode != 0:
-            raise CCDMPError(f"ccdmp play {bag} failed (status {player.proc.returncode}): {player.last_line()}")
+        player = _player(bag, env, work / "logs")
+        _play(probe, player, bag, first_pose, first_stamp)
         recorder.stop()
         recorder = None
     finally:
         gc.enable()
         if player is not None:
             player.stop()
-        if recorder is not None:
-            with contextlib.suppress(Exception):
-                recorder.stop()
-        if session is not None:
-            session.close()
-        status = {c.name: c.stop() for c in children}
-    if any(v != 0 for v in status.values()):
-        raise CCDMPError("nodes did not exit cleanly: " + ", ".join(f"{k} status {v}" for k, v in status.items()))
-    if len(probe.goals) < 50:
+        status = close_all(recorder, session, children)
+    check_clean_exit(status)
+    if len(probe.goals) < MIN_GOALS:
         raise CCDMPError(f"only {len(probe.goals)} goals received on {GOAL_TOPIC}")
     return probe.leader, probe.goals
 
@@ -174,9 +170,9 @@ def _identify(goals, stamps, arrival, lead_pose, local_off):
     the partner is still and several poses explain the goal alike)."""
     err = np.empty(len(goals))
     age = np.full(len(goals), np.nan)
-    inv = demos.to_local  # the goal in each candidate's frame, all candidates at once
     for k in range(len(goals)):
-        local = inv(lead_pose, np.broadcast_to(goals[k], (len(lead_pose), 7)))[:, :3]
+        # the goal in each candidate's frame, all candidates at once
+        local = to_frame(lead_pose, np.broadcast_to(goals[k], (len(lead_pose), 7)))[:, :3]
         d = np.linalg.norm(local - local_off[k], axis=1)
         i = int(np.argmin(d))
         err[k] = d[i]
@@ -207,7 +203,7 @@ def compare(model, bag_t, bag_poses, leader, goals):
     grid = np.arange(int(np.ceil(e[-1] / dt)) + 2) * dt
     lead_off = resample_poses(bag_t, bag_poses, bag_t[0] + np.clip(stamp[0] + grid - np.median(lag), 0.0, None))
     fol_off, _, _ = model.rollout(grid, leader_poses=lead_off)
-    local_off = demos.to_local(lead_off, fol_off)[:, :3]
+    local_off = to_frame(lead_off, fol_off)[:, :3]
     at = e / dt
 
     def sample(a):
@@ -236,7 +232,6 @@ def compute(work_dir=None):
     """Learn, write the bag, replay it through the nodes, compare. ``work_dir``: where the bags,
     the model and the node logs go (default: a new temporary folder)."""
     from ccdmp_ros.io.bags import write_pose_bag
-    from ccdmp_ros.demo import FRAME, PARTNER_TOPIC
     from ccdmp_ros.io.model_file import save_model
 
     work = Path(work_dir) if work_dir is not None else Path(tempfile.mkdtemp(prefix="ccdmp-experiment-nodes-"))

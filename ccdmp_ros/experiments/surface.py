@@ -21,9 +21,10 @@ import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
+from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, pyplot, row, save
-from ccdmp_ros.core.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp
 
 NAME = "surface"
 TITLE = "A moving, turning surface and the three-level chain"
@@ -75,12 +76,12 @@ def demonstration():
     g = demos.rng(5)
     t = demos.uneven_times(DEMO_S, g)
     surface = demo_surface(t)
-    return (t, demos.noisy(surface, g)), (t, demos.noisy(demos.compose(surface, pattern(t)), g))
+    return (t, demos.noisy(surface, g)), (t, demos.noisy(compose(surface, pattern(t)), g))
 
 
 def pattern_measures(t, frame, follower):
     """The pattern seen from ``frame`` (n, 7) against the demonstrated circle."""
-    local = local_poses(frame, follower)[:, :3]
+    local = to_frame(frame, follower)[:, :3]
     ref = pattern(t)[:, :3]
     radius = np.linalg.norm(local[:, :2] - local[:, :2].mean(axis=0), axis=1)
     return {"rmse_to_demo_m": metrics.rmse(local, ref), "radius_m": float(radius.mean()),
@@ -98,8 +99,8 @@ def chain(model, t):
     follower, lead, levels = three.rollout(t)
     still = CCDMP([Level(None, observed=True, demo_duration=DEMO_S), Level(path), Level(pat)])
     alone, _, _ = still.rollout(t, leader_poses=demos.poses(np.zeros((t.size, 3))))
-    seen = local_poses(lead, follower)[:, :3]
-    demo_seen = demos.compose(path_on_surface(t), pattern(t))[:, :3]
+    seen = to_frame(lead, follower)[:, :3]
+    demo_seen = compose(path_on_surface(t), pattern(t))[:, :3]
     return {"vs_learned_max_m": float(np.max(metrics.distances(seen, alone))),
             "vs_demo_rmse_m": metrics.rmse(seen, demo_seen),
             "max_height_m": float(np.max(np.abs(seen[:, 2]))),
@@ -177,7 +178,7 @@ def plot(r, path):
     _axis_labels(ax)
     ax.legend(fontsize=7)
     ax2 = fig.add_subplot(1, 3, 2)
-    local = local_poses(s["surface"], s["follower"])
+    local = to_frame(s["surface"], s["follower"])
     ref = pattern(s["t"])
     ax2.plot(ref[:, 0], ref[:, 1], color="k", lw=3, alpha=0.3, label="demonstrated")
     ax2.plot(local[:, 0], local[:, 1], color="tab:red", lw=0.8, label="run, seen from the surface")

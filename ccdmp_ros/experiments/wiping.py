@@ -15,7 +15,8 @@ import numpy as np
 
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.core.learning import learn_ccdmp, local_poses
+from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.poses import to_frame
 
 NAME = "wiping"
 TITLE = "Wiping: goal, amplitude and temporal factor ratio"
@@ -69,7 +70,7 @@ def compute():
     base = None
     for name, opts in SETTINGS:
         follower, leader = run_setting(model, t, opts)
-        local = local_poses(leader, follower)[:, :3]
+        local = to_frame(leader, follower)[:, :3]
         row = {"setting": name, "cycles": metrics.cycle_count(t, local[:, 0]),
                "amplitude_m": metrics.amplitude(local[:, :2])}
         if base is None:
@@ -81,7 +82,7 @@ def compute():
         row["leader_final_distance_m"] = float(np.linalg.norm(leader[-1, :3] - goal))
         rows.append(row)
         series[name] = {"follower": follower, "leader": leader}
-    demo_cycles = metrics.cycle_count(t, local_poses(d["leader"], d["follower"])[:, 0])
+    demo_cycles = metrics.cycle_count(t, to_frame(d["leader"], d["follower"])[:, 0])
     return {"report": report, "rows": rows, "series": series, "demo": d,
             "true_cycles": FREQUENCY_HZ * DEMO_S, "demo_cycles": demo_cycles}
 

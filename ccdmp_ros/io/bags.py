@@ -17,9 +17,10 @@ Pose topics
   the message kept before it is dropped (the first one is kept), so the
   returned times are strictly increasing; out-of-order messages are therefore
   reordered, never refused;
-* every message must have the frame id of the first one, a finite position and
-  quaternion, and a quaternion norm of at least ``1e-6``; otherwise the read
-  is refused, naming the message index (0-based, in bag order on that topic);
+* every message must have the frame id of the first one and a usable pose
+  (:mod:`ccdmp_ros.core.poses`: a finite position, a finite quaternion of norm
+  at least ``MIN_QUATERNION_NORM``); otherwise the read is refused with the
+  reason, naming the message index (0-based, in bag order on that topic);
 * quaternions are normalised.
 
 Raw messages
@@ -38,13 +39,21 @@ import heapq
 import os
 import shutil
 from pathlib import Path
-from typing import Iterator, NamedTuple
+from collections.abc import Iterable, Iterator
+from typing import TYPE_CHECKING, NamedTuple
 
 import numpy as np
+from numpy.typing import NDArray
 
-from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.core.poses import first_pose_problem, normalize_poses
+
+if TYPE_CHECKING:  # rosbags is imported when a bag is opened
+    from rosbags.interfaces import Qos
+    from rosbags.typesys.store import Typestore
 
 __all__ = [
+    "BAG_FILE_SUFFIXES",
     "POSE_STAMPED",
     "STORAGES",
     "TopicInfo",
@@ -53,7 +62,6 @@ __all__ = [
     "default_qos",
     "get_typestore",
     "iter_raw_messages",
-    "parse_source",
     "read_pose_topic",
     "write_pose_bag",
 ]
@@ -61,7 +69,8 @@ __all__ = [
 POSE_STAMPED = "geometry_msgs/msg/PoseStamped"
 #: Storage plugins that :func:`write_pose_bag` and :class:`RawBagWriter` accept.
 STORAGES = ("sqlite3", "mcap")
-_BAG_FILE_SUFFIXES = (".db3", ".mcap")
+#: Single-file bag storages (sqlite3, mcap); a folder holds ``metadata.yaml`` and storage files.
+BAG_FILE_SUFFIXES = (".db3", ".mcap")
 #: rosbag2 metadata version written (ROS 2 Jazzy writes 9).
 BAG_VERSION = 9
 _INFINITE = (9223372036, 854775807)  # rosbag2's "infinite" duration
@@ -87,7 +96,7 @@ class TopicInfo(NamedTuple):
     qos: list
 
 
-def get_typestore():
+def get_typestore() -> Typestore:
     """Return the shared ``rosbags`` type store for ROS 2 Jazzy.
 
     Returns
@@ -106,7 +115,7 @@ def get_typestore():
     return _TYPESTORE
 
 
-def default_qos(depth: int = 10, transient_local: bool = False, best_effort: bool = False):
+def default_qos(depth: int = 10, transient_local: bool = False, best_effort: bool = False) -> Qos:
     """Make a rosbags QoS profile to store as a topic's offered profile.
 
     Parameters
@@ -149,12 +158,7 @@ def default_qos(depth: int = 10, transient_local: bool = False, best_effort: boo
 # --------------------------------------------------------------------------- reading
 
 
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip() or type(exc).__name__
-    return text.splitlines()[0]
-
-
-def _resolve_bag_path(bag_path) -> Path:
+def _resolve_bag_path(bag_path: str | os.PathLike) -> Path:
     """Check that ``bag_path`` can be a bag and return what to open."""
     path = Path(os.fspath(bag_path))
     if not path.exists():
@@ -162,14 +166,14 @@ def _resolve_bag_path(bag_path) -> Path:
     if path.is_dir():
         if (path / "metadata.yaml").exists():
             return path
-        files = sorted(p for p in path.iterdir() if p.suffix in _BAG_FILE_SUFFIXES)
+        files = sorted(p for p in path.iterdir() if p.suffix in BAG_FILE_SUFFIXES)
         if len(files) == 1:
             return files[0]
         raise CCDMPError(
             f"bag {str(path)!r} is not a rosbag2 bag: the folder has no metadata.yaml"
             + (" and several storage files" if files else "")
         )
-    if path.suffix not in _BAG_FILE_SUFFIXES:
+    if path.suffix not in BAG_FILE_SUFFIXES:
         raise CCDMPError(
             f"bag {str(path)!r} is not a rosbag2 bag: expected a folder with metadata.yaml, "
             "a .db3 or a .mcap file"
@@ -180,7 +184,7 @@ def _resolve_bag_path(bag_path) -> Path:
 class _OpenBag:
     """Context manager opening a rosbags Reader with one-line errors."""
 
-    def __init__(self, bag_path):
+    def __init__(self, bag_path: str | os.PathLike) -> None:
         self.display = str(os.fspath(bag_path))
         self.path = _resolve_bag_path(bag_path)
         self.reader = None
@@ -193,8 +197,8 @@ class _OpenBag:
             reader.open()
         except Exception as exc:  # rosbags, sqlite3 and mcap errors alike
             raise CCDMPError(
-                f"bag {self.display!r} is not a readable rosbag2 bag: {_first_line(exc)}"
-            ) from None
+                f"bag {self.display!r} is not a readable rosbag2 bag: {first_line(exc)}"
+            ) from exc
         self.reader = reader
         return reader
 
@@ -206,7 +210,7 @@ class _OpenBag:
         return False
 
 
-def bag_topics(bag_path) -> dict[str, TopicInfo]:
+def bag_topics(bag_path: str | os.PathLike) -> dict[str, TopicInfo]:
     """List the topics of a bag.
 
     Parameters
@@ -242,7 +246,8 @@ def _topics_of(reader) -> dict[str, TopicInfo]:
     return out
 
 
-def iter_raw_messages(bag_path, topics=None) -> Iterator[tuple[str, str, int, bytes]]:
+def iter_raw_messages(bag_path: str | os.PathLike,
+                      topics: Iterable[str] | None = None) -> Iterator[tuple[str, str, int, bytes]]:
     """Iterate over the serialized messages of a bag in log-time order.
 
     The messages are read and sorted when iteration starts (bags of a
@@ -295,13 +300,14 @@ def iter_raw_messages(bag_path, topics=None) -> Iterator[tuple[str, str, int, by
             raise
         except Exception as exc:
             raise CCDMPError(
-                f"bag {bag.display!r} could not be read: {_first_line(exc)}"
-            ) from None
+                f"bag {bag.display!r} could not be read: {first_line(exc)}"
+            ) from exc
     for ts, _, topic, msgtype, raw in items:
         yield topic, msgtype, ts, raw
 
 
-def read_pose_topic(bag_path, topic: str):
+def read_pose_topic(bag_path: str | os.PathLike,
+                    topic: str) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
     """Read a ``geometry_msgs/msg/PoseStamped`` topic from a bag.
 
     Parameters
@@ -331,79 +337,86 @@ def read_pose_topic(bag_path, topic: str):
         message names its index).
     """
     bag = _OpenBag(bag_path)
-    store = get_typestore()
+    where = f"bag {bag.display!r}: topic {topic!r}"
     with bag as reader:
-        infos = _topics_of(reader)
-        if topic not in infos:
-            listing = ", ".join(f"{k} ({v.msgtype})" for k, v in infos.items()) or "none"
-            raise CCDMPError(f"bag {bag.display!r} has no topic {topic!r}; topics: {listing}")
-        conns = [c for c in reader.connections if c.topic == topic]
-        types = sorted({c.msgtype for c in conns})
-        if types != [POSE_STAMPED]:
-            raise CCDMPError(
-                f"bag {bag.display!r}: topic {topic!r} has type {', '.join(types)}, "
-                f"expected {POSE_STAMPED}"
-            )
-        stamps = []
-        logtimes = []
-        rows = []
-        frames = []
-        try:
-            for _, ts, raw in reader.messages(connections=conns):
-                msg = store.deserialize_cdr(raw, POSE_STAMPED)
-                st = msg.header.stamp
-                stamps.append(st.sec * 1_000_000_000 + st.nanosec)
-                logtimes.append(ts)
-                p = msg.pose.position
-                q = msg.pose.orientation
-                rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
-                frames.append(msg.header.frame_id)
-        except Exception as exc:
-            raise CCDMPError(
-                f"bag {bag.display!r}: topic {topic!r} could not be read: {_first_line(exc)}"
-            ) from None
-    if not rows:
-        raise CCDMPError(f"bag {bag.display!r}: topic {topic!r} has no messages")
+        conns = _pose_connections(bag, reader, topic)
+        messages = _read_pose_messages(where, reader, conns)
+    if not messages.rows:
+        raise CCDMPError(f"{where} has no messages")
+    return _pose_series(where, messages)
 
-    # Bag order is log-time order (several storage files are merged here).
-    logtimes_a = np.asarray(logtimes, dtype=np.int64)
-    order = np.argsort(logtimes_a, kind="stable")
-    poses = np.asarray(rows, dtype=float)[order]
-    stamps_a = np.asarray(stamps, dtype=np.int64)[order]
-    logtimes_a = logtimes_a[order]
-    frames = [frames[i] for i in order]
 
-    frame_id = frames[0]
-    for i, f in enumerate(frames):
-        if f != frame_id:
-            raise CCDMPError(
-                f"bag {bag.display!r}: topic {topic!r} message {i} has frame_id {f!r}, "
-                f"message 0 has {frame_id!r}"
-            )
-    finite = np.isfinite(poses).all(axis=1)
-    if not finite.all():
-        i = int(np.argmin(finite))
-        raise CCDMPError(f"bag {bag.display!r}: topic {topic!r} message {i} contains NaN or Inf")
-    norms = np.linalg.norm(poses[:, 3:], axis=1)
-    bad = norms < 1e-6
-    if bad.any():
-        i = int(np.argmax(bad))
+class _PoseMessages(NamedTuple):
+    """The fields of a topic's PoseStamped messages, in the order the bag returned them."""
+
+    stamps: list[int]     # header stamps (ns)
+    logtimes: list[int]   # log (receive) times (ns)
+    rows: list[tuple]     # x, y, z, qx, qy, qz, qw as received
+    frames: list[str]
+
+
+def _pose_connections(bag: _OpenBag, reader, topic: str) -> list:
+    """The reader's connections of ``topic``, refused unless they exist and are all PoseStamped."""
+    infos = _topics_of(reader)
+    if topic not in infos:
+        listing = ", ".join(f"{k} ({v.msgtype})" for k, v in infos.items()) or "none"
+        raise CCDMPError(f"bag {bag.display!r} has no topic {topic!r}; topics: {listing}")
+    conns = [c for c in reader.connections if c.topic == topic]
+    types = sorted({c.msgtype for c in conns})
+    if types != [POSE_STAMPED]:
         raise CCDMPError(
-            f"bag {bag.display!r}: topic {topic!r} message {i} has a zero quaternion "
-            f"(norm {norms[i]:.3g})"
+            f"bag {bag.display!r}: topic {topic!r} has type {', '.join(types)}, "
+            f"expected {POSE_STAMPED}"
         )
-    poses[:, 3:] /= norms[:, None]
+    return conns
 
-    times_ns = logtimes_a if not stamps_a.any() else stamps_a
+
+def _read_pose_messages(where: str, reader, conns: list) -> _PoseMessages:
+    store = get_typestore()
+    out = _PoseMessages([], [], [], [])
+    try:
+        for _, ts, raw in reader.messages(connections=conns):
+            msg = store.deserialize_cdr(raw, POSE_STAMPED)
+            st = msg.header.stamp
+            out.stamps.append(st.sec * 1_000_000_000 + st.nanosec)
+            out.logtimes.append(ts)
+            p = msg.pose.position
+            q = msg.pose.orientation
+            out.rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
+            out.frames.append(msg.header.frame_id)
+    except Exception as exc:
+        raise CCDMPError(f"{where} could not be read: {first_line(exc)}") from exc
+    return out
+
+
+def _pose_series(where: str, m: _PoseMessages) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
+    """Times (s), unit-quaternion poses and the frame id of a topic's messages (module docstring:
+    bag order, one frame, usable poses, header stamps or log times, sorted, no duplicates)."""
+    # Bag order is log-time order (several storage files are merged here).
+    logtimes = np.asarray(m.logtimes, dtype=np.int64)
+    order = np.argsort(logtimes, kind="stable")
+    frame_id = _one_frame(where, [m.frames[i] for i in order])
+    poses = np.asarray(m.rows, dtype=float)[order]
+    found = first_pose_problem(poses)
+    if found is not None:
+        raise CCDMPError(f"{where} message {found[0]} {found[1]}")
+    stamps = np.asarray(m.stamps, dtype=np.int64)[order]
+    times_ns = logtimes[order] if not stamps.any() else stamps
     order = np.argsort(times_ns, kind="stable")
-    times_ns = times_ns[order]
-    poses = poses[order]
+    times_ns, poses = times_ns[order], normalize_poses(poses[order])
     keep = np.ones(len(times_ns), dtype=bool)
     keep[1:] = times_ns[1:] != times_ns[:-1]
     times_ns = times_ns[keep]
-    poses = poses[keep]
     t = (times_ns // 1_000_000_000).astype(float) + (times_ns % 1_000_000_000) * 1e-9
-    return t, np.ascontiguousarray(poses), frame_id
+    return t, np.ascontiguousarray(poses[keep]), frame_id
+
+
+def _one_frame(where: str, frames: list[str]) -> str:
+    """The frame id of every message, refused when one differs from message 0's."""
+    for i, f in enumerate(frames):
+        if f != frames[0]:
+            raise CCDMPError(f"{where} message {i} has frame_id {f!r}, message 0 has {frames[0]!r}")
+    return frames[0]
 
 
 # --------------------------------------------------------------------------- writing
@@ -417,7 +430,7 @@ def _check_storage(storage: str):
     return StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
 
 
-def _check_new_bag_path(bag_path) -> Path:
+def _check_new_bag_path(bag_path: str | os.PathLike) -> Path:
     path = Path(os.fspath(bag_path))
     if path.exists():
         raise CCDMPError(f"bag {str(path)!r} exists already; not overwriting it")
@@ -430,13 +443,27 @@ def _stamp_ns(t: float) -> int:
     return int(round(float(t) * 1e9))
 
 
-def _validate_pose_series(topic, series):
+def _validate_pose_series(topic: str, series: object) -> tuple[np.ndarray, np.ndarray, str]:
+    """``(t, poses, frame_id)`` checked for writing: stamps (ns), poses (N, 7) and the frame id."""
     if not isinstance(topic, str) or not topic.startswith("/"):
         raise CCDMPError(f"topic {topic!r} must be a string starting with '/'")
+    t, poses, frame_id = _unpacked_series(topic, series)
+    _check_write_times(topic, t)
+    found = first_pose_problem(poses)
+    if found is not None:
+        raise CCDMPError(f"topic {topic!r}: pose {found[0]} {found[1]}")
+    ns = np.array([_stamp_ns(x) for x in t], dtype=np.int64)
+    if ns.size > 1 and not (np.diff(ns) > 0).all():
+        i = int(np.argmax(np.diff(ns) <= 0)) + 1
+        raise CCDMPError(f"topic {topic!r}: times {i - 1} and {i} are equal at nanosecond resolution")
+    return ns, poses, frame_id
+
+
+def _unpacked_series(topic: str, series: object) -> tuple[np.ndarray, np.ndarray, str]:
     try:
         t, poses, frame_id = series
-    except (TypeError, ValueError):
-        raise CCDMPError(f"topic {topic!r}: expected a tuple (t, poses, frame_id)") from None
+    except (TypeError, ValueError) as exc:
+        raise CCDMPError(f"topic {topic!r}: expected a tuple (t, poses, frame_id)") from exc
     t = np.asarray(t, dtype=float)
     poses = np.asarray(poses, dtype=float)
     if t.ndim != 1 or poses.shape != (t.shape[0], 7):
@@ -448,28 +475,19 @@ def _validate_pose_series(topic, series):
         raise CCDMPError(f"topic {topic!r}: no samples to write")
     if not isinstance(frame_id, str):
         raise CCDMPError(f"topic {topic!r}: frame_id {frame_id!r} is not a string")
+    return t, poses, frame_id
+
+
+def _check_write_times(topic: str, t: np.ndarray) -> None:
     if not np.isfinite(t).all() or (t < 0).any():
         i = int(np.argmax(~np.isfinite(t) | (t < 0)))
         raise CCDMPError(f"topic {topic!r}: time {i} ({float(t[i])!r}) is not a finite time >= 0")
     if t.size > 1 and not (np.diff(t) > 0).all():
         i = int(np.argmax(np.diff(t) <= 0)) + 1
         raise CCDMPError(f"topic {topic!r}: time {i} ({float(t[i])!r}) is not after the one before it")
-    finite = np.isfinite(poses).all(axis=1)
-    if not finite.all():
-        i = int(np.argmin(finite))
-        raise CCDMPError(f"topic {topic!r}: pose {i} contains NaN or Inf")
-    norms = np.linalg.norm(poses[:, 3:], axis=1)
-    if (norms < 1e-6).any():
-        i = int(np.argmax(norms < 1e-6))
-        raise CCDMPError(f"topic {topic!r}: pose {i} has a zero quaternion")
-    ns = np.array([_stamp_ns(x) for x in t], dtype=np.int64)
-    if ns.size > 1 and not (np.diff(ns) > 0).all():
-        i = int(np.argmax(np.diff(ns) <= 0)) + 1
-        raise CCDMPError(f"topic {topic!r}: times {i - 1} and {i} are equal at nanosecond resolution")
-    return ns, poses, frame_id
 
 
-def write_pose_bag(bag_path, topics: dict, storage: str = "sqlite3") -> Path:
+def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sqlite3") -> Path:
     """Write ``geometry_msgs/msg/PoseStamped`` topics into a new rosbag2 bag.
 
     Parameters
@@ -543,7 +561,7 @@ def write_pose_bag(bag_path, topics: dict, storage: str = "sqlite3") -> Path:
             writer.close()
     except Exception as exc:
         shutil.rmtree(path, ignore_errors=True)
-        raise CCDMPError(f"bag {str(path)!r} could not be written: {_first_line(exc)}") from None
+        raise CCDMPError(f"bag {str(path)!r} could not be written: {first_line(exc)}") from exc
     return path
 
 
@@ -612,7 +630,7 @@ class RawBagWriter:
     before their first :meth:`write`.
     """
 
-    def __init__(self, bag_path, storage: str = "sqlite3"):
+    def __init__(self, bag_path: str | os.PathLike, storage: str = "sqlite3") -> None:
         from rosbags.rosbag2 import Writer
 
         plugin = _check_storage(storage)
@@ -622,13 +640,13 @@ class RawBagWriter:
         try:
             self._writer.open()
         except Exception as exc:
-            raise CCDMPError(f"bag {str(self.path)!r} could not be created: {_first_line(exc)}") from None
+            raise CCDMPError(f"bag {str(self.path)!r} could not be created: {first_line(exc)}") from exc
         self._conns: dict[str, object] = {}
         #: Messages written per topic.
         self.counts: dict[str, int] = {}
         self._closed = False
 
-    def add_topic(self, topic: str, msgtype: str, qos=None) -> None:
+    def add_topic(self, topic: str, msgtype: str, qos: Iterable | None = None) -> None:
         """Declare a topic and its message type.
 
         Parameters
@@ -658,11 +676,11 @@ class RawBagWriter:
                 offered_qos_profiles=list(qos) if qos else [default_qos()],
             )
         except Exception as exc:
-            raise CCDMPError(f"topic {topic!r} could not be added: {_first_line(exc)}") from None
+            raise CCDMPError(f"topic {topic!r} could not be added: {first_line(exc)}") from exc
         self._conns[topic] = conn
         self.counts[topic] = 0
 
-    def write(self, topic: str, timestamp_ns: int, rawdata) -> None:
+    def write(self, topic: str, timestamp_ns: int, rawdata: bytes) -> None:
         """Write one serialized message.
 
         Parameters
@@ -692,57 +710,3 @@ class RawBagWriter:
     def __exit__(self, *exc):
         self.close()
         return False
-
-
-# --------------------------------------------------------------------------- sources
-
-
-def _valid_topic_name(topic: str) -> bool:
-    if not topic.startswith("/") or topic.endswith("/") or "//" in topic:
-        return False
-    for token in topic[1:].split("/"):
-        if not token or token[0].isdigit():
-            return False
-        if not all(c.isalnum() or c == "_" for c in token) or not token.isascii():
-            return False
-    return True
-
-
-def parse_source(spec: str):
-    """Tell a pose CSV path from a ``BAG:TOPIC`` source.
-
-    Parameters
-    ----------
-    spec : str
-        ``BAG:TOPIC`` (a rosbag2 folder or ``.db3``/``.mcap`` file, a colon, a
-        topic starting with ``/``; split at the last colon), or a CSV path.
-        An existing file that is not a ``.db3``/``.mcap`` is a CSV file,
-        whatever its name; so is any path ending in ``.csv``.
-
-    Returns
-    -------
-    tuple
-        ``('csv', path)`` or ``('bag', bag_path, topic)``.
-
-    Raises
-    ------
-    CCDMPError
-        If the spec is empty, names a bag without a topic, has an invalid topic
-        name, or is neither form.
-    """
-    if not isinstance(spec, str) or not spec.strip():
-        raise CCDMPError("empty source: expected a pose CSV file or BAG:/TOPIC")
-    if os.path.isfile(spec):
-        if spec.endswith(_BAG_FILE_SUFFIXES):
-            raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
-        return ("csv", spec)
-    head, sep, tail = spec.rpartition(":")
-    if sep and head and tail.startswith("/"):
-        if not _valid_topic_name(tail):
-            raise CCDMPError(f"source {spec!r}: {tail!r} is not a valid ROS topic name")
-        return ("bag", head, tail)
-    if spec.lower().endswith(".csv"):
-        return ("csv", spec)
-    if os.path.isdir(spec) or spec.endswith(_BAG_FILE_SUFFIXES):
-        raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
-    raise CCDMPError(f"source {spec!r} is neither a pose CSV file (.csv) nor BAG:/TOPIC")

@@ -1,28 +1,22 @@
 """The jobs behind ``ccdmp learn`` / ``ccdmp rollout``, shared with the learner node."""
+from __future__ import annotations
+
 import math
 import os
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
+from ccdmp_ros.core.ccdmp import CCDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
-from ccdmp_ros.io.model_file import load_model, save_model
-from ccdmp_ros.io.pose_csv import read_pose_csv, write_pose_csv
 from ccdmp_ros.core.trajectory import resample_poses
+from ccdmp_ros.io.model_file import load_model, save_model
+from ccdmp_ros.io.pose_csv import write_pose_csv
+from ccdmp_ros.io.sources import Source, read_source
 
-
-def read_source(source):
-    """Poses from a source: a ``(t, poses)`` tuple, a pose CSV path or ``BAG:TOPIC``."""
-    if isinstance(source, tuple):
-        return source
-    from ccdmp_ros.io.bags import parse_source, read_pose_topic
-
-    parsed = parse_source(source)
-    if parsed[0] == "csv":
-        return read_pose_csv(parsed[1])
-    t, poses, _frame = read_pose_topic(parsed[1], parsed[2])
-    return t, poses
-
+__all__ = ["LEARN_RESULT_KEYS", "learn_to_file", "rollout_to_file", "check_rollout_options", "natural_duration",
+           "rollout_grid", "follower_start_pose"]
 
 #: Keys of the learn report copied into the JSON object of ``ccdmp learn`` when present.
 LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg", "leader_rmse_m",
@@ -30,12 +24,14 @@ LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg
                      "frequency_drift_pct", "smoothing_s")
 
 
-def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml", leader_scaling="rotation",
-                  follower_scaling="approach", smoothing_s=None):
+def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_basis: int = 30,
+                  output: str = "model.yaml", leader_scaling: str = "rotation", follower_scaling: str = "approach",
+                  smoothing_s: float | None = None) -> dict:
     """Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
-    The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`. The file is written
-    (atomically) only after the fit succeeded, so a failure never replaces an existing model.
+    The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`; ``follower`` and
+    ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically) only
+    after the fit succeeded, so a failure never replaces an existing model.
     """
     f = read_source(follower)
     lead = None if leader is None else read_source(leader)
@@ -50,50 +46,72 @@ def learn_to_file(mode, follower, leader=None, n_basis=30, output="model.yaml", 
     return out
 
 
-def rollout_to_file(model_path, output, leader=None, dt=0.01, duration=None, follower_start=None,
-                    leader_goal=None, tfr=1.0, amplitude=1.0):
+def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,
+                    duration: float | None = None, follower_start: ArrayLike | None = None,
+                    leader_goal: ArrayLike | None = None, tfr: float = 1.0, amplitude: float = 1.0) -> dict:
     """Roll a model out and write the follower's and the leader's poses to a pose CSV.
 
     With ``leader`` (a source), the leader is that observed trajectory, held at its last sample;
-    otherwise the model's leader primitive generates it. Returns a summary dict.
+    otherwise the model's leader primitive generates it. ``duration`` defaults to the observed
+    leader's, else :func:`natural_duration` plus a fifth; ``follower_start`` is a position (3,)
+    (the demonstrated start orientation is kept). Returns a summary dict.
     """
-    for name, v in (("dt", dt), ("tfr", tfr), ("amplitude", amplitude)):
-        if not (math.isfinite(v) and v > 0):
-            raise CCDMPError(f"--{name} must be a finite positive number, got {v!r}")
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise CCDMPError(f"--duration must be a finite positive number, got {duration!r}")
+    check_rollout_options(dt, tfr, amplitude, duration)
     model = load_model(model_path)
     model.set_temporal_factor_ratio(tfr, 0.0)
     model.set_amplitude_scale(amplitude)
     if leader_goal is not None:
         model.set_leader_goal(leader_goal)
-    lt = lp = None
-    if leader is not None:
-        lt, lp = read_source(leader)
-    elif model.levels[0].primitive is None:
+    observed = None if leader is None else read_source(leader)
+    if observed is None and model.levels[0].primitive is None:
         raise CCDMPError(f"{model_path}: the leader is an observed agent without a primitive: give --leader")
-    if duration is None:
-        base = max(lv.duration for lv in model.levels if lv.kind == "discrete") if any(
-            lv.kind == "discrete" for lv in model.levels) else model.levels[-1].duration * 3
-        duration = (lt[-1] - lt[0]) if lt is not None else base * 1.2
-    n = int(round(duration / dt)) + 1
-    t = np.arange(n) * dt
-    leader_poses = None
-    if lt is not None:
-        leader_poses = resample_poses(lt, lp, lt[0] + t)
-        t = t + lt[0]
-    start = None
-    if follower_start is not None:
-        fs = np.asarray(follower_start, dtype=float)
-        if fs.shape != (3,) or not np.all(np.isfinite(fs)):
-            raise CCDMPError("--follower-start: expected 3 finite numbers X Y Z")
-        lead0 = leader_poses[0] if leader_poses is not None else None
-        # keep the demonstrated start orientation; move only the position
-        model.reset(t[0], leader_pose=lead0)
-        start = model.pose.copy()
-        start[:3] = fs
+    t, leader_poses = rollout_grid(model, observed, dt, duration)
+    start = None if follower_start is None else follower_start_pose(model, t[0], follower_start, leader_poses)
     follower, lead, _ = model.rollout(t, leader_poses=leader_poses, follower_start=start)
     write_pose_csv(output, t, follower, leader=lead)
-    return {"output": os.path.abspath(output), "samples": int(n), "duration_s": float(t[-1] - t[0]),
+    return {"output": os.path.abspath(output), "samples": int(t.size), "duration_s": float(t[-1] - t[0]),
             "final_follower": [float(v) for v in follower[-1, :3]],
             "final_leader": [float(v) for v in lead[-1, :3]]}
+
+
+def check_rollout_options(dt: float, tfr: float, amplitude: float, duration: float | None) -> None:
+    """Refuse a step, ratio, amplitude or duration that is not a finite positive number."""
+    for name, v in (("dt", dt), ("tfr", tfr), ("amplitude", amplitude)):
+        if not (math.isfinite(v) and v > 0):
+            raise CCDMPError(f"--{name} must be a finite positive number, got {v!r}")
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise CCDMPError(f"--duration must be a finite positive number, got {duration!r}")
+
+
+def natural_duration(model: CCDMP) -> float:
+    """How long a model's motion lasts: its longest discrete level's duration, or three periods of
+    its follower when every level is periodic."""
+    discrete = [lv.duration for lv in model.levels if lv.kind == "discrete"]
+    return max(discrete) if discrete else model.levels[-1].duration * 3
+
+
+def rollout_grid(model: CCDMP, observed: tuple[ArrayLike, ArrayLike] | None, dt: float,
+                 duration: float | None) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
+    """The rollout's times ``t`` (n,) every ``dt`` seconds, and the ``observed`` leader ``(t,
+    poses)`` resampled at them (None without one): from the observed leader's first stamp over
+    its duration, else from 0 over ``duration`` (default: :func:`natural_duration` plus a fifth)."""
+    if duration is None:
+        duration = (observed[0][-1] - observed[0][0]) if observed is not None else natural_duration(model) * 1.2
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    if observed is None:
+        return t, None
+    lt, lp = observed
+    return t + lt[0], resample_poses(lt, lp, lt[0] + t)
+
+
+def follower_start_pose(model: CCDMP, t0: float, position: ArrayLike,
+                        leader_poses: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """The follower's global start pose for a start ``position`` (3,): the position with the
+    orientation the follower has at its demonstrated start relative to the leader at ``t0``."""
+    fs = np.asarray(position, dtype=float)
+    if fs.shape != (3,) or not np.all(np.isfinite(fs)):
+        raise CCDMPError("--follower-start: expected 3 finite numbers X Y Z")
+    model.reset(t0, leader_pose=None if leader_poses is None else leader_poses[0])
+    start = model.pose.copy()
+    start[:3] = fs
+    return start

@@ -29,24 +29,34 @@ Schema ``ccdmp_ros/model`` version 1::
         amplitude_profile: {progress: [...], gain: [...]}   # optional, periodic followers
         tempo_profile: {progress: [...], gain: [...]}       # optional, periodic followers
 
+Loading attaches the rest of the file to the model as a :class:`ModelInfo` (``model.info``).
+
 Saving writes a temporary file in the same folder and renames it over the target (atomic on
 POSIX), so a reader never sees half a model and a failed save leaves the old file intact.
 Loading uses ``yaml.safe_load`` (no object construction from tags, never imports code), then
 checks every field; any problem is a :class:`CCDMPError` naming the field.
 """
+from __future__ import annotations
+
 import math
 import os
 import tempfile
+from dataclasses import dataclass, field
 
 import numpy as np
 import yaml
+from numpy.typing import ArrayLike
 
+from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA
 from ccdmp_ros.core.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES, DiscreteDMP
-from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 from ccdmp_ros.core.pose_dmp import POSE_FLOORS, POSITION, PosePrimitive
+
+__all__ = ["FORMAT", "VERSION", "UNITS", "ModelInfo", "save_model", "load_model", "model_to_dict", "model_from_dict",
+           "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info"]
 
 FORMAT = "ccdmp_ros/model"
 VERSION = 1
@@ -58,11 +68,41 @@ UNITS = {
 }
 
 
-def _floats(v):
+@dataclass(frozen=True)
+class ModelInfo:
+    """What a model file holds besides the model, attached to a loaded one as ``model.info``.
+
+    Attributes
+    ----------
+    path : str or None
+        The file it was loaded from (None for a document that came from elsewhere).
+    source : dict of str to str
+        Where the demonstration came from (the ``source`` mapping, free-form strings).
+    fit : dict of str to float or str
+        The learn report measured at fit time (``rmse_m``, ``frequency_hz``, ...).
+    world_frame : str
+        The frame of the leader's and the follower's global poses (``frames.world``).
+    """
+
+    path: str | None = None
+    source: dict = field(default_factory=dict)
+    fit: dict = field(default_factory=dict)
+    world_frame: str = "world"
+
+
+# --- saving -------------------------------------------------------------------------------------
+
+def _floats(v: ArrayLike) -> list[float]:
     return [float(x) for x in np.asarray(v, dtype=float).ravel()]
 
 
-def primitive_to_dict(pp):
+def _plain(v: object) -> float | str:
+    """A fit value as YAML keeps it: a number as a float, anything else as its text."""
+    return float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else str(v)
+
+
+def primitive_to_dict(pp: PosePrimitive) -> dict:
+    """The ``primitive`` mapping of a pose primitive (module docstring)."""
     p = pp.primitive
     d = {"kind": p.kind, "K": float(p.K), "duration": float(p.duration),
          "reference_orientation": _floats(pp.reference)}
@@ -77,30 +117,34 @@ def primitive_to_dict(pp):
     return d
 
 
-def model_to_dict(model, source=None, fit=None, world_frame="world"):
+def level_to_dict(lv: Level) -> dict:
+    """One entry of ``levels``: name, observed, primitive (or the duration of an observed leader
+    without one) and the optional profiles."""
+    entry = {"name": lv.name or "", "observed": bool(lv.observed),
+             "primitive": None if lv.primitive is None else primitive_to_dict(lv.primitive)}
+    if lv.primitive is None:
+        entry["duration"] = float(lv.duration)
+    for key in ("amplitude_profile", "tempo_profile"):
+        prof = getattr(lv, key)
+        if prof is not None:
+            entry[key] = {"progress": _floats(prof.progress), "gain": _floats(prof.gain)}
+    return entry
+
+
+def model_to_dict(model: CCDMP, source: dict | None = None, fit: dict | None = None,
+                  world_frame: str = "world") -> dict:
     """The YAML document (a dict of plain Python types) of a :class:`CCDMP`."""
-    levels = []
-    for lv in model.levels:
-        entry = {"name": lv.name or "", "observed": bool(lv.observed),
-                 "primitive": None if lv.primitive is None else primitive_to_dict(lv.primitive)}
-        if lv.primitive is None:
-            entry["duration"] = float(lv.duration)
-        for key in ("amplitude_profile", "tempo_profile"):
-            prof = getattr(lv, key)
-            if prof is not None:
-                entry[key] = {"progress": _floats(prof.progress), "gain": _floats(prof.gain)}
-        levels.append(entry)
     return {
         "format": FORMAT, "version": VERSION, "mode": model.mode, "units": dict(UNITS),
         "frames": {"world": world_frame, "levels": [lv.name or f"level{i}" for i, lv in enumerate(model.levels)]},
         "source": {str(k): str(v) for k, v in (source or {}).items()},
-        "fit": {str(k): (float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else str(v))
-                for k, v in (fit or {}).items()},
-        "levels": levels,
+        "fit": {str(k): _plain(v) for k, v in (fit or {}).items()},
+        "levels": [level_to_dict(lv) for lv in model.levels],
     }
 
 
-def save_model(model, path, source=None, fit=None, world_frame="world"):
+def save_model(model: CCDMP, path: str | os.PathLike, source: dict | None = None, fit: dict | None = None,
+               world_frame: str = "world") -> str | os.PathLike:
     """Write ``model`` to ``path`` atomically (temporary file + rename)."""
     doc = model_to_dict(model, source, fit, world_frame)
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
@@ -108,42 +152,46 @@ def save_model(model, path, source=None, fit=None, world_frame="world"):
     try:
         os.makedirs(folder, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=".ccdmp-", suffix=".yaml.tmp", dir=folder)
-    except OSError as e:
-        raise CCDMPError(f"{path}: cannot write the model ({e.strerror})") from None
+    except OSError as exc:
+        raise CCDMPError(f"{path}: cannot write the model ({exc.strerror})") from exc
     try:
         with os.fdopen(fd, "w") as f:
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
         os.replace(tmp, path)
-    except OSError as e:
+    except OSError as exc:
         try:
             os.unlink(tmp)
         except OSError:
             pass
-        raise CCDMPError(f"{path}: cannot write the model ({e.strerror})") from None
+        raise CCDMPError(f"{path}: cannot write the model ({exc.strerror})") from exc
     return path
 
 
 # --- loading ------------------------------------------------------------------------------------
 
+def _finite_numbers(v: object) -> bool:
+    return all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+
+
 class _Field:
     """Reads one mapping with error messages that name the field's path."""
 
-    def __init__(self, path, value):
+    def __init__(self, path: str, value: object) -> None:
         self.path = path
         if not isinstance(value, dict):
             raise CCDMPError(f"{path}: expected a mapping")
         self.value = value
 
-    def get(self, key, required=True):
+    def get(self, key: str, required: bool = True) -> object:
         if key not in self.value:
             if required:
                 raise CCDMPError(f"{self.path}.{key}: missing")
             return None
         return self.value[key]
 
-    def number(self, key, positive=True, default=None):
+    def number(self, key: str, positive: bool = True, default: float | None = None) -> float:
         v = self.get(key, required=default is None)
         if v is None:
             return default
@@ -153,44 +201,45 @@ class _Field:
             raise CCDMPError(f"{self.path}.{key}: must be positive, got {v!r}")
         return float(v)
 
-    def vector(self, key, n):
+    def vector(self, key: str, n: int) -> np.ndarray:
         v = self.get(key)
-        if not isinstance(v, list) or len(v) != n or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v):
+        if not isinstance(v, list) or len(v) != n or not _finite_numbers(v):
             raise CCDMPError(f"{self.path}.{key}: expected a list of {n} finite numbers")
         return np.array(v, dtype=float)
 
-    def matrix(self, key, cols):
+    def matrix(self, key: str, cols: int) -> np.ndarray:
         v = self.get(key)
         if not isinstance(v, list) or len(v) < 1:
             raise CCDMPError(f"{self.path}.{key}: expected a non-empty list of rows")
         for i, row in enumerate(v):
-            if not isinstance(row, list) or len(row) != cols or not all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in row):
+            if not isinstance(row, list) or len(row) != cols or not _finite_numbers(row):
                 raise CCDMPError(f"{self.path}.{key}[{i}]: expected {cols} finite numbers")
         return np.array(v, dtype=float)
 
 
-def primitive_from_dict(path, d):
+def _discrete_from(f: _Field, W: np.ndarray, K: float, duration: float) -> DiscreteDMP:
+    scalings = {}
+    for key, default in (("scaling", "rotation"), ("orientation_scaling", "uniform")):
+        scalings[key] = f.get(key, required=False) or default
+        if scalings[key] not in SCALING_MODES:
+            raise CCDMPError(f"{f.path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
+    excursions = f.vector("excursions", 2) if f.get("excursions", required=False) is not None else None
+    return DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
+                       alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
+                       scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"],
+                       floors=POSE_FLOORS, excursions=excursions)
+
+
+def primitive_from_dict(path: str, d: object) -> PosePrimitive:
+    """A pose primitive from its ``primitive`` mapping, every field checked (``path`` names it)."""
     f = _Field(path, d)
     kind = f.get("kind")
-    ref = f.vector("reference_orientation", 4)
-    if np.linalg.norm(ref) < 1e-9:
-        raise CCDMPError(f"{path}.reference_orientation: zero quaternion")
+    ref = quat.normalize(f.vector("reference_orientation", 4), f"{path}.reference_orientation")
     W = f.matrix("weights", 6)
     K = f.number("K")
     duration = f.number("duration")
     if kind == "discrete":
-        scalings = {}
-        for key, default in (("scaling", "rotation"), ("orientation_scaling", "uniform")):
-            scalings[key] = f.get(key, required=False) or default
-            if scalings[key] not in SCALING_MODES:
-                raise CCDMPError(f"{path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
-        excursions = f.vector("excursions", 2) if f.get("excursions", required=False) is not None else None
-        prim = DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
-                           alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
-                           scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"],
-                           floors=POSE_FLOORS, excursions=excursions)
+        prim = _discrete_from(f, W, K, duration)
     elif kind == "periodic":
         prim = PeriodicDMP(W, f.vector("anchor", 6), duration, f.vector("start", 6),
                            f.vector("start_velocity", 6), K=K, amplitude_rows=POSITION)
@@ -199,7 +248,7 @@ def primitive_from_dict(path, d):
     return PosePrimitive(prim, ref)
 
 
-def _profile(level_field, key, cls):
+def _profile(level_field: _Field, key: str, cls: type) -> AmplitudeProfile | TempoProfile | None:
     """An optional ``{progress: [...], gain: [...]}`` profile of a level, or None."""
     prof = level_field.get(key, required=False)
     if prof is None:
@@ -211,58 +260,72 @@ def _profile(level_field, key, cls):
     return cls(prog, gain)
 
 
-def model_from_dict(doc, where="model"):
-    """Build a :class:`CCDMP` from a YAML document, validating every field."""
-    top = _Field(where, doc)
+def level_from_dict(path: str, entry: object) -> Level:
+    """One level from its entry of ``levels``, every field checked (``path`` names it)."""
+    lf = _Field(path, entry)
+    observed = lf.get("observed", required=False) or False
+    if not isinstance(observed, bool):
+        raise CCDMPError(f"{path}.observed: expected true or false")
+    pd = lf.get("primitive", required=False)
+    prim = None if pd is None else primitive_from_dict(f"{path}.primitive", pd)
+    duration = lf.number("duration") if prim is None else None
+    name = lf.get("name", required=False)
+    return Level(prim, observed=observed, demo_duration=duration, name=str(name) if name else None,
+                 amplitude_profile=_profile(lf, "amplitude_profile", AmplitudeProfile),
+                 tempo_profile=_profile(lf, "tempo_profile", TempoProfile))
+
+
+def _check_format(top: _Field) -> None:
     if top.get("format") != FORMAT:
-        raise CCDMPError(f"{where}: not a ccdmp_ros model (format is {top.get('format')!r}, expected {FORMAT!r})")
+        raise CCDMPError(f"{top.path}: not a ccdmp_ros model (format is {top.get('format')!r}, expected {FORMAT!r})")
     version = top.get("version")
     if version != VERSION:
-        raise CCDMPError(f"{where}: model version {version!r} is not supported (this ccdmp_ros reads version {VERSION})")
+        raise CCDMPError(f"{top.path}: model version {version!r} is not supported "
+                         f"(this ccdmp_ros reads version {VERSION})")
+
+
+def model_info(doc: dict, path: str | None = None) -> ModelInfo:
+    """The :class:`ModelInfo` of a model document (missing or malformed parts: their defaults)."""
+    frames = doc.get("frames") or {}
+    return ModelInfo(path=path, source=doc.get("source") or {}, fit=doc.get("fit") or {},
+                     world_frame=frames.get("world", "world") if isinstance(frames, dict) else "world")
+
+
+def model_from_dict(doc: object, where: str = "model", path: str | None = None) -> CCDMP:
+    """Build a :class:`CCDMP` from a YAML document, validating every field; ``where`` names the
+    document in messages, ``path`` is the file recorded in ``model.info``."""
+    top = _Field(where, doc)
+    _check_format(top)
     raw_levels = top.get("levels")
     if not isinstance(raw_levels, list) or len(raw_levels) < 2:
         raise CCDMPError(f"{where}.levels: expected a list of at least 2 levels")
-    levels = []
-    for i, entry in enumerate(raw_levels):
-        lf = _Field(f"{where}.levels[{i}]", entry)
-        observed = lf.get("observed", required=False) or False
-        if not isinstance(observed, bool):
-            raise CCDMPError(f"{lf.path}.observed: expected true or false")
-        pd = lf.get("primitive", required=False)
-        prim = None if pd is None else primitive_from_dict(f"{lf.path}.primitive", pd)
-        duration = lf.number("duration") if prim is None else None
-        profiles = {key: _profile(lf, key, cls) for key, cls in
-                    (("amplitude_profile", AmplitudeProfile), ("tempo_profile", TempoProfile))}
-        name = lf.get("name", required=False)
-        levels.append(Level(prim, observed=observed, demo_duration=duration, name=str(name) if name else None,
-                            **profiles))
-    model = CCDMP(levels)
+    model = CCDMP([level_from_dict(f"{where}.levels[{i}]", entry) for i, entry in enumerate(raw_levels)])
     mode = top.get("mode")
     if mode != model.mode:
         raise CCDMPError(f"{where}.mode: says {mode!r} but the levels are {model.mode!r}")
-    model.source = doc.get("source") or {}
-    model.fit = doc.get("fit") or {}
-    frames = doc.get("frames") or {}
-    model.world_frame = frames.get("world", "world") if isinstance(frames, dict) else "world"
+    model.info = model_info(doc, path)
     return model
 
 
-def load_model(path):
-    """Read and validate a model file; every problem is a one-line :class:`CCDMPError`."""
+def load_model(path: str | os.PathLike) -> CCDMP:
+    """Read and validate a model file; every problem is a one-line :class:`CCDMPError`.
+
+    The model's ``info`` is the file's :class:`ModelInfo`.
+    """
     try:
         with open(path) as f:
             text = f.read()
-    except OSError as e:
-        raise CCDMPError(f"{path}: cannot read the model ({e.strerror})") from None
+    except OSError as exc:
+        raise CCDMPError(f"{path}: cannot read the model ({exc.strerror})") from exc
     try:
         doc = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise CCDMPError(f"{path}: not valid YAML{where}") from None
+        raise CCDMPError(f"{path}: not valid YAML{where}") from exc
     try:
-        return model_from_dict(doc, where=str(path))
+        return model_from_dict(doc, where=str(path), path=str(path))
     except CCDMPError:
         raise
-    except (TypeError, ValueError) as e:
-        raise CCDMPError(f"{path}: invalid model ({str(e).splitlines()[0]})") from None
+    except (TypeError, ValueError) as exc:
+        raise CCDMPError(f"{path}: invalid model ({first_line(exc)})") from exc

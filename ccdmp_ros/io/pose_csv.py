@@ -1,71 +1,99 @@
 """Pose CSV files: a header ``t,x,y,z,qx,qy,qz,qw`` (more columns may follow), one row per sample.
 
 ``t`` in seconds, strictly increasing; positions in metres in the world frame; quaternions in ROS
-order. Every refusal is a :class:`CCDMPError` naming the file, the row (1-based, the header is
-row 1) and the problem.
+order, refused and normalised as everywhere else (:mod:`ccdmp_ros.core.poses`). Every refusal is a
+:class:`CCDMPError` naming the file, the row (1-based, the header is row 1) and the problem.
 """
+from __future__ import annotations
+
 import csv
 import math
 import os
 import tempfile
+from collections.abc import Iterator
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.poses import first_pose_problem, normalize_poses
+
+__all__ = ["POSE_COLUMNS", "LEADER_COLUMNS", "read_pose_csv", "write_pose_csv"]
 
 POSE_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
 LEADER_COLUMNS = tuple("leader_" + c for c in POSE_COLUMNS[1:])
 
 
-def read_pose_csv(path):
+def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Read a pose CSV; returns ``t`` (n,) and ``poses`` (n, 7) with unit quaternions."""
     try:
         f = open(path, newline="")
-    except OSError as e:
-        raise CCDMPError(f"{path}: cannot read ({e.strerror})") from None
+    except OSError as exc:
+        raise CCDMPError(f"{path}: cannot read ({exc.strerror})") from exc
     with f:
         reader = csv.reader(f)
         try:
-            header = [h.strip() for h in next(reader)]
-        except StopIteration:
-            raise CCDMPError(f"{path}: empty file, expected a header {','.join(POSE_COLUMNS)}") from None
-        except csv.Error as e:
-            raise CCDMPError(f"{path}: row 1: {e}") from None
-        missing = [c for c in POSE_COLUMNS if c not in header]
-        if missing:
-            raise CCDMPError(f"{path}: row 1: missing column(s) {', '.join(missing)}")
-        idx = [header.index(c) for c in POSE_COLUMNS]
-        rows = []
-        last_t = -math.inf
+            columns, width = _pose_columns(path, reader)
+            rows, numbers = _read_rows(path, reader, columns, width)
+        except csv.Error as exc:
+            raise CCDMPError(f"{path}: row {reader.line_num}: {exc}") from exc
+    return _checked_samples(path, rows, numbers)
+
+
+def _pose_columns(path, reader: Iterator[list[str]]) -> tuple[list[int], int]:
+    """The indices of the :data:`POSE_COLUMNS` in the header (row 1), and the header's width."""
+    try:
+        header = [h.strip() for h in next(reader)]
+    except StopIteration as exc:
+        raise CCDMPError(f"{path}: empty file, expected a header {','.join(POSE_COLUMNS)}") from exc
+    missing = [c for c in POSE_COLUMNS if c not in header]
+    if missing:
+        raise CCDMPError(f"{path}: row 1: missing column(s) {', '.join(missing)}")
+    return [header.index(c) for c in POSE_COLUMNS], len(header)
+
+
+def _read_rows(path, reader: Iterator[list[str]], columns: list[int],
+               width: int) -> tuple[list[list[float]], list[int]]:
+    """The numbers of the pose columns of every non-blank row, and the rows' numbers in the file."""
+    rows, numbers = [], []
+    for r, row in enumerate(reader, start=2):
+        if not row or all(not c.strip() for c in row):
+            continue
         try:
-            for r, row in enumerate(reader, start=2):
-                if not row or all(not c.strip() for c in row):
-                    continue
-                try:
-                    vals = [float(row[i]) for i in idx]
-                except IndexError:
-                    raise CCDMPError(f"{path}: row {r}: expected at least {len(header)} columns, got {len(row)}") from None
-                except ValueError:
-                    raise CCDMPError(f"{path}: row {r}: not a number") from None
-                if not all(math.isfinite(v) for v in vals):
-                    raise CCDMPError(f"{path}: row {r}: NaN or Inf")
-                if vals[0] <= last_t:
-                    raise CCDMPError(f"{path}: row {r}: t = {vals[0]!r} is not after the previous row's {last_t!r}")
-                last_t = vals[0]
-                n = math.sqrt(sum(v * v for v in vals[4:]))
-                if n < 1e-9:
-                    raise CCDMPError(f"{path}: row {r}: zero quaternion")
-                vals[4:] = [v / n for v in vals[4:]]
-                rows.append(vals)
-        except csv.Error as e:
-            raise CCDMPError(f"{path}: row {reader.line_num}: {e}") from None
+            rows.append([float(row[i]) for i in columns])
+        except IndexError as exc:
+            raise CCDMPError(f"{path}: row {r}: expected at least {width} columns, got {len(row)}") from exc
+        except ValueError as exc:
+            raise CCDMPError(f"{path}: row {r}: not a number") from exc
+        numbers.append(r)
+    return rows, numbers
+
+
+def _checked_samples(path, rows: list[list[float]],
+                     numbers: list[int]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``t`` and the normalised poses of the rows, or the first row's problem: ``t`` not a finite
+    number or not after the row before, or a pose that is not usable."""
+    a = np.array(rows, dtype=float).reshape(-1, 8)
+    t, poses = a[:, 0], a[:, 1:]
+    bad_t = ~np.isfinite(t)
+    bad_t[1:] |= ~(t[1:] > t[:-1])
+    found = first_pose_problem(poses)
+    first_t = int(np.argmax(bad_t)) if bad_t.any() else math.inf
+    if found is not None and found[0] < first_t:
+        raise CCDMPError(f"{path}: row {numbers[found[0]]}: pose {found[1]}")
+    if first_t < math.inf:
+        k = int(first_t)
+        tk = float(t[k])
+        if not math.isfinite(tk):
+            raise CCDMPError(f"{path}: row {numbers[k]}: t is {tk!r}, not a finite number")
+        raise CCDMPError(f"{path}: row {numbers[k]}: t = {tk!r} is not after the previous row's {float(t[k - 1])!r}")
     if len(rows) < 2:
         raise CCDMPError(f"{path}: needs at least 2 samples, got {len(rows)}")
-    a = np.array(rows)
-    return a[:, 0], a[:, 1:]
+    return t, normalize_poses(poses, str(path))
 
 
-def write_pose_csv(path, t, poses, leader=None):
+def write_pose_csv(path: str | os.PathLike, t: ArrayLike, poses: ArrayLike,
+                   leader: ArrayLike | None = None) -> str | os.PathLike:
     """Write ``t,x,y,z,qx,qy,qz,qw`` (and ``leader_*`` columns with ``leader``) atomically."""
     t = np.asarray(t, dtype=float)
     data = np.column_stack([t, poses] + ([leader] if leader is not None else []))
@@ -78,6 +106,6 @@ def write_pose_csv(path, t, poses, leader=None):
             w.writerow(header)
             w.writerows(data.tolist())
         os.replace(tmp, path)
-    except OSError as e:
-        raise CCDMPError(f"{path}: cannot write ({e.strerror})") from None
+    except OSError as exc:
+        raise CCDMPError(f"{path}: cannot write ({exc.strerror})") from exc
     return path

@@ -6,8 +6,10 @@
   the node's ROS clock and publishes the follower's goal pose.
 * :mod:`ccdmp_ros.nodes.ccdmp_learner` -- node ``ccdmp_learner``: fits models from bags and
   records demonstrations.
-* :mod:`ccdmp_ros.ros.common` -- what they share: described and validated parameters, QoS
-  profiles, the spin loop.
+* what they share lives in :mod:`ccdmp_ros.ros`: described and validated parameters
+  (:mod:`~ccdmp_ros.ros.parameters`), QoS profiles (:mod:`~ccdmp_ros.ros.qos`), the control
+  loop (:mod:`~ccdmp_ros.ros.control_loop`), the spin loop and start-up
+  (:mod:`~ccdmp_ros.ros.executor`), throttled warnings (:mod:`~ccdmp_ros.ros.throttle`).
 
 All numerics live in the core (:mod:`ccdmp_ros.core.ccdmp`, :mod:`ccdmp_ros.io.jobs`); all message
 conversions in :mod:`msg_adapters`. Each module runs as ``python -m ccdmp_ros.nodes.<name>``.

@@ -46,12 +46,12 @@ Threading
 ---------
 The fit is CPU-bound and runs inside the ``learn`` service callback: rclpy offers no deferred
 service response, and an ``async`` callback awaiting a worker thread busy-loops the
-single-threaded executor and starves every other callback (measured). So the node's own
-executor (services and parameters) is busy for the duration of a fit -- and only it: the
-learner is its own process, and the recording subscriptions live on a second node
-(``ccdmp_learner_recorder``) spun by a second executor in its own thread, so a recording keeps
-every message while a fit runs. ``MultiThreadedExecutor`` is avoided on purpose (it loses
-messages at 1 kHz on two cores).
+single-threaded executor and starves every other callback. So the node's own executor
+(services and parameters) is busy for the duration of a fit -- and only it: the learner is its
+own process, and the recording subscriptions live on a second node (``ccdmp_learner_recorder``,
+the node's ``background_nodes``) spun by a second executor in its own thread, so a recording
+keeps every message while a fit runs. ``MultiThreadedExecutor`` is avoided on purpose (it loses
+messages of high-rate streams; see :mod:`ccdmp_ros.ros.executor`).
 """
 
 from __future__ import annotations
@@ -59,7 +59,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import threading
 import time
 import traceback
 
@@ -69,20 +68,11 @@ from rclpy.qos import ReliabilityPolicy
 from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
-from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.ros.common import (
-    DescribedParameters,
-    ParamSpec,
-    check_int_range,
-    check_non_negative,
-    check_non_empty,
-    check_one_of,
-    check_topic,
-    init_node,
-    make_executor,
-    recording_qos,
-    spin_loop,
-)
+from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.ros.executor import node_main
+from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_int_range, check_non_empty,
+                                      check_non_negative, check_one_of, check_topic)
+from ccdmp_ros.ros.qos import recording_qos
 
 NODE_NAME = "ccdmp_learner"
 RECORDER_NAME = "ccdmp_learner_recorder"
@@ -112,11 +102,6 @@ PARAMS = (
     ParamSpec("follower_scaling", "approach", "Spatial scaling of a discrete follower in the leader's frame.",
               check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
 )
-
-
-def _first_line(exc: BaseException) -> str:
-    text = str(exc).strip()
-    return text.splitlines()[0] if text else type(exc).__name__
 
 
 def _new_path(folder: str, stem: str, suffix: str = "") -> str:
@@ -179,6 +164,8 @@ class LearnerNode(Node):
                              start_parameter_services=False,
                              parameter_overrides=[p for p in kwargs.get("parameter_overrides")
                                                   or [] if p.name == "use_sim_time"])
+        #: spun by an executor of its own in a second thread (ccdmp_ros.ros.executor.run_node)
+        self.background_nodes = (self.recorder,)
         self._recording: _Recording | None = None
         self._fitting = False
         self.create_service(Trigger, f"/{NODE_NAME}/learn", self._srv_learn)
@@ -215,10 +202,10 @@ class LearnerNode(Node):
                                         follower_scaling=p["follower_scaling"],
                                         smoothing_s=p["smoothing_s"] or None)
         except CCDMPError as exc:
-            return False, _first_line(exc)
+            return False, first_line(exc)
         except Exception as exc:  # noqa: BLE001 - the node must keep serving
             self.get_logger().error(traceback.format_exc())
-            return False, f"fit failed ({type(exc).__name__}): {_first_line(exc)}"
+            return False, f"fit failed ({type(exc).__name__}): {first_line(exc)}"
         return True, json.dumps(result, default=_json_default)
 
     def _srv_learn(self, request, response):
@@ -297,7 +284,7 @@ class LearnerNode(Node):
                 _write_bag(rec, messages)
             except (CCDMPError, OSError) as exc:
                 response.success = False
-                response.message = f"cannot write {rec.path}: {_first_line(exc)}"
+                response.message = f"cannot write {rec.path}: {first_line(exc)}"
             else:
                 self.params.set("bag_path", rec.path)
                 response.success = True
@@ -317,7 +304,7 @@ class LearnerNode(Node):
                 _write_bag(rec, list(rec.messages))
                 self.get_logger().info(f"recording saved to {rec.path} at shutdown")
             except (CCDMPError, OSError) as exc:
-                self.get_logger().error(f"recording lost at shutdown: {_first_line(exc)}")
+                self.get_logger().error(f"recording lost at shutdown: {first_line(exc)}")
         self.recorder.destroy_node()
 
 
@@ -335,35 +322,9 @@ def main(args=None) -> None:
     """Run ``ccdmp_learner`` until SIGINT/SIGTERM (exit 2 on a bad parameter).
 
     Two executors: the learner node (services, parameters; fits block it) in the main thread,
-    the recorder node in a second thread.
+    the recorder node (its ``background_nodes``) in a second thread.
     """
-    import rclpy
-
-    node = init_node(LearnerNode, args, NODE_NAME)
-    if node is None:
-        sys.exit(2)
-    stop = threading.Event()
-    rec_exec = make_executor("events", context=node.context)
-    rec_exec.add_node(node.recorder)
-    rec_thread = threading.Thread(target=spin_loop, args=(rec_exec, node.context, 0.1, stop),
-                                  name="recorder", daemon=True)
-    rec_thread.start()
-    ex = make_executor("single", context=node.context)
-    ex.add_node(node)
-    try:
-        spin_loop(ex, node.context)
-    finally:
-        stop.set()
-        for e in (ex, rec_exec):
-            try:
-                e.shutdown()
-            except Exception:  # noqa: BLE001
-                pass
-        rec_thread.join(timeout=5)
-        node.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(0)
+    sys.exit(node_main(LearnerNode, args=args, executor="single", name=NODE_NAME))
 
 
 if __name__ == "__main__":

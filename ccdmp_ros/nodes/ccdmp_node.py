@@ -36,8 +36,8 @@ stale_timeout_s : double, default 0.5
     leader pauses the run (no goals, the canonical clock stops) until it is fresh again.
 wait_for_subscriber : bool, default true
     Begin a run only once ``goal_topic`` has a subscriber: nobody is executing a motion nobody
-    hears, and the stream starts after matching (Fast DDS can block ``publish`` for hundreds
-    of ms while a reader is being matched).
+    hears, and the stream starts after matching (Fast DDS can block ``publish`` while a reader
+    is being matched, a stall the control loop would report as late ticks).
 
 Run states
 ----------
@@ -70,20 +70,14 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
-from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.ros.common import (
-    STREAM_PUB_QOS,
-    ControlLoop,
-    STREAM_SUB_QOS,
-    DescribedParameters,
-    ParamSpec,
-    Throttle,
-    check_non_empty,
-    check_one_of,
-    check_positive,
-    check_topic,
-    node_main,
-)
+from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.nodes.run_state import ACTIVE, RunState, RunStats, load_run_model
+from ccdmp_ros.ros.control_loop import ControlLoop
+from ccdmp_ros.ros.executor import node_main, ros_now_s
+from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_non_empty, check_one_of,
+                                      check_positive, check_topic)
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import (Float64ArrayEncoder, PoseStampedEncoder, accept_pose_stamped,
                           fill_float64_multi_array)
 
@@ -91,7 +85,9 @@ NODE_NAME = "ccdmp"
 PHASE_TOPIC = "/ccdmp/phase"
 PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start"
 
-IDLE, WAITING, RUNNING, PAUSED, STOPPED = "idle", "waiting", "running", "paused", "stopped"
+IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
+                                           RunState.PAUSED, RunState.STOPPED)
+
 
 PARAMS = (
     ParamSpec("model_path", "", "Model file; loaded at start-up and by /ccdmp/reload.",
@@ -133,13 +129,12 @@ class CCDMPNode(Node):
 
     Attributes
     ----------
-    state : str
+    state : RunState
         ``idle``, ``waiting``, ``running``, ``paused`` or ``stopped``.
     model : ccdmp_ros.core.ccdmp.CCDMP or None
         The loaded model.
-    stats : dict
-        Counters: control-loop ``ticks``, ``goals`` published, accepted ``leader_msgs``, ``overruns``, ``late_ticks``, ``max_callback_s``,
-        ``max_gap_s``, ``stale_pauses``, ``dropped_leader``, ``runs``.
+    stats : RunStats
+        The counters.
     """
 
     def __init__(self, **kwargs):
@@ -152,9 +147,8 @@ class CCDMPNode(Node):
         self.model = None
         self._model_path_loaded = None
         self._use_topic = True
-        self.stats = {"ticks": 0, "goals": 0, "leader_msgs": 0, "overruns": 0, "late_ticks": 0, "max_callback_s": 0.0,
-                      "max_gap_s": 0.0, "stale_pauses": 0, "dropped_leader": 0, "runs": 0}
-        self._reported = dict(self.stats)
+        self.stats = RunStats()
+        self._reported = RunStats()
 
         # Hot-path state, preallocated.
         self._frame = p["world_frame"]
@@ -211,37 +205,16 @@ class CCDMPNode(Node):
 
     def _load(self, path: str):
         """Load ``path``; on failure keep the current model. Returns (ok, one-line message)."""
-        from ccdmp_ros.io.model_file import load_model
-
         try:
-            model = load_model(path)
-            use_topic = self._resolve_source(model)
+            model, use_topic = load_run_model(path, self.params["leader_source"])
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
-            return False, f"cannot load {path!r} ({keep}): {exc}"
-        except OSError as exc:
-            keep = "keeping the running model" if self.model is not None else "no model loaded"
-            return False, f"cannot load {path!r} ({keep}): {exc.strerror or exc}"
+            return False, f"cannot load {path!r} ({keep}): {first_line(exc)}"
         self.model = model
         self._use_topic = use_topic
         self._model_path_loaded = path
         src = f"topic {self.params['leader_topic']}" if use_topic else "the model's primitive"
         return True, f"loaded {path} (mode {model.mode}, leader from {src})"
-
-    def _resolve_source(self, model) -> bool:
-        """True if the leader comes from the topic for ``model`` and ``leader_source``."""
-        source = self.params["leader_source"]
-        if source == "topic":
-            return True
-        if source == "model":
-            if model.leader_is_observed:
-                raise CCDMPError("leader_source is 'model' but this model's leader is an "
-                                 "observed agent: use 'topic' or 'auto'")
-            return False
-        return bool(model.leader_is_observed)
-
-    def _now_s(self) -> float:
-        return self.get_clock().now().nanoseconds * 1e-9
 
     def _begin_waiting(self) -> None:
         self.state = WAITING
@@ -268,28 +241,29 @@ class CCDMPNode(Node):
         m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
         m.set_amplitude_scale(self.params["amplitude_scale"], t)
         self.state = RUNNING
-        self.stats["runs"] += 1
-        self._log.info(f"run {self.stats['runs']} started at t = {t:.3f} s")
+        self.stats.runs += 1
+        self._log.info(f"run {self.stats.runs} started at t = {t:.3f} s")
 
     # ------------------------------------------------------------------ control loop
     def _tick(self) -> None:
         c0 = time.perf_counter()
         now_ns = self.get_clock().now().nanoseconds
+        stats = self.stats
         last = self._last_tick_ns
         self._last_tick_ns = now_ns
-        self.stats["ticks"] += 1
+        stats.ticks += 1
         if last is not None and now_ns - last > self._late_ns:
-            self.stats["late_ticks"] += 1
+            stats.late_ticks += 1
             gap = (now_ns - last) * 1e-9
-            if gap > self.stats["max_gap_s"]:
-                self.stats["max_gap_s"] = gap
+            if gap > stats.max_gap_s:
+                stats.max_gap_s = gap
         if self.state is not RUNNING and not self._tick_not_running(now_ns):
             return
         t = now_ns * 1e-9
         if self._use_topic and now_ns - self._leader_arrival_ns > self._stale_ns:
             self.model.pause(t)
             self.state = PAUSED
-            self.stats["stale_pauses"] += 1
+            stats.stale_pauses += 1
             return
         try:
             pose, _twist = self.model.step(t, self._leader if self._use_topic else None)
@@ -299,12 +273,12 @@ class CCDMPNode(Node):
             return
         self._goal_pub.publish(self._goal_enc.encode_ns(pose, now_ns))
         self._phase_pub.publish(self._phase_enc.encode(self.model.phase))
-        self.stats["goals"] += 1
+        stats.goals += 1
         dt = time.perf_counter() - c0
         if dt > self._period_s:
-            self.stats["overruns"] += 1
-            if dt > self.stats["max_callback_s"]:
-                self.stats["max_callback_s"] = dt
+            stats.overruns += 1
+            if dt > stats.max_callback_s:
+                stats.max_callback_s = dt
 
     def _tick_not_running(self, now_ns: int) -> bool:
         """Slow path: begin a waiting run, resume a paused one. True if it now runs."""
@@ -332,27 +306,22 @@ class CCDMPNode(Node):
         return False
 
     def _report(self) -> None:
-        s, r = self.stats, self._reported
-        if s["overruns"] > r["overruns"] or s["late_ticks"] > r["late_ticks"]:
-            self._throttle.warn(
-                "overrun",
-                f"control loop at {self.params['rate_hz']:g} Hz: "
-                f"{s['overruns'] - r['overruns']} overruns (longest callback "
-                f"{s['max_callback_s'] * 1e3:.2f} ms), {s['late_ticks'] - r['late_ticks']} late "
-                f"ticks (longest gap {s['max_gap_s'] * 1e3:.1f} ms) since the last report")
-        self._reported = dict(s)
+        message = self.stats.overrun_report(self._reported, self.params["rate_hz"])
+        if message is not None:
+            self._throttle.warn("overrun", message)
+        self._reported = self.stats.copy()
 
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
         # serialized messages (msg_adapters.cdr): a fraction of the cost of message objects
         _stamp, kind, reason = accept_pose_stamped(raw, self._leader_scratch, self._frame_bytes)
         if kind is not None:
-            self.stats["dropped_leader"] += 1
+            self.stats.dropped_leader += 1
             self._throttle.warn(f"leader_{kind}", f"dropped a leader pose: {reason}")
             return
         self._leader[:] = self._leader_scratch
         self._leader_arrival_ns = self.get_clock().now().nanoseconds
-        self.stats["leader_msgs"] += 1
+        self.stats.leader_msgs += 1
 
     def _on_follower(self, raw: bytes) -> None:
         _stamp, kind, reason = accept_pose_stamped(raw, self._follower_scratch, self._frame_bytes)
@@ -366,7 +335,7 @@ class CCDMPNode(Node):
         self._leader_arrival_ns = None
         self._have_follower = False
         self._last_tick_ns = None
-        if self.state in (RUNNING, PAUSED, WAITING):
+        if self.state in ACTIVE:
             self._log.warning("ROS clock jumped back: the run restarts")
             self._begin_waiting()
         elif self.state is STOPPED:
@@ -374,7 +343,7 @@ class CCDMPNode(Node):
 
     # ------------------------------------------------------------------ parameters
     def _on_params(self, changed) -> None:
-        t = self._now_s()
+        t = ros_now_s(self)
         if "rate_hz" in changed:
             self._set_period(changed["rate_hz"])
             self._loop.set_rate(changed["rate_hz"])
@@ -399,11 +368,11 @@ class CCDMPNode(Node):
         if self.model is None:
             response.success = False
             response.message = "no model loaded: set model_path and call /ccdmp/reload"
-        elif self.state in (RUNNING, PAUSED, WAITING):
+        elif self.state in ACTIVE:
             response.success = True
-            response.message = f"already {self.state}"
+            response.message = f"already {self.state.value}"
         elif self.state is STOPPED:
-            t = self._now_s()
+            t = ros_now_s(self)
             self.model.resume(t)
             self.state = RUNNING
             self._last_tick_ns = None
@@ -419,19 +388,19 @@ class CCDMPNode(Node):
     def _srv_stop(self, request, response):
         if self.state in (RUNNING, PAUSED):
             if self.state is RUNNING:
-                self.model.pause(self._now_s())
+                self.model.pause(ros_now_s(self))
             self.state = STOPPED
             response.message = "stopped: /ccdmp/start resumes, /ccdmp/reset starts over"
         elif self.state is WAITING:
             self.state = IDLE
             response.message = "stopped before the run began"
         else:
-            response.message = f"not running ({self.state})"
+            response.message = f"not running ({self.state.value})"
         response.success = True
         return response
 
     def _srv_reset(self, request, response):
-        if self.state in (RUNNING, PAUSED, WAITING):
+        if self.state in ACTIVE:
             self._begin_waiting()
             response.message = "reset: a new run starts from the beginning"
         else:
@@ -446,7 +415,7 @@ class CCDMPNode(Node):
             response.success = False
             response.message = "model_path is empty: set it to a model file first"
             return response
-        was_active = self.state in (RUNNING, PAUSED, WAITING)
+        was_active = self.state in ACTIVE
         ok, message = self._load(path)
         response.success = ok
         if ok:

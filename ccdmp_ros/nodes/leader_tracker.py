@@ -43,19 +43,12 @@ from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 
-from ccdmp_ros.ros.common import (
-    STREAM_PUB_QOS,
-    ControlLoop,
-    STREAM_SUB_QOS,
-    DescribedParameters,
-    ParamSpec,
-    Throttle,
-    check_non_empty,
-    check_positive,
-    check_topic,
-    check_topic_list,
-    node_main,
-)
+from ccdmp_ros.ros.control_loop import ControlLoop
+from ccdmp_ros.ros.executor import node_main
+from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_non_empty, check_positive,
+                                      check_topic, check_topic_list)
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import PoseStampedEncoder, accept_pose_stamped
 
 NODE_NAME = "leader_tracker"

@@ -1,0 +1,51 @@
+"""``ccdmp experiments``: rerun the paper's experiments (:mod:`ccdmp_ros.experiments`).
+
+:func:`run` is the job (returns the JSON object the command prints); :func:`main` is the argparse
+adapter, whose status is 1 when an experiment failed (it is written up, but the run is not a
+success).
+"""
+import json
+import time
+
+DEFAULT_OUT = "docs/experiments"
+
+
+def add_arguments(parser):
+    """Add the ``experiments`` options to ``parser`` (an argparse (sub)parser); returns it."""
+    parser.add_argument("--out", default=DEFAULT_OUT, help="folder of the figures and results (default "
+                        "docs/experiments; the page goes beside it, docs/experiments.md)")
+    parser.add_argument("--only", nargs="+", metavar="NAME",
+                        help="run only these experiments (the others' rows are kept)")
+    return parser
+
+
+def _failed(row) -> bool:
+    return row["headline"].startswith("**failed**")
+
+
+def run(out=DEFAULT_OUT, only=None) -> dict:
+    """Run the experiments (all, or the names in ``only``) into ``out`` and write the results.
+
+    Returns
+    -------
+    dict
+        ``out``, ``ran`` (the names asked for), ``experiments`` (the rows written), ``claims_held``,
+        ``claims``, ``failed`` (experiments the core refused) and ``wall_time_s``.
+    """
+    from ccdmp_ros.experiments import run_all
+
+    t0 = time.monotonic()
+    rows = run_all(out, only=only)
+    return {"out": str(out), "ran": list(only) if only else [r["name"] for r in rows],
+            "experiments": [r["name"] for r in rows],
+            "claims_held": sum(c["holds"] for r in rows for c in r["claims"]),
+            "claims": sum(len(r["claims"]) for r in rows),
+            "failed": [r["name"] for r in rows if _failed(r)],
+            "wall_time_s": round(time.monotonic() - t0, 2)}
+
+
+def main(args) -> int:
+    """The argparse adapter: run :func:`run`, print its JSON object; 1 if an experiment failed."""
+    result = run(out=args.out, only=args.only)
+    print(json.dumps(result))
+    return 1 if result["failed"] else 0

@@ -1,0 +1,74 @@
+"""``ccdmp learn``: fit a CCDMP from one demonstration and write the model file.
+
+:func:`learn` is the job (keyword arguments, returns the JSON object the command prints);
+:func:`main` is the argparse adapter. A fit that fails raises
+:class:`~ccdmp_ros.core.errors.CCDMPError` and writes nothing.
+"""
+import json
+
+from ccdmp_ros.core.ccdmp import MODES
+from ccdmp_ros.core.discrete_dmp import SCALING_MODES
+
+#: Default spatial scaling of a discrete leader: frame independent (it moves in the world).
+LEADER_SCALING = "rotation"
+#: Default spatial scaling of a discrete follower: sets off towards the goal, arrives from the
+#: demonstrated side (it moves in the leader's frame).
+FOLLOWER_SCALING = "approach"
+
+
+def add_arguments(parser):
+    """Add the ``learn`` options to ``parser`` (an argparse (sub)parser); returns it."""
+    parser.add_argument("--mode", required=True, choices=MODES)
+    parser.add_argument("--leader", help="leader poses: CSV file or BAG:TOPIC")
+    parser.add_argument("--follower", required=True, help="follower poses: CSV file or BAG:TOPIC")
+    parser.add_argument("--basis", type=int, default=30, help="basis functions per primitive (default 30)")
+    parser.add_argument("-o", "--output", required=True, help="model file to write (YAML)")
+    parser.add_argument("--smoothing", type=float, metavar="S",
+                        help="Savitzky-Golay window of the derivatives in seconds (default: 2 %% of the "
+                             "demonstration's duration, at most 0.1 s)")
+    parser.add_argument("--leader-scaling", choices=SCALING_MODES, default=LEADER_SCALING,
+                        help="spatial scaling of a discrete leader (default rotation: frame independent)")
+    parser.add_argument("--follower-scaling", choices=SCALING_MODES, default=FOLLOWER_SCALING,
+                        help="spatial scaling of a discrete follower in the leader's frame (default approach: "
+                             "sets off towards the goal, arrives from the demonstrated side)")
+    return parser
+
+
+def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_scaling=LEADER_SCALING,
+          follower_scaling=FOLLOWER_SCALING) -> dict:
+    """Fit a model from one demonstration and write it to ``output``.
+
+    Parameters
+    ----------
+    mode : str
+        One of :data:`~ccdmp_ros.core.ccdmp.MODES`.
+    follower, leader : str or tuple
+        Sources: a pose CSV path, ``BAG:TOPIC``, or a ``(t, poses)`` tuple; no ``leader`` with
+        ``discrete-periodic`` decomposes the follower.
+    output : str or os.PathLike
+        The model file (YAML), written only after a successful fit.
+    basis : int
+        Basis functions per primitive.
+    smoothing : float, optional
+        Savitzky-Golay window of the derivatives (s).
+    leader_scaling, follower_scaling : str
+        Spatial scalings, one of :data:`~ccdmp_ros.core.discrete_dmp.SCALING_MODES`.
+
+    Returns
+    -------
+    dict
+        The JSON object of ``ccdmp learn``: model, mode, samples, measured reproduction errors, ...
+    """
+    from ccdmp_ros.io.jobs import learn_to_file
+
+    return learn_to_file(mode, follower, leader, n_basis=basis, output=str(output), leader_scaling=leader_scaling,
+                         follower_scaling=follower_scaling, smoothing_s=smoothing)
+
+
+def main(args) -> int:
+    """The argparse adapter: run :func:`learn`, print its JSON object; returns 0."""
+    result = learn(args.mode, args.follower, args.output, leader=args.leader, basis=args.basis,
+                   smoothing=args.smoothing, leader_scaling=args.leader_scaling,
+                   follower_scaling=args.follower_scaling)
+    print(json.dumps(result))
+    return 0

@@ -1,0 +1,58 @@
+"""``ccdmp rollout``: run a model offline and write the follower's and the leader's poses.
+
+:func:`rollout` is the job (keyword arguments, returns the JSON object the command prints);
+:func:`main` is the argparse adapter.
+"""
+import json
+
+
+def add_arguments(parser):
+    """Add the ``rollout`` options to ``parser`` (an argparse (sub)parser); returns it."""
+    parser.add_argument("model")
+    parser.add_argument("-o", "--output", required=True, help="pose CSV to write")
+    parser.add_argument("--leader", help="observed leader poses (CSV or BAG:TOPIC)")
+    parser.add_argument("--dt", type=float, default=0.01, help="sample period in s (default 0.01)")
+    parser.add_argument("--duration", type=float, help="seconds to generate")
+    parser.add_argument("--follower-start", type=float, nargs=3, metavar=("X", "Y", "Z"))
+    parser.add_argument("--leader-goal", type=float, nargs=3, metavar=("X", "Y", "Z"))
+    parser.add_argument("--tfr", type=float, default=1.0, help="temporal factor ratio tau_f / tau_l (Fig. 6)")
+    parser.add_argument("--amplitude", type=float, default=1.0, help="scale of the periodic follower's amplitude")
+    return parser
+
+
+def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=None, leader_goal=None, tfr=1.0,
+            amplitude=1.0) -> dict:
+    """Roll the model file ``model`` out and write the poses to the CSV ``output``.
+
+    Parameters
+    ----------
+    model, output : str or os.PathLike
+        The model file to load, the pose CSV to write.
+    leader : str or tuple, optional
+        The observed leader (CSV path, ``BAG:TOPIC`` or ``(t, poses)``), held at its last sample;
+        without it the model's leader primitive generates the leader.
+    dt, duration : float
+        Sample period and length (s; default: the model's own duration).
+    follower_start, leader_goal : sequence of 3 float, optional
+        The follower's global start position, the leader primitive's new goal position.
+    tfr, amplitude : float
+        Temporal factor ratio (Fig. 6) and the periodic follower's amplitude scale.
+
+    Returns
+    -------
+    dict
+        The JSON object of ``ccdmp rollout``.
+    """
+    from ccdmp_ros.io.jobs import rollout_to_file
+
+    return rollout_to_file(str(model), str(output), leader=leader, dt=dt, duration=duration,
+                           follower_start=follower_start, leader_goal=leader_goal, tfr=tfr, amplitude=amplitude)
+
+
+def main(args) -> int:
+    """The argparse adapter: run :func:`rollout`, print its JSON object; returns 0."""
+    result = rollout(args.model, args.output, leader=args.leader, dt=args.dt, duration=args.duration,
+                     follower_start=args.follower_start, leader_goal=args.leader_goal, tfr=args.tfr,
+                     amplitude=args.amplitude)
+    print(json.dumps(result))
+    return 0

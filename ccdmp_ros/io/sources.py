@@ -1,0 +1,91 @@
+"""Sources of pose trajectories: what ``--leader`` / ``--follower`` and the learner's topics name.
+
+A source is a pose CSV path (:mod:`ccdmp_ros.io.pose_csv`), a ``BAG:TOPIC`` string (a rosbag2
+folder or ``.db3``/``.mcap`` file, a colon, a ``geometry_msgs/msg/PoseStamped`` topic;
+:mod:`ccdmp_ros.io.bags`), or a ``(t, poses)`` tuple already in memory.
+"""
+from __future__ import annotations
+
+import os
+from typing import Union
+
+from numpy.typing import ArrayLike
+
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.io.bags import BAG_FILE_SUFFIXES, read_pose_topic
+from ccdmp_ros.io.pose_csv import read_pose_csv
+
+__all__ = ["Source", "parse_source", "read_source", "valid_topic_name"]
+
+#: A pose CSV path or ``BAG:TOPIC``, or ``(t (n,), poses (n, 7))`` in memory.
+Source = Union[str, tuple[ArrayLike, ArrayLike]]
+
+
+def valid_topic_name(topic: str) -> bool:
+    """True for an absolute ROS 2 topic name: ``/`` then tokens of letters, digits and ``_``, not
+    starting with a digit, separated by single ``/``, no trailing ``/``."""
+    if not topic.startswith("/") or topic.endswith("/") or "//" in topic:
+        return False
+    for token in topic[1:].split("/"):
+        if not token or token[0].isdigit():
+            return False
+        if not all(c.isalnum() or c == "_" for c in token) or not token.isascii():
+            return False
+    return True
+
+
+def parse_source(spec: str) -> tuple[str, str] | tuple[str, str, str]:
+    """Tell a pose CSV path from a ``BAG:TOPIC`` source.
+
+    Parameters
+    ----------
+    spec : str
+        ``BAG:TOPIC`` (a rosbag2 folder or ``.db3``/``.mcap`` file, a colon, a
+        topic starting with ``/``; split at the last colon), or a CSV path.
+        An existing file that is not a ``.db3``/``.mcap`` is a CSV file,
+        whatever its name; so is any path ending in ``.csv``.
+
+    Returns
+    -------
+    tuple
+        ``('csv', path)`` or ``('bag', bag_path, topic)``.
+
+    Raises
+    ------
+    CCDMPError
+        If the spec is empty, names a bag without a topic, has an invalid topic
+        name, or is neither form.
+    """
+    if not isinstance(spec, str) or not spec.strip():
+        raise CCDMPError("empty source: expected a pose CSV file or BAG:/TOPIC")
+    if os.path.isfile(spec):
+        if spec.endswith(BAG_FILE_SUFFIXES):
+            raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
+        return ("csv", spec)
+    head, sep, tail = spec.rpartition(":")
+    if sep and head and tail.startswith("/"):
+        if not valid_topic_name(tail):
+            raise CCDMPError(f"source {spec!r}: {tail!r} is not a valid ROS topic name")
+        return ("bag", head, tail)
+    if spec.lower().endswith(".csv"):
+        return ("csv", spec)
+    if os.path.isdir(spec) or spec.endswith(BAG_FILE_SUFFIXES):
+        raise CCDMPError(f"source {spec!r} is a bag: name the topic as {spec}:/TOPIC")
+    raise CCDMPError(f"source {spec!r} is neither a pose CSV file (.csv) nor BAG:/TOPIC")
+
+
+def read_source(source: Source) -> tuple[ArrayLike, ArrayLike]:
+    """The poses of a source: ``t`` (n,) and ``poses`` (n, 7).
+
+    A ``(t, poses)`` tuple is returned as it is (the learner checks it); a CSV file is read with
+    :func:`ccdmp_ros.io.pose_csv.read_pose_csv` (unit quaternions), a bag topic with
+    :func:`ccdmp_ros.io.bags.read_pose_topic`.
+    Raises :class:`CCDMPError` naming the file and the problem.
+    """
+    if isinstance(source, tuple):
+        return source
+    parsed = parse_source(source)
+    if parsed[0] == "csv":
+        return read_pose_csv(parsed[1])
+    t, poses, _frame = read_pose_topic(parsed[1], parsed[2])
+    return t, poses

@@ -1,0 +1,80 @@
+"""A fixed-rate callback on a node's ROS clock, scheduled by the node's own spin loop: :class:`ControlLoop`."""
+
+from __future__ import annotations
+
+__all__ = ["ControlLoop"]
+
+
+class ControlLoop:
+    """A fixed-rate callback on a node's ROS clock.
+
+    Until :meth:`take_over` it is an ordinary rclpy timer, so a node spun by any executor (the
+    in-process tests, a user's own executor) ticks as usual. :func:`ccdmp_ros.ros.executor.run_node`
+    takes it over when the node runs on system time: the spin loop then calls :meth:`poll` between
+    executor waits and fires the callback itself at phase-locked deadlines (``k * period`` after
+    the start; a late tick fires at once, one more than a period late is skipped, as rcl timers
+    do). Why: a timer fired through the EventsExecutor costs more CPU per tick and lost ticks
+    after stalls; the goal stream this gives is measured by ``benchmarks/bench_ros.py``
+    (``benchmarks/ros_results.md``). Under ``use_sim_time`` the rclpy timer stays: it follows
+    ``/clock`` jumps.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+    rate_hz : float
+    callback : callable
+        Called without arguments; it reads the clock itself.
+
+    Attributes
+    ----------
+    external : bool
+        True once the spin loop schedules the callback.
+    period_ns : int
+    next_ns : int or None
+        The next deadline (ROS time, ns); None until the first :meth:`poll`.
+    """
+
+    def __init__(self, node, rate_hz: float, callback):
+        self.node = node
+        self.callback = callback
+        self.external = False
+        self._timer = None
+        self._clock = node.get_clock()
+        self.next_ns = None
+        self.set_rate(rate_hz)
+
+    def set_rate(self, rate_hz: float) -> None:
+        """Change the rate; the next tick is one new period from now."""
+        self.period_ns = int(round(1e9 / rate_hz))
+        self.next_ns = None
+        if not self.external:
+            if self._timer is not None:
+                self.node.destroy_timer(self._timer)
+            self._timer = self.node.create_timer(self.period_ns * 1e-9, self.callback)
+
+    def take_over(self) -> bool:
+        """Let the spin loop schedule the callback (not under ``use_sim_time``)."""
+        if self.node.get_parameter("use_sim_time").value:
+            return False
+        if self._timer is not None:
+            self.node.destroy_timer(self._timer)
+            self._timer = None
+        self.external = True
+        self.next_ns = None
+        return True
+
+    def poll(self) -> float:
+        """Fire the callback if its deadline has come; return the seconds to the next one."""
+        now = self._clock.now().nanoseconds
+        nxt = self.next_ns
+        if nxt is None:
+            self.next_ns = now + self.period_ns
+            return self.period_ns * 1e-9
+        if now >= nxt:
+            self.callback()
+            nxt += self.period_ns
+            if now - nxt >= self.period_ns:  # more than a period behind: skip, do not burst
+                nxt = now + self.period_ns
+            self.next_ns = nxt
+            now = self._clock.now().nanoseconds
+        return max(0.0, (self.next_ns - now) * 1e-9)

@@ -1,0 +1,118 @@
+"""QoS profiles of the pose streams, of recording and of playing bags back.
+
+The pose streams (partner poses, tracked leader, follower goals) run at 100 Hz to 1 kHz. Only
+the newest sample matters to a control loop, and a retransmitted old pose is worth nothing:
+
+* :data:`STREAM_PUB_QOS` -- publishers: RELIABLE, KEEP_LAST 10, VOLATILE. A reliable writer
+  matches both reliable and best-effort readers, so ``ros2 topic echo``, ``ros2 bag record``
+  and any controller can subscribe.
+* :data:`STREAM_SUB_QOS` -- subscribers: BEST_EFFORT, KEEP_LAST 10, VOLATILE. A best-effort
+  reader matches every writer (a motion-capture driver publishing with the sensor-data profile
+  as well as a reliable one) and never waits for retransmissions. On localhost, where these nodes
+  run, a reader that keeps up loses nothing; what the streams achieve is measured by
+  ``benchmarks/bench_ros.py`` (``benchmarks/ros_results.md``), not stated here.
+* :func:`recording_qos` -- the learner's recorder adapts to the publishers it finds, as ``ros2
+  bag record`` does: reliable when every current publisher is reliable, else best effort; deep
+  history so that nothing is dropped while the recorder is busy.
+* :func:`matching_qos`, :func:`bag_qos_of_publishers`, :func:`playback_qos` -- ``ccdmp record``
+  subscribes so as to match every publisher and stores their profiles in the bag; ``ccdmp play``
+  publishes with what was stored.
+* Services use the rclpy defaults (reliable, services profile).
+"""
+
+from __future__ import annotations
+
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+__all__ = [
+    "STREAM_PUB_QOS",
+    "STREAM_SUB_QOS",
+    "recording_qos",
+    "matching_qos",
+    "bag_qos_of_publishers",
+    "playback_qos",
+]
+
+
+def _profile(reliable: bool, transient: bool, depth: int) -> QoSProfile:
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=depth,
+        reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if transient else DurabilityPolicy.VOLATILE,
+    )
+
+
+#: Publishers of the pose streams (see the module docstring).
+STREAM_PUB_QOS = _profile(reliable=True, transient=False, depth=10)
+
+#: Subscribers of the pose streams (see the module docstring).
+STREAM_SUB_QOS = _profile(reliable=False, transient=False, depth=10)
+
+
+def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
+    """QoS for recording ``topic``, adapted to its current publishers.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        Node used to query the graph.
+    topic : str
+        Fully qualified topic name.
+    depth : int
+        History depth (KEEP_LAST).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        RELIABLE when there are publishers and all of them are reliable, else BEST_EFFORT
+        (which matches every publisher, including ones that appear later).
+    """
+    infos = node.get_publishers_info_by_topic(topic)
+    reliable = bool(infos) and all(
+        i.qos_profile.reliability == ReliabilityPolicy.RELIABLE for i in infos
+    )
+    return _profile(reliable, transient=False, depth=depth)
+
+
+def matching_qos(publisher_infos, depth: int = 1000) -> QoSProfile:
+    """A subscription QoS that matches every publisher (as ``ros2 bag record`` does): best
+    effort if any publisher is, transient local only if all of them are."""
+    profiles = [i.qos_profile for i in publisher_infos]
+    best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in profiles)
+    transient = bool(profiles) and all(
+        p.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in profiles
+    )
+    return _profile(not best_effort, transient, depth)
+
+
+def bag_qos_of_publishers(publisher_infos) -> list:
+    """rosbags QoS profiles describing the publishers (stored in a bag as offered profiles)."""
+    from ccdmp_ros.io.bags import default_qos
+
+    out = []
+    for info in publisher_infos:
+        p = info.qos_profile
+        out.append(default_qos(
+            depth=p.depth if p.depth > 0 else 10,
+            transient_local=p.durability == DurabilityPolicy.TRANSIENT_LOCAL,
+            best_effort=p.reliability == ReliabilityPolicy.BEST_EFFORT,
+        ))
+    return out
+
+
+def playback_qos(profiles, default_depth: int = 10) -> QoSProfile:
+    """An rclpy QoS for publishing what was recorded with ``profiles`` (rosbags profiles of a
+    bag's topic): best effort only if every recorded publisher was, transient local if any
+    was, the deepest KEEP_LAST depth."""
+    depth = default_depth
+    best_effort = bool(profiles)
+    transient = False
+    for q in profiles:
+        if getattr(q.reliability, "name", "") != "BEST_EFFORT":
+            best_effort = False
+        if getattr(q.durability, "name", "") == "TRANSIENT_LOCAL":
+            transient = True
+        if getattr(q.history, "name", "") == "KEEP_LAST" and 0 < q.depth < 100000:
+            depth = max(depth, int(q.depth))
+    return _profile(not best_effort, transient, depth)

@@ -1,0 +1,56 @@
+"""What the command-line tools (``ccdmp play``, ``record``, ``call``) share: one-line messages on
+stderr, checked option values, and SIGINT/SIGTERM turned into a stop event."""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import signal
+import sys
+import threading
+
+from ccdmp_ros.core.errors import CCDMPError, first_line
+
+__all__ = ["info", "error", "positive_option", "stop_on_signals"]
+
+
+def info(msg) -> None:
+    """A line for the user on stderr (progress, warnings)."""
+    print(msg, file=sys.stderr, flush=True)
+
+
+def error(exc: BaseException | str) -> None:
+    """The one line ``error: <first line>`` on stderr (a chained error may carry more lines)."""
+    text = first_line(exc) if isinstance(exc, BaseException) else str(exc)
+    print(f"error: {text}", file=sys.stderr, flush=True)
+
+
+def positive_option(flag: str, value) -> float:
+    """``value`` as a float; CCDMPError naming ``flag`` unless it is finite and > 0."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise CCDMPError(f"{flag} {value!r} must be a positive number") from exc
+    if not (math.isfinite(v) and v > 0):
+        raise CCDMPError(f"{flag} {v!r} must be a positive number")
+    return v
+
+
+@contextlib.contextmanager
+def stop_on_signals(stop: threading.Event):
+    """Set ``stop`` on SIGINT/SIGTERM while inside (main thread only; elsewhere do nothing)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {}
+
+    def handler(signum, frame):
+        stop.set()
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        old[sig] = signal.signal(sig, handler)
+    try:
+        yield
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
