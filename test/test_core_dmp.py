@@ -319,7 +319,7 @@ def test_set_goal_before_first_reset():
 
 
 def test_set_amplitude_on_constructed_periodic_dmp():
-    """A PeriodicDMP built from its parameters (as model_io.load_model does) must accept an amplitude."""
+    """A PeriodicDMP built from its parameters (as load_model does) must accept an amplitude."""
     t, y = periodic_demo()
     p = fit_periodic(t, y)
     q = PeriodicDMP(p.weights, p.anchor, p.duration, p.demo_start, p.demo_start_velocity, K=p.K)

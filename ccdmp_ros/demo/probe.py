@@ -1,18 +1,17 @@
-"""The demo's own node (:class:`Probe`) and the in-process recorder (:class:`Recorder`).
+"""The demo's streams on the shared session (:class:`Probe`) and the in-process recorder
+(:class:`Recorder`).
 
-The probe publishes the partner stream, records what arrives on the tracker's and the node's
-topics (arrival time, stamp, pose) and calls the nodes' parameter and Trigger services, all on
-one executor spun from its own loops. rclpy is imported only when one is created.
+The services, parameters and waits are those of :class:`ccdmp_ros.ros.session.RosSession`, the
+one harness of the command line, the demo and the tests; the probe only names the demo's topics:
+it publishes the partner stream and logs what arrives on the tracker's and the node's topics
+(arrival time in ROS ns, stamp, pose). rclpy is imported only when one is created.
 """
 from __future__ import annotations
 
 import contextlib
 import io
 import threading
-import time
 from pathlib import Path
-
-import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.demo.processes import stop_all
@@ -20,104 +19,53 @@ from ccdmp_ros.demo.scenario import FRAME, GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOP
 
 
 class Probe:
-    """The demo's own node: partner publisher, goal/leader listeners, service clients."""
+    """The demo's topics on ``session``: the partner publisher, the leader and goal logs.
+
+    Attributes
+    ----------
+    leader, goals : ccdmp_ros.ros.streams.TopicLog
+        Rows ``(arrival ns on the ROS clock, stamp s, pose (7,))``.
+    """
 
     def __init__(self, session):
-        from geometry_msgs.msg import PoseStamped
-
-        from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
-
         self.session = session
-        self.children = ()
         self.node = session.node
-        self.clock = self.node.get_clock()
-        self.msg = PoseStamped()
-        self.partner_pub = self.node.create_publisher(PoseStamped, PARTNER_TOPIC, STREAM_PUB_QOS)
-        self.leader = []  # (arrival ns, stamp s, pose)
-        self.goals = []
-        self.node.create_subscription(PoseStamped, LEADER_TOPIC, self._cb(self.leader),
-                                      STREAM_SUB_QOS)
-        self.node.create_subscription(PoseStamped, GOAL_TOPIC, self._cb(self.goals),
-                                      STREAM_SUB_QOS)
+        self.clock = session.clock
+        self.partner = session.pose_publisher(PARTNER_TOPIC, FRAME)
+        self.partner_pub = self.partner.publisher
+        self.msg = self.partner.msg
+        ros_ns = lambda: self.clock.now().nanoseconds  # noqa: E731 - the logs' arrival clock
+        self.leader = session.poses(LEADER_TOPIC, clock=ros_ns)
+        self.goals = session.poses(GOAL_TOPIC, clock=ros_ns)
 
-    def _cb(self, store):
-        from msg_adapters import pose_stamped_to_array
+    @property
+    def children(self):
+        """The node processes whose death is the reason for any failure (the session's)."""
+        return self.session.children
 
-        clock = self.clock
-
-        def cb(msg):
-            now = clock.now().nanoseconds
-            stamp, pose = pose_stamped_to_array(msg)
-            store.append((now, stamp, np.array(pose, dtype=float)))
-        return cb
+    @children.setter
+    def children(self, value):
+        self.session.children = list(value)
 
     def now_s(self) -> float:
-        return self.clock.now().nanoseconds * 1e-9
+        return self.session.now_s()
 
     def publish(self, pose) -> float:
-        from msg_adapters import fill_pose_stamped
-
-        stamp = self.now_s()
-        fill_pose_stamped(self.msg, pose, stamp, FRAME)
-        self.partner_pub.publish(self.msg)
-        return stamp
+        """Publish a partner pose stamped now; returns the stamp (s)."""
+        return self.partner.publish(pose)
 
     def spin_until_time(self, deadline: float) -> None:
-        """Spin (serving callbacks) until ``time.monotonic()`` reaches ``deadline``."""
-        while (left := deadline - time.monotonic()) > 0:
-            self.session.spin_once(min(left, 0.005))
+        self.session.spin_until_time(deadline)
 
     def wait(self, predicate, timeout: float, what: str, children=()) -> None:
-        end = time.monotonic() + timeout
-        while not predicate():
-            for c in children:
-                c.check_alive()
-            if time.monotonic() > end:
-                raise CCDMPError(f"timed out after {timeout:g} s waiting for {what}")
-            self.session.spin_once(0.02)
-
-    def _call(self, client, request, timeout: float, what: str, resend_s=None):
-        """Wait for the service, send ``request``, spin until the answer (``timeout`` s each)."""
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise CCDMPError(f"{what}: service {client.srv_name} not available within {timeout:g} s")
-        return self.session.call(client, request, timeout, what, resend_s=resend_s)
+        self.session.wait(predicate, timeout, what, children)
 
     def set_params(self, node_name: str, values: dict, timeout: float = 10.0) -> None:
-        from rcl_interfaces.srv import SetParameters
+        self.session.set_params(node_name, values, timeout, check=True)
 
-        from ccdmp_ros.ros.remote_parameters import parameter_msg
-        from ccdmp_ros.ros.session import PARAMETER_RESEND_S
-
-        client = self.node.create_client(SetParameters, f"/{node_name}/set_parameters")
-        try:
-            req = SetParameters.Request(parameters=[parameter_msg(k, v, str(v), 0) for k, v in values.items()])
-            resp = self._call(client, req, timeout, f"setting parameters of {node_name}",
-                              resend_s=PARAMETER_RESEND_S)
-        finally:
-            self.node.destroy_client(client)
-        for (k, v), r in zip(values.items(), resp.results):
-            if not r.successful:
-                raise CCDMPError(f"{node_name} refused {k}={v!r}: {' '.join(r.reason.split())}")
-
-    def trigger(self, service: str, timeout: float = 10.0):
-        try:
-            return self._trigger(service, timeout)
-        except CCDMPError:
-            for c in self.children:  # a dead node is the better reason
-                c.check_alive()
-            raise
-
-    def _trigger(self, service: str, timeout: float):
-        from std_srvs.srv import Trigger
-
-        client = self.node.create_client(Trigger, service)
-        try:
-            resp = self._call(client, Trigger.Request(), timeout, f"service {service}")
-        finally:
-            self.node.destroy_client(client)
-        if not resp.success:
-            raise CCDMPError(f"{service} failed: {' '.join(resp.message.split())}")
-        return resp.message
+    def trigger(self, service: str, timeout: float = 10.0) -> str:
+        """Call a Trigger service; its message, or a CCDMPError with the reason it failed."""
+        return self.session.trigger(service, timeout, check=True).message
 
 
 class Recorder:

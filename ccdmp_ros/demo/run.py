@@ -166,7 +166,7 @@ def run_nodes(out: Path, env: dict, demo_bag: Path) -> Live:
     check_clean_exit(status)
     if len(goals) < MIN_GOALS:
         raise CCDMPError(f"only {len(goals)} goals received on {GOAL_TOPIC}")
-    return Live(learn, reload_msg, start_msg, sent, probe.leader, goals)
+    return Live(learn, reload_msg, start_msg, sent, list(probe.leader), goals)
 
 
 def _services(node) -> set:

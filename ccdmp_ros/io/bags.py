@@ -27,7 +27,7 @@ Raw messages
 ------------
 :func:`iter_raw_messages`, :func:`bag_topics` and :class:`RawBagWriter` move
 serialized CDR messages with their type names; ``ccdmp play`` and
-``ccdmp record`` (:mod:`ccdmp_ros.ros.tools`) are built on them.
+``ccdmp record`` (:mod:`ccdmp_ros.ros.bag_player`, :mod:`ccdmp_ros.ros.recorder`) are built on them.
 
 Every problem is raised as :class:`ccdmp_ros.core.errors.CCDMPError` with a one-line
 message that names the bag and the problem.

@@ -21,7 +21,7 @@ from ccdmp_ros.cli.call import call
 from ccdmp_ros.cli.play import play
 from ccdmp_ros.cli.record import record
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.io import bags as bagio
+from ccdmp_ros.io import bags
 from ccdmp_ros.ros.session import RosSession
 from msg_adapters import fill_pose_stamped, pose_stamped_to_array, stamp_to_seconds
 from ros_env import ros_domain, ros_env  # noqa: F401
@@ -77,13 +77,13 @@ def test_play_keeps_recorded_timing_and_order(tmp_path, ros_domain, capsys):
     t = 100.0 + np.cumsum(gaps)
     poses = _poses(len(t))
     bag = tmp_path / "play"
-    bagio.write_pose_bag(bag, {"/a": (t, poses, "world")})
+    bags.write_pose_bag(bag, {"/a": (t, poses, "world")})
     # add a second topic of another type in a second bag to play both kinds
     bag2 = tmp_path / "mixed"
-    with bagio.RawBagWriter(bag2) as w:
+    with bags.RawBagWriter(bag2) as w:
         w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
         w.add_topic("/b", "std_msgs/msg/String")
-        for _, _, ts, raw in bagio.iter_raw_messages(bag):
+        for _, _, ts, raw in bags.iter_raw_messages(bag):
             w.write("/a", ts, raw)
         for k in range(5):
             w.write("/b", int(t[0] * 1e9) + k * 70_000_000 + 1, serialize_message(String(data=f"s{k}")))
@@ -112,7 +112,7 @@ def test_play_keeps_recorded_timing_and_order(tmp_path, ros_domain, capsys):
 def test_play_rate_and_clock(tmp_path, ros_domain, capsys):
     t = 50.0 + 0.05 * np.arange(11)  # 0.5 s of bag time
     bag = tmp_path / "b"
-    bagio.write_pose_bag(bag, {"/a": (t, _poses(len(t)), "world")}, storage="mcap")
+    bags.write_pose_bag(bag, {"/a": (t, _poses(len(t)), "world")}, storage="mcap")
     rx = _Receiver(["/a", "/clock"], [PoseStamped, Clock])
     try:
         start = time.monotonic()
@@ -151,7 +151,7 @@ def test_play_refuses_bad_input_in_one_line(tmp_path, ros_domain):
 def test_play_subprocess_exits_when_done(tmp_path, ros_domain):
     t = 0.01 * np.arange(5)
     bag = tmp_path / "b"
-    bagio.write_pose_bag(bag, {"/a": (t, _poses(5), "world")})
+    bags.write_pose_bag(bag, {"/a": (t, _poses(5), "world")})
     res = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "0.2"],
                          env=ros_env(ros_domain), capture_output=True, text=True, timeout=30, cwd=REPO)
     assert res.returncode == 0, res.stderr
@@ -197,14 +197,14 @@ def test_record_captures_a_stream(tmp_path, ros_domain, storage, capsys):
     assert not th.is_alive() and result["rc"] == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert summary["messages"] == {"/partner/pose": 40, "/chatter": 4}
-    t, got, frame = bagio.read_pose_topic(out, "/partner/pose")
+    t, got, frame = bags.read_pose_topic(out, "/partner/pose")
     assert frame == "world"
     np.testing.assert_allclose(t, stamps, atol=1e-9)
     np.testing.assert_allclose(got, poses, atol=1e-12)
-    infos = bagio.bag_topics(out)
+    infos = bags.bag_topics(out)
     assert infos["/chatter"].msgtype == "std_msgs/msg/String" and infos["/chatter"].count == 4
     # log times are receive times, in order
-    logs = [ts for topic, _, ts, _ in bagio.iter_raw_messages(out, ["/partner/pose"])]
+    logs = [ts for topic, _, ts, _ in bags.iter_raw_messages(out, ["/partner/pose"])]
     assert np.all(np.diff(logs) > 0)
 
 
@@ -235,7 +235,7 @@ def test_record_subprocess_closes_bag_on_sigterm(tmp_path, ros_domain):
     assert json.loads(stdout.strip().splitlines()[-1])["messages"] == {"/late": 5}
     from rclpy.serialization import deserialize_message
 
-    got = [deserialize_message(raw, String).data for _, _, _, raw in bagio.iter_raw_messages(out)]
+    got = [deserialize_message(raw, String).data for _, _, _, raw in bags.iter_raw_messages(out)]
     assert got == [f"m{k}" for k in range(5)]
 
 

@@ -11,7 +11,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.io import bags as bagio
+from ccdmp_ros.io import bags
 from ccdmp_ros.io import sources
 from ros_env import ros_domain  # noqa: F401
 
@@ -43,21 +43,21 @@ def test_pose_round_trip_both_storages(tmp_path, storage):
     t1, p1 = _trajectory(300, seed=1)
     t2, p2 = _trajectory(50, t0=3.005, dt=0.1, seed=2)
     bag = tmp_path / "demo"
-    bagio.write_pose_bag(bag, {"/partner/pose": (t1, p1, "world"), "/robot/pose": (t2, p2, "map")},
+    bags.write_pose_bag(bag, {"/partner/pose": (t1, p1, "world"), "/robot/pose": (t2, p2, "map")},
                          storage=storage)
     assert (bag / "metadata.yaml").exists()
     for topic, t, p, frame in (("/partner/pose", t1, p1, "world"), ("/robot/pose", t2, p2, "map")):
-        tr, pr, fr = bagio.read_pose_topic(bag, topic)
+        tr, pr, fr = bags.read_pose_topic(bag, topic)
         assert fr == frame
         assert pr.shape == p.shape
         np.testing.assert_allclose(pr, p, rtol=0, atol=1e-12)
         np.testing.assert_allclose(tr, t, rtol=0, atol=1e-9)  # nanosecond stamps
-    infos = bagio.bag_topics(bag)
-    assert infos["/partner/pose"] == (bagio.POSE_STAMPED, 300, infos["/partner/pose"].qos)
+    infos = bags.bag_topics(bag)
+    assert infos["/partner/pose"] == (bags.POSE_STAMPED, 300, infos["/partner/pose"].qos)
     assert infos["/robot/pose"].count == 50
     # The single storage file can be read on its own too.
     (storage_file,) = [f for f in bag.iterdir() if f.suffix in (".db3", ".mcap")]
-    tr, pr, _ = bagio.read_pose_topic(storage_file, "/robot/pose")
+    tr, pr, _ = bags.read_pose_topic(storage_file, "/robot/pose")
     np.testing.assert_allclose(pr, p2, atol=1e-12)
 
 
@@ -65,8 +65,8 @@ def test_pose_round_trip_both_storages(tmp_path, storage):
 def test_written_bag_deserialises_with_rclpy(tmp_path, storage):
     t, p = _trajectory(20)
     bag = tmp_path / "b"
-    bagio.write_pose_bag(bag, {"/a": (t, p, "world")}, storage=storage)
-    raw = list(bagio.iter_raw_messages(bag))
+    bags.write_pose_bag(bag, {"/a": (t, p, "world")}, storage=storage)
+    raw = list(bags.iter_raw_messages(bag))
     assert len(raw) == 20
     for k, (topic, msgtype, ts, data) in enumerate(raw):
         assert topic == "/a" and msgtype == "geometry_msgs/msg/PoseStamped"
@@ -86,7 +86,7 @@ def test_type_hash_matches_rclpy(tmp_path, ros_domain):
     from rclpy.context import Context
 
     t, p = _trajectory(3)
-    bagio.write_pose_bag(tmp_path / "b", {"/a": (t, p, "world")})
+    bags.write_pose_bag(tmp_path / "b", {"/a": (t, p, "world")})
     (conn_hash,) = {c.digest for c in _connections(tmp_path / "b")}
     ctx = Context()
     rclpy.init(context=ctx)
@@ -110,26 +110,26 @@ def _connections(bag):
 @pytest.mark.parametrize("storage", STORAGES)
 def test_raw_writer_round_trip_other_types(tmp_path, storage):
     bag = tmp_path / "raw"
-    with bagio.RawBagWriter(bag, storage=storage) as w:
+    with bags.RawBagWriter(bag, storage=storage) as w:
         w.add_topic("/chatter", "std_msgs/msg/String")
         for k in range(5):
             w.write("/chatter", 1_000 + k, serialize_message(String(data=f"hello {k}")))
     assert w.counts == {"/chatter": 5}
-    got = [(ts, deserialize_message(d, String).data) for _, _, ts, d in bagio.iter_raw_messages(bag)]
+    got = [(ts, deserialize_message(d, String).data) for _, _, ts, d in bags.iter_raw_messages(bag)]
     assert got == [(1_000 + k, f"hello {k}") for k in range(5)]
     with pytest.raises(CCDMPError, match="has type std_msgs/msg/String"):
-        bagio.read_pose_topic(bag, "/chatter")
+        bags.read_pose_topic(bag, "/chatter")
 
 
 def test_zero_stamps_fall_back_to_log_time(tmp_path):
     bag = tmp_path / "zero"
     _, p = _trajectory(10)
     log = [5_000_000_000 + k * 20_000_000 for k in range(10)]
-    with bagio.RawBagWriter(bag) as w:
+    with bags.RawBagWriter(bag) as w:
         w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
         for k in range(10):
             w.write("/a", log[k], serialize_message(_pose_msg(0, p[k])))
-    t, poses, _ = bagio.read_pose_topic(bag, "/a")
+    t, poses, _ = bags.read_pose_topic(bag, "/a")
     np.testing.assert_allclose(t, np.array(log) * 1e-9, atol=1e-12)
     np.testing.assert_allclose(poses, p, atol=1e-12)
 
@@ -138,11 +138,11 @@ def test_out_of_order_sorted_and_duplicates_dropped(tmp_path):
     bag = tmp_path / "dup"
     _, p = _trajectory(6)
     stamps = [3_000_000_000, 1_000_000_000, 2_000_000_000, 2_000_000_000, 4_000_000_000, 4_000_000_000]
-    with bagio.RawBagWriter(bag) as w:
+    with bags.RawBagWriter(bag) as w:
         w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
         for k, st in enumerate(stamps):
             w.write("/a", 10_000_000_000 + k, serialize_message(_pose_msg(st, p[k])))
-    t, poses, _ = bagio.read_pose_topic(bag, "/a")
+    t, poses, _ = bags.read_pose_topic(bag, "/a")
     np.testing.assert_allclose(t, [1.0, 2.0, 3.0, 4.0])
     # the first message at a repeated stamp is kept
     np.testing.assert_allclose(poses, p[[1, 2, 0, 4]], atol=1e-12)
@@ -151,14 +151,14 @@ def test_out_of_order_sorted_and_duplicates_dropped(tmp_path):
 def test_quaternions_normalised_on_read(tmp_path):
     t, p = _trajectory(5)
     p[:, 3:] *= 3.0
-    bagio.write_pose_bag(tmp_path / "b", {"/a": (t, p, "world")})
-    _, poses, _ = bagio.read_pose_topic(tmp_path / "b", "/a")
+    bags.write_pose_bag(tmp_path / "b", {"/a": (t, p, "world")})
+    _, poses, _ = bags.read_pose_topic(tmp_path / "b", "/a")
     np.testing.assert_allclose(np.linalg.norm(poses[:, 3:], axis=1), 1.0, atol=1e-15)
     np.testing.assert_allclose(poses[:, 3:] * 3.0, p[:, 3:], atol=1e-12)
 
 
 def _raw_bag(path, rows, frames=None):
-    with bagio.RawBagWriter(path) as w:
+    with bags.RawBagWriter(path) as w:
         w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
         for k, row in enumerate(rows):
             frame = frames[k] if frames else "world"
@@ -170,62 +170,62 @@ def test_bad_rows_are_refused_with_their_index(tmp_path):
     good = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]
     rows = [good, good, [float("nan"), 0, 0, 0, 0, 0, 1], good]
     with pytest.raises(CCDMPError, match=r"message 2 contains NaN"):
-        bagio.read_pose_topic(_raw_bag(tmp_path / "nan", rows), "/a")
+        bags.read_pose_topic(_raw_bag(tmp_path / "nan", rows), "/a")
     rows = [good, good, good, [1, 2, 3, 0, 0, 0, 0]]
     with pytest.raises(CCDMPError, match=r"message 3 has a zero quaternion"):
-        bagio.read_pose_topic(_raw_bag(tmp_path / "zq", rows), "/a")
+        bags.read_pose_topic(_raw_bag(tmp_path / "zq", rows), "/a")
     with pytest.raises(CCDMPError, match=r"message 1 has frame_id 'map'"):
-        bagio.read_pose_topic(_raw_bag(tmp_path / "fr", [good, good], ["world", "map"]), "/a")
+        bags.read_pose_topic(_raw_bag(tmp_path / "fr", [good, good], ["world", "map"]), "/a")
 
 
 def test_bad_bags_are_refused_with_the_problem_named(tmp_path):
     t, p = _trajectory(5)
     bag = tmp_path / "ok"
-    bagio.write_pose_bag(bag, {"/a": (t, p, "world"), "/b": (t, p, "world")})
+    bags.write_pose_bag(bag, {"/a": (t, p, "world"), "/b": (t, p, "world")})
     with pytest.raises(CCDMPError, match="does not exist"):
-        bagio.read_pose_topic(tmp_path / "missing", "/a")
+        bags.read_pose_topic(tmp_path / "missing", "/a")
     with pytest.raises(CCDMPError, match=r"no topic '/c'; topics: /a \(geometry_msgs/msg/PoseStamped\), /b"):
-        bagio.read_pose_topic(bag, "/c")
+        bags.read_pose_topic(bag, "/c")
     text = tmp_path / "notes.txt"
     text.write_text("hello")
     with pytest.raises(CCDMPError, match="not a rosbag2 bag"):
-        bagio.read_pose_topic(text, "/a")
+        bags.read_pose_topic(text, "/a")
     (tmp_path / "empty_dir").mkdir()
     with pytest.raises(CCDMPError, match="no metadata.yaml"):
-        bagio.read_pose_topic(tmp_path / "empty_dir", "/a")
+        bags.read_pose_topic(tmp_path / "empty_dir", "/a")
     garbage = tmp_path / "garbage.db3"
     garbage.write_bytes(b"\x00not sqlite at all" * 10)
     with pytest.raises(CCDMPError, match="not a readable rosbag2 bag"):
-        bagio.read_pose_topic(garbage, "/a")
+        bags.read_pose_topic(garbage, "/a")
     garbage_mcap = tmp_path / "garbage.mcap"
     garbage_mcap.write_bytes(b"nope")
     with pytest.raises(CCDMPError, match="not a readable rosbag2 bag"):
-        bagio.read_pose_topic(garbage_mcap, "/a")
+        bags.read_pose_topic(garbage_mcap, "/a")
     broken = tmp_path / "broken"
     broken.mkdir()
     (broken / "metadata.yaml").write_text("rosbag2_bagfile_information: {version: 9}\n")
     with pytest.raises(CCDMPError, match="not a readable rosbag2 bag"):
-        bagio.read_pose_topic(broken, "/a")
-    with bagio.RawBagWriter(tmp_path / "empty") as w:
+        bags.read_pose_topic(broken, "/a")
+    with bags.RawBagWriter(tmp_path / "empty") as w:
         w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
     with pytest.raises(CCDMPError, match="'/a' has no messages"):
-        bagio.read_pose_topic(tmp_path / "empty", "/a")
+        bags.read_pose_topic(tmp_path / "empty", "/a")
     with pytest.raises(CCDMPError, match="no topic '/zz'"):
-        list(bagio.iter_raw_messages(bag, ["/zz"]))
+        list(bags.iter_raw_messages(bag, ["/zz"]))
 
 
 def test_errors_are_one_line(tmp_path):
     for args in ((tmp_path / "x", "/a"), (__file__, "/a")):
         with pytest.raises(CCDMPError) as info:
-            bagio.read_pose_topic(*args)
+            bags.read_pose_topic(*args)
         assert "\n" not in str(info.value)
 
 
 def test_write_refuses_bad_input_before_writing(tmp_path):
     t, p = _trajectory(5)
-    bagio.write_pose_bag(tmp_path / "exists", {"/a": (t, p, "world")})
+    bags.write_pose_bag(tmp_path / "exists", {"/a": (t, p, "world")})
     with pytest.raises(CCDMPError, match="exists already"):
-        bagio.write_pose_bag(tmp_path / "exists", {"/a": (t, p, "world")})
+        bags.write_pose_bag(tmp_path / "exists", {"/a": (t, p, "world")})
     cases = [
         ({"/a": (t[::-1], p, "world")}, "not after"),
         ({"/a": (t, p[:, :6], "world")}, r"expected \(N,\) and \(N, 7\)"),
@@ -237,12 +237,12 @@ def test_write_refuses_bad_input_before_writing(tmp_path):
     ]
     for k, (topics, word) in enumerate(cases):
         with pytest.raises(CCDMPError, match=word):
-            bagio.write_pose_bag(tmp_path / f"bad{k}", topics)
+            bags.write_pose_bag(tmp_path / f"bad{k}", topics)
         assert not (tmp_path / f"bad{k}").exists()
     with pytest.raises(CCDMPError, match="storage 'rosbag1'"):
-        bagio.write_pose_bag(tmp_path / "s", {"/a": (t, p, "world")}, storage="rosbag1")
+        bags.write_pose_bag(tmp_path / "s", {"/a": (t, p, "world")}, storage="rosbag1")
     with pytest.raises(CCDMPError, match="does not exist"):
-        bagio.write_pose_bag(tmp_path / "no" / "such" / "dir", {"/a": (t, p, "world")})
+        bags.write_pose_bag(tmp_path / "no" / "such" / "dir", {"/a": (t, p, "world")})
 
 
 def test_parse_source(tmp_path):
@@ -252,7 +252,7 @@ def test_parse_source(tmp_path):
     other.write_text("t,x,y,z,qx,qy,qz,qw\n")
     bag = tmp_path / "bag"
     t, p = _trajectory(3)
-    bagio.write_pose_bag(bag, {"/a": (t, p, "world")})
+    bags.write_pose_bag(bag, {"/a": (t, p, "world")})
     assert sources.parse_source(str(csv)) == ("csv", str(csv))
     assert sources.parse_source(str(other)) == ("csv", str(other))
     assert sources.parse_source("missing.csv") == ("csv", "missing.csv")
@@ -277,7 +277,7 @@ def test_read_source_reads_csv_files_bag_topics_and_arrays(tmp_path):
 
     t, p = _trajectory(20)
     write_pose_csv(str(tmp_path / "p.csv"), t, p)
-    bagio.write_pose_bag(tmp_path / "bag", {"/a": (t, p, "world")})
+    bags.write_pose_bag(tmp_path / "bag", {"/a": (t, p, "world")})
     for source in (str(tmp_path / "p.csv"), f"{tmp_path / 'bag'}:/a"):
         ts, ps = sources.read_source(source)
         np.testing.assert_allclose(ts, t, atol=1e-9)
@@ -298,12 +298,12 @@ def test_valid_topic_names():
 def test_bagio_does_not_import_rclpy():
     code = (
         "import sys, numpy as np, tempfile, os\n"
-        "from ccdmp_ros.io import bags as bagio\n"
+        "from ccdmp_ros.io import bags\n"
         "d = tempfile.mkdtemp()\n"
         "t = np.arange(3) * 0.1\n"
         "p = np.tile([0, 0, 0, 0, 0, 0, 1.0], (3, 1))\n"
-        "bagio.write_pose_bag(os.path.join(d, 'b'), {'/a': (t, p, 'world')})\n"
-        "bagio.read_pose_topic(os.path.join(d, 'b'), '/a')\n"
+        "bags.write_pose_bag(os.path.join(d, 'b'), {'/a': (t, p, 'world')})\n"
+        "bags.read_pose_topic(os.path.join(d, 'b'), '/a')\n"
         "assert 'rclpy' not in sys.modules, 'rclpy was imported'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, env=dict(os.environ), timeout=60)
