@@ -20,20 +20,18 @@ import sys
 import time
 import warnings
 
+from movement_primitives.dmp import DMP, DualCartesianDMP
 import numpy as np
+from pydmps.dmp_discrete import DMPs_discrete
+
+from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.ccdmp import CCDMP, Level
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.trajectory import derivatives
+import readme_tables  # beside this script
 
 warnings.filterwarnings("ignore")
-
-from ccdmp_ros.core import quaternion as quat  # noqa: E402
-from ccdmp_ros.core.ccdmp import CCDMP, Level  # noqa: E402
-from ccdmp_ros.core.discrete_dmp import DiscreteDMP  # noqa: E402
-from ccdmp_ros.core.pose_dmp import PosePrimitive  # noqa: E402
-from ccdmp_ros.core.trajectory import derivatives  # noqa: E402
-
-import readme_tables  # noqa: E402  (beside this script)
-
-from movement_primitives.dmp import DMP, DualCartesianDMP  # noqa: E402
-from pydmps.dmp_discrete import DMPs_discrete  # noqa: E402
 
 N, NB, DT = 1000, 50, 0.001
 

@@ -83,8 +83,8 @@ def _env() -> dict:
 # --------------------------------------------------------------------------- relay process
 def relay_main() -> None:
     """The trivial relay: /partner/pose -> /bench/relay, same executor and QoS as the nodes."""
-    import rclpy
     from geometry_msgs.msg import PoseStamped
+    import rclpy
     from rclpy.node import Node
 
     from ccdmp_ros.ros.executor import run_node
@@ -101,8 +101,8 @@ def timer_relay_main() -> None:
     """The trivial timer relay: keeps the latest /bench/timer_in and republishes it on
     /bench/timer_relay from an rclpy timer at ``rate_hz`` (while the input is fresh): the plain
     rclpy fixed-rate node, with no work in it."""
-    import rclpy
     from geometry_msgs.msg import PoseStamped
+    import rclpy
     from rclpy.node import Node
 
     from ccdmp_ros.ros.executor import run_node
@@ -288,9 +288,9 @@ def _row(rate, name, stream, toggles, x_ref, cpu):
 
 # --------------------------------------------------------------------------- bench
 def bench() -> str:
-    import rclpy
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.srv import SetParameters
+    import rclpy
     from rclpy.context import Context
     from rclpy.parameter import Parameter
 

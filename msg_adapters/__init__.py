@@ -289,5 +289,5 @@ def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
 
 
 # serialized messages for the high-rate streams (see msg_adapters.cdr)
-from msg_adapters.cdr import (  # noqa: E402
-    Float64ArrayEncoder, PoseStampedEncoder, accept_pose_stamped, decode_pose_stamped)
+from msg_adapters.cdr import (accept_pose_stamped, decode_pose_stamped, Float64ArrayEncoder,  # noqa: E402
+                              PoseStampedEncoder)

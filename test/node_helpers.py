@@ -13,8 +13,8 @@ import tempfile
 import threading
 import time
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS

@@ -4,16 +4,14 @@ import os
 import subprocess
 import sys
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
 from rclpy.serialization import deserialize_message, serialize_message
 from std_msgs.msg import String
 
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.io import bags
-from ccdmp_ros.io import sources
-from ros_env import ros_domain  # noqa: F401
+from ccdmp_ros.io import bags, sources
 
 STORAGES = ["sqlite3", "mcap"]
 

@@ -6,23 +6,15 @@ import json
 import os
 import time
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
 
 from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import (
-    HANDOVER_OFFSET,
-    RosHarness,
-    compose,
-    handover_demo,
-    process_output,
-    start_node_process,
-    stop_process,
-    write_handover_bag,
-)
+from node_helpers import (compose, handover_demo, HANDOVER_OFFSET, process_output, RosHarness, start_node_process,
+                          stop_process, write_handover_bag)
 
 
 @pytest.fixture

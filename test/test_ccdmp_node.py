@@ -7,9 +7,9 @@ import os
 import threading
 import time
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
@@ -17,19 +17,8 @@ from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode, RunState
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import (
-    HANDOVER_OFFSET,
-    REPO,
-    PoseStreamer,
-    RosHarness,
-    angle_between,
-    compose,
-    handover_demo,
-    partner_motion,
-    process_output,
-    start_node_process,
-    stop_process,
-)
+from node_helpers import (angle_between, compose, handover_demo, HANDOVER_OFFSET, partner_motion, PoseStreamer,
+                          process_output, REPO, RosHarness, start_node_process, stop_process)
 
 
 @pytest.fixture(scope="module")

@@ -7,7 +7,7 @@ import pytest
 from ccdmp_ros import cli
 from ccdmp_ros.io.bags import write_pose_bag
 from ccdmp_ros.io.pose_csv import read_pose_csv, write_pose_csv
-from node_helpers import HANDOVER_OFFSET, compose, handover_demo
+from node_helpers import compose, handover_demo, HANDOVER_OFFSET
 
 
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])

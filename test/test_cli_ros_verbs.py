@@ -8,9 +8,9 @@ import sys
 import threading
 import time
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.serialization import serialize_message
 from rosgraph_msgs.msg import Clock
@@ -24,7 +24,7 @@ from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.io import bags
 from ccdmp_ros.ros.session import RosSession
 from msg_adapters import fill_pose_stamped, pose_stamped_to_array, stamp_to_seconds
-from ros_env import ros_domain, ros_env  # noqa: F401
+from ros_env import ros_env
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 

@@ -1,8 +1,9 @@
 """Physical properties of the Coordinate Change DMP (Sec. III-C, IV-A/B, Fig. 6)."""
 import tracemalloc
 
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
-from hypothesis import given, settings, strategies as st
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level

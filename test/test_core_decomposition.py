@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.core import quaternion as quat
-from ccdmp_ros.core.decomposition import MIN_CYCLES, average_period, decompose, moving_average
+from ccdmp_ros.core.decomposition import average_period, decompose, MIN_CYCLES, moving_average
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP

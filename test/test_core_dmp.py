@@ -1,10 +1,12 @@
 """Physical properties of the discrete and periodic DMPs (Eq. 1-3) of the numerical core."""
+from hypothesis import given, settings
+from hypothesis import strategies as st
 import numpy as np
-from hypothesis import given, settings, strategies as st
 
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
-from ccdmp_ros.core.quaternion import exp as qexp, to_matrix
+from ccdmp_ros.core.quaternion import exp as qexp
+from ccdmp_ros.core.quaternion import to_matrix
 from ccdmp_ros.core.trajectory import derivatives
 
 HYP = settings(max_examples=25, deadline=None)

@@ -8,9 +8,9 @@ import sys
 import numpy as np
 import pytest
 
+from ccdmp_ros.cli import main
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
-from ccdmp_ros.cli import main
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
@@ -414,7 +414,7 @@ def test_cli_rollout_bad_options_exit_2(hand_model, tmp_path, capsys):
 def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
     """``ccdmp_ros.cli.<verb>``: ``add_arguments``, ``main`` and a job taking keyword arguments
     that returns what the command prints."""
-    from ccdmp_ros.cli import VERBS, build_parser, demo, experiments, learn, rollout
+    from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, VERBS
 
     assert list(VERBS) == ["learn", "rollout", "demo", "experiments", "play", "record", "call"]
     for module, job in ((learn, learn.learn), (rollout, rollout.rollout), (demo, demo.run),

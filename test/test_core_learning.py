@@ -8,8 +8,8 @@ import yaml
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.decomposition import decompose, dominant_frequency
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.io.jobs import learn_to_file
 from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.io.jobs import learn_to_file
 from ccdmp_ros.io.model_file import load_model, save_model
 
 F_WIPE = 1.37

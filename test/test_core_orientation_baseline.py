@@ -1,7 +1,7 @@
 """Orientation primitives on the unit sphere, and the paper's comparison with the Eq. 10 baseline."""
-import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.baseline import MovingGoalDMP

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
+from ccdmp_ros.cli import main
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
-from ccdmp_ros.cli import main
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp

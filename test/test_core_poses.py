@@ -84,7 +84,7 @@ def test_refused_from_a_message_and_a_serialized_message():
     pytest.importorskip("rclpy")
     from geometry_msgs.msg import PoseStamped
 
-    from msg_adapters import PoseStampedEncoder, accept_pose_stamped, check_pose, pose_stamped_to_array
+    from msg_adapters import accept_pose_stamped, check_pose, pose_stamped_to_array, PoseStampedEncoder
 
     m = PoseStamped()
     m.header.frame_id = "world"

@@ -3,10 +3,10 @@
 ``Rotation.from_quat`` and ``as_quat`` are scalar-last by default."""
 import math
 
-import numpy as np
-import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
 from ccdmp_ros.core import poses

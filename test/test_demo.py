@@ -11,8 +11,8 @@ import time
 import numpy as np
 import pytest
 
-from ccdmp_ros.io.bags import read_pose_topic
 from ccdmp_ros.core.poses import compose, to_frame
+from ccdmp_ros.io.bags import read_pose_topic
 from ros_env import ros_env
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -15,8 +15,8 @@ import pytest
 
 from ccdmp_ros import cli
 from ccdmp_ros.core.baseline import OriginalDMP
-from ccdmp_ros.experiments import (balls, decomposition, demos, docking, goal3d, handover, metrics, nodes,
-                                   surface, wiping)
+from ccdmp_ros.experiments import (balls, decomposition, demos, docking, goal3d, handover, metrics, nodes, surface,
+                                   wiping)
 
 DOMAIN = 84
 

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from code_shape import ROOT, oversized, python_files
+from code_shape import oversized, python_files, ROOT
 
 #: The layers from the bottom up; a module may import its own layer and the ones below.
 LAYERS = ("core", "io", "ros", "nodes", "cli")
@@ -97,7 +97,7 @@ def test_core_and_io_import_without_ros(layer, blocked):
 
 def test_public_api():
     import ccdmp_ros
-    from ccdmp_ros import CCDMP, CCDMPError, Level, learn_ccdmp, load_model, save_model  # noqa: F401
+    from ccdmp_ros import CCDMP, CCDMPError, learn_ccdmp, Level, load_model, save_model  # noqa: F401
 
     for name in ccdmp_ros.__all__:
         assert getattr(ccdmp_ros, name) is not None, name

@@ -7,15 +7,15 @@ import signal
 import subprocess
 import time
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
-from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import PoseStreamer, RosHarness, process_output, start_node_process, stop_process
+from node_helpers import PoseStreamer, process_output, RosHarness, start_node_process, stop_process
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 

@@ -4,22 +4,15 @@ import array
 import math
 import tracemalloc
 
-import numpy as np
-import pytest
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped
+import numpy as np
+import pytest
 from std_msgs.msg import Float64MultiArray
 
 from ccdmp_ros.core.errors import CCDMPError
-from msg_adapters import (
-    check_pose,
-    fill_float64_multi_array,
-    fill_pose_stamped,
-    pose_stamped_to_array,
-    pose_to_pose_stamped,
-    seconds_to_stamp,
-    stamp_to_seconds,
-)
+from msg_adapters import (check_pose, fill_float64_multi_array, fill_pose_stamped, pose_stamped_to_array,
+                          pose_to_pose_stamped, seconds_to_stamp, stamp_to_seconds)
 
 
 def _msg(x=1.0, y=-2.0, z=0.5, q=(0.0, 0.0, 0.0, 1.0), sec=12, nanosec=250_000_000, frame="world"):

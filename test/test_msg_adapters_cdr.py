@@ -1,18 +1,16 @@
 """The serialized-message codecs of msg_adapters.cdr agree with rclpy's own serialization."""
 import math
 
-import numpy as np
-import pytest
+from geometry_msgs.msg import PoseStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
+import numpy as np
+import pytest
+from rclpy import serialization as rclpy_serialization
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ccdmp_ros.core.errors import CCDMPError
-
-rclpy_serialization = pytest.importorskip("rclpy.serialization")
-from geometry_msgs.msg import PoseStamped  # noqa: E402
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension  # noqa: E402
-
-from msg_adapters import Float64ArrayEncoder, PoseStampedEncoder, decode_pose_stamped  # noqa: E402
+from msg_adapters import decode_pose_stamped, Float64ArrayEncoder, PoseStampedEncoder
 
 finite = st.floats(-1e6, 1e6, allow_nan=False)
 frames = st.text(alphabet="abcdefghijklmnopqrstuvwxyz_/0123456789", max_size=24)

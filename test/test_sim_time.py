@@ -9,18 +9,18 @@ a full step is always the one the tracker published half a step before.
 
 from __future__ import annotations
 
+from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 import rclpy
-from geometry_msgs.msg import PoseStamped
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_stamped_to_array, pose_to_pose_stamped, seconds_to_stamp
-from node_helpers import HANDOVER_OFFSET, RosHarness, compose, handover_demo, partner_motion
+from node_helpers import compose, handover_demo, HANDOVER_OFFSET, partner_motion, RosHarness
 
 HALF_NS = 5_000_000
 STEPS = 400  # 4 s of simulated time

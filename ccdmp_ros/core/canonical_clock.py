@@ -31,8 +31,8 @@ same on any step pattern up to the tempo profile's curvature.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

@@ -32,8 +32,8 @@ from ccdmp_ros.core import poses
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.canonical_clock import CanonicalClock
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.primitive import check_even_grid
 from ccdmp_ros.core.pose_dmp import PosePrimitive
+from ccdmp_ros.core.primitive import check_even_grid
 from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
 
 __all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S"]

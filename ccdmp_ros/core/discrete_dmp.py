@@ -46,8 +46,8 @@ measure its size).
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -56,7 +56,7 @@ from ccdmp_ros.core import transformation
 from ccdmp_ros.core.basis import gaussian_features, gaussian_rows_per_spacing, gaussian_sigma, gaussian_table
 from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA, DISCRETE
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.primitive import Primitive, check_vector
+from ccdmp_ros.core.primitive import check_vector, Primitive
 from ccdmp_ros.core.quaternion import rotation_between, rotation_plane
 
 __all__ = ["DiscreteDMP", "SCALING_MODES", "REST_TAIL", "LOOP_RATIO", "DEGENERATE", "MAX_SCALE", "APPROACH_FADE",

@@ -8,18 +8,18 @@ periodic follower. Timestamps may be uneven: both trajectories are resampled ont
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core import quaternion as quat
-from ccdmp_ros.core.ccdmp import MODES, CCDMP, AmplitudeProfile, Level, TempoProfile
+from ccdmp_ros.core.ccdmp import AmplitudeProfile, CCDMP, Level, MODES, TempoProfile
 from ccdmp_ros.core.decomposition import average_period, decompose, dominant_frequency, moving_average
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.pose_dmp import (MAX_TURN_DEG, PosePrimitive, largest_turn_deg, mean_quaternion,
-                                unwrap_rotation_vectors)
+from ccdmp_ros.core.pose_dmp import (largest_turn_deg, MAX_TURN_DEG, mean_quaternion, PosePrimitive,
+                                     unwrap_rotation_vectors)
 from ccdmp_ros.core.poses import angle_between, to_frame
 from ccdmp_ros.core.trajectory import check_poses, resample_poses
 

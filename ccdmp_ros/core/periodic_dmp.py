@@ -22,7 +22,7 @@ from ccdmp_ros.core import transformation
 from ccdmp_ros.core.basis import ridge_weights, von_mises_features
 from ccdmp_ros.core.canonical_clock import PERIODIC
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.primitive import Primitive, check_vector
+from ccdmp_ros.core.primitive import check_vector, Primitive
 
 __all__ = ["PeriodicDMP", "TWO_PI"]
 

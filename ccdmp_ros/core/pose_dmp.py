@@ -24,8 +24,8 @@ periodic one acts on the position only.
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

@@ -16,8 +16,8 @@ Python floats and allocate no arrays (the online step's hot path).
 """
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
+import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

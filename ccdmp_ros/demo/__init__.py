@@ -36,8 +36,8 @@ timings), :mod:`~ccdmp_ros.demo.processes` (the node processes), :mod:`~ccdmp_ro
 from ccdmp_ros.demo.probe import Probe, Recorder
 from ccdmp_ros.demo.processes import Child, setup_env
 from ccdmp_ros.demo.run import run_demo
-from ccdmp_ros.demo.scenario import (FRAME, GOAL_TOPIC, HANDOVER_OFFSET, LEADER_TOPIC, PARTNER_TOPIC, ROBOT_TOPIC,
-                                     demonstration, partner_motion)
+from ccdmp_ros.demo.scenario import (demonstration, FRAME, GOAL_TOPIC, HANDOVER_OFFSET, LEADER_TOPIC, partner_motion,
+                                     PARTNER_TOPIC, ROBOT_TOPIC)
 
 __all__ = ["run_demo", "HANDOVER_OFFSET", "demonstration", "partner_motion", "FRAME", "PARTNER_TOPIC",
            "ROBOT_TOPIC", "GOAL_TOPIC", "LEADER_TOPIC", "setup_env", "Child", "Probe", "Recorder"]

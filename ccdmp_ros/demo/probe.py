@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import contextlib
 import io
-import threading
 from pathlib import Path
+import threading
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.demo.processes import stop_all

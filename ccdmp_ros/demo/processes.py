@@ -7,11 +7,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+from pathlib import Path
 import signal
 import subprocess
 import sys
 import tempfile
-from pathlib import Path
 
 from ccdmp_ros.core.errors import CCDMPError
 

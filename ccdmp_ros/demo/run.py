@@ -1,22 +1,22 @@
 """:func:`run_demo`: the demo's steps in order, one function each (see :mod:`ccdmp_ros.demo`)."""
 from __future__ import annotations
 
+from dataclasses import dataclass
 import json
 import os
+from pathlib import Path
 import shutil
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.demo.plot import plot
-from ccdmp_ros.demo.probe import Probe, Recorder, close_all
+from ccdmp_ros.demo.probe import close_all, Probe, Recorder
 from ccdmp_ros.demo.processes import check_all, check_clean_exit, setup_env, start_nodes
-from ccdmp_ros.demo.scenario import (FRAME, GOAL_TOPIC, HOLD_S, LEADER_TOPIC, PARTNER_TOPIC, RATE_HZ, ROBOT_TOPIC,
-                                     TAIL_S, demonstration, partner_motion, run_times)
+from ccdmp_ros.demo.scenario import (demonstration, FRAME, GOAL_TOPIC, HOLD_S, LEADER_TOPIC, partner_motion,
+                                     PARTNER_TOPIC, RATE_HZ, ROBOT_TOPIC, run_times, TAIL_S)
 from ccdmp_ros.demo.summary import summarise
 
 #: What a run writes into its folder (an earlier run's are removed first, nothing else is).

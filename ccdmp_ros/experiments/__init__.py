@@ -7,8 +7,8 @@
 """
 import importlib
 import json
-import time
 from pathlib import Path
+import time
 
 from ccdmp_ros.core.errors import CCDMPError
 

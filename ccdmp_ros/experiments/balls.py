@@ -16,19 +16,19 @@ the top point. Measured: the pattern's distance from each sphere's surface (a fl
 radius r touching a sphere of radius R stands off by up to about r^2 / 2R, computed from the
 measured pattern), the pattern centre's distance, and the normal error.
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
-from ccdmp_ros.experiments import demos, metrics
-from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.poses import to_frame
 from ccdmp_ros.core.trajectory import resample_poses
+from ccdmp_ros.experiments import demos, metrics
+from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
 
 NAME = "balls"
 TITLE = "Balls of three sizes, one model"

@@ -8,17 +8,17 @@ Because the parts are known, the decomposition (:func:`ccdmp_ros.core.decomposit
 measured against them: the detected frequency against the true (mean) one, the RMSE of each
 part, the window; and the learned model's reproduction error (``learn_ccdmp`` report).
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from ccdmp_ros.core.decomposition import decompose
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.experiments import demos, metrics
-from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.trajectory import resample_poses
+from ccdmp_ros.experiments import demos, metrics
+from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 
 NAME = "decomposition"
 TITLE = "Decomposition into a discrete and a periodic part"

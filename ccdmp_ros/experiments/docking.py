@@ -13,8 +13,8 @@ default scaling ``"approach"``), for contrast the same CCDMP with ``follower_sca
 goal: the turned hand composed with the demonstrated offset; they have no orientation, so only
 their position error is given).
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
@@ -22,7 +22,7 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.demo.scenario import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
-from ccdmp_ros.experiments.handover import CCDMPS, COLOURS, LABELS, METHODS, fit_baselines, learn_variants
+from ccdmp_ros.experiments.handover import CCDMPS, COLOURS, fit_baselines, LABELS, learn_variants, METHODS
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 
 NAME = "docking"

@@ -16,17 +16,17 @@ lie elsewhere in 3-D. Three ways to generalise it:
 Measured: the shape error in chord coordinates (:func:`~ccdmp_ros.experiments.metrics.shape_error`,
 0 for the demonstration moved, turned and scaled) and the final distance to the new goal.
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
-from ccdmp_ros.experiments import demos, metrics
-from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
 from ccdmp_ros.core.learning import learn_ccdmp, smoothing_window
 from ccdmp_ros.core.trajectory import derivatives
+from ccdmp_ros.experiments import demos, metrics
+from ccdmp_ros.experiments.report import claim, equal_3d, mm, num, pyplot, row, save
 
 NAME = "goal3d"
 TITLE = "A goal changed in 3-D"

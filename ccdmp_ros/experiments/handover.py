@@ -44,18 +44,18 @@ Also measured, for the two CCDMPs: the approach angle in the hand's frame (the d
 Fig. 5, :func:`~ccdmp_ros.experiments.metrics.approach_direction`), which is what the
 ``"approach"`` scaling keeps.
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.baseline import MovingGoalDMP, OriginalDMP
+from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.demo.scenario import HANDOVER_OFFSET
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
-from ccdmp_ros.core.learning import learn_ccdmp
 
 NAME = "handover"
 TITLE = "Handover in five situations"

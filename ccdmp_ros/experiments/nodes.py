@@ -29,17 +29,17 @@ depend on the probe's process):
 * **final**: the last goal against the offline rollout's, after the partner stopped.
 """
 import gc
+from pathlib import Path
 import sys
 import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.poses import to_frame
-from ccdmp_ros.demo.probe import Probe, Recorder, close_all
-from ccdmp_ros.demo.processes import Child, check_all, check_clean_exit, setup_env, start_nodes
+from ccdmp_ros.demo.probe import close_all, Probe, Recorder
+from ccdmp_ros.demo.processes import check_all, check_clean_exit, Child, setup_env, start_nodes
 from ccdmp_ros.demo.scenario import FRAME, GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOPIC
 from ccdmp_ros.experiments import handover, metrics
 from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save

@@ -6,8 +6,8 @@ detail table. The numbers in all three files come from those rows; nothing is ty
 """
 import json
 import os
-import re
 from pathlib import Path
+import re
 
 from ccdmp_ros.experiments import demos
 

@@ -14,17 +14,17 @@ pattern in the surface's frame.
   the surface held still (the learned path and pattern alone: exact up to rounding) and against
   the demonstrated path and pattern (the fit), and in the path's frame against the pattern.
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
+from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.experiments import demos, metrics
 from ccdmp_ros.experiments.report import claim, equal_3d, mm, pyplot, row, save
-from ccdmp_ros.core.learning import learn_ccdmp
 
 NAME = "surface"
 TITLE = "A moving, turning surface and the three-level chain"

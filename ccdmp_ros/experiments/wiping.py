@@ -8,15 +8,15 @@ with temporal factor ratios 0.5 and 3. The pattern is measured in the leader's f
 generated trajectories: its cycle count (:func:`~ccdmp_ros.experiments.metrics.cycle_count`)
 and its amplitude (RMS radius), each against the reproduction's.
 """
-import sys
 from pathlib import Path
+import sys
 
 import numpy as np
 
-from ccdmp_ros.experiments import demos, metrics
-from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.poses import to_frame
+from ccdmp_ros.experiments import demos, metrics
+from ccdmp_ros.experiments.report import claim, figure, mm, num, row, save
 
 NAME = "wiping"
 TITLE = "Wiping: goal, amplitude and temporal factor ratio"

@@ -35,12 +35,12 @@ message that names the bag and the problem.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Iterator
 import heapq
 import os
-import shutil
 from pathlib import Path
-from collections.abc import Iterable, Iterator
-from typing import TYPE_CHECKING, NamedTuple
+import shutil
+from typing import NamedTuple, TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -108,7 +108,8 @@ def get_typestore() -> Typestore:
     """
     global _TYPESTORE
     if _TYPESTORE is None:
-        from rosbags.typesys import Stores, get_typestore as _get
+        from rosbags.typesys import get_typestore as _get
+        from rosbags.typesys import Stores
 
         store = getattr(Stores, "ROS2_JAZZY", None) or Stores.ROS2_HUMBLE
         _TYPESTORE = _get(store)
@@ -132,14 +133,7 @@ def default_qos(depth: int = 10, transient_local: bool = False, best_effort: boo
     rosbags.interfaces.Qos
         The profile, with infinite deadline, lifespan and lease duration.
     """
-    from rosbags.interfaces import (
-        Qos,
-        QosDurability,
-        QosHistory,
-        QosLiveliness,
-        QosReliability,
-        QosTime,
-    )
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
     inf = QosTime(*_INFINITE)
     return Qos(

@@ -13,7 +13,7 @@ from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.trajectory import resample_poses
 from ccdmp_ros.io.model_file import load_model, save_model
 from ccdmp_ros.io.pose_csv import write_pose_csv
-from ccdmp_ros.io.sources import Source, read_source
+from ccdmp_ros.io.sources import read_source, Source
 
 __all__ = ["LEARN_RESULT_KEYS", "learn_to_file", "rollout_to_file", "check_rollout_options", "natural_duration",
            "rollout_grid", "follower_start_pose"]

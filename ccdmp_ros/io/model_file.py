@@ -38,22 +38,22 @@ checks every field; any problem is a :class:`CCDMPError` naming the field.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 import math
 import os
 import tempfile
-from dataclasses import dataclass, field
 
 import numpy as np
-import yaml
 from numpy.typing import ArrayLike
+import yaml
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA
-from ccdmp_ros.core.ccdmp import CCDMP, AmplitudeProfile, Level, TempoProfile
-from ccdmp_ros.core.discrete_dmp import SCALING_MODES, DiscreteDMP
+from ccdmp_ros.core.ccdmp import AmplitudeProfile, CCDMP, Level, TempoProfile
+from ccdmp_ros.core.discrete_dmp import DiscreteDMP, SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
-from ccdmp_ros.core.pose_dmp import POSE_FLOORS, POSITION, PosePrimitive
+from ccdmp_ros.core.pose_dmp import POSE_FLOORS, PosePrimitive, POSITION
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ModelInfo", "save_model", "load_model", "model_to_dict", "model_from_dict",
            "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info"]

@@ -6,11 +6,11 @@ order, refused and normalised as everywhere else (:mod:`ccdmp_ros.core.poses`). 
 """
 from __future__ import annotations
 
+from collections.abc import Iterator
 import csv
 import math
 import os
 import tempfile
-from collections.abc import Iterator
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray

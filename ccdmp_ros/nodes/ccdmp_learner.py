@@ -70,8 +70,8 @@ from std_srvs.srv import Trigger
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.ros.executor import node_main
-from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_int_range, check_non_empty,
-                                      check_non_negative, check_one_of, check_topic)
+from ccdmp_ros.ros.parameters import (check_int_range, check_non_empty, check_non_negative, check_one_of, check_topic,
+                                      DescribedParameters, ParamSpec)
 from ccdmp_ros.ros.qos import recording_qos
 
 NODE_NAME = "ccdmp_learner"
@@ -132,7 +132,7 @@ def _write_bag(rec: _Recording, messages) -> None:
     Messages are buffered in memory and written here, in the thread that closes the bag:
     sqlite3 objects may only be used in the thread that created them.
     """
-    from ccdmp_ros.io.bags import RawBagWriter, default_qos
+    from ccdmp_ros.io.bags import default_qos, RawBagWriter
 
     with RawBagWriter(rec.path) as writer:
         for t in rec.topics:

@@ -62,8 +62,8 @@ from __future__ import annotations
 import sys
 import time
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -71,15 +71,14 @@ from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.errors import CCDMPError, first_line
-from ccdmp_ros.nodes.run_state import ACTIVE, RunState, RunStats, load_run_model
+from ccdmp_ros.nodes.run_state import ACTIVE, load_run_model, RunState, RunStats
 from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main, ros_now_s
-from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_non_empty, check_one_of,
-                                      check_positive, check_topic)
+from ccdmp_ros.ros.parameters import (check_non_empty, check_one_of, check_positive, check_topic, DescribedParameters,
+                                      ParamSpec)
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
-from msg_adapters import (Float64ArrayEncoder, PoseStampedEncoder, accept_pose_stamped,
-                          fill_float64_multi_array)
+from msg_adapters import accept_pose_stamped, fill_float64_multi_array, Float64ArrayEncoder, PoseStampedEncoder
 
 NODE_NAME = "ccdmp"
 PHASE_TOPIC = "/ccdmp/phase"

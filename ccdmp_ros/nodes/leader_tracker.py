@@ -34,22 +34,22 @@ Behaviour
 
 from __future__ import annotations
 
-import sys
 from functools import partial
+import sys
 
-import numpy as np
 from geometry_msgs.msg import PoseStamped
+import numpy as np
 from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 
 from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main
-from ccdmp_ros.ros.parameters import (DescribedParameters, ParamSpec, check_non_empty, check_positive,
-                                      check_topic, check_topic_list)
+from ccdmp_ros.ros.parameters import (check_non_empty, check_positive, check_topic, check_topic_list,
+                                      DescribedParameters, ParamSpec)
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
-from msg_adapters import PoseStampedEncoder, accept_pose_stamped
+from msg_adapters import accept_pose_stamped, PoseStampedEncoder
 
 NODE_NAME = "leader_tracker"
 

@@ -10,8 +10,8 @@ header stamps.
 from __future__ import annotations
 
 import contextlib
-import time
 from dataclasses import dataclass
+import time
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.io import bags

@@ -16,8 +16,8 @@ name is prefixed by :meth:`ParamSpec.reason`.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+import math
 from typing import Any, Callable, Iterable
 
 from rcl_interfaces.msg import ParameterDescriptor, ParameterType, SetParametersResult

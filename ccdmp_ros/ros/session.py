@@ -30,7 +30,7 @@ from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.ros.executor import make_executor
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.remote_parameters import parameter_msg, parameter_value
-from ccdmp_ros.ros.streams import PosePublisher, TopicLog, pose_fields, pose_fields_with_frame
+from ccdmp_ros.ros.streams import pose_fields, pose_fields_with_frame, PosePublisher, TopicLog
 
 __all__ = ["RosSession", "PARAMETER_RESEND_S", "SETTLE_S"]
 
