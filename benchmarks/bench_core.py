@@ -162,7 +162,8 @@ def main():
     lead = PosePrimitive.fit("discrete", t, L, NB)
     fol = PosePrimitive.fit("discrete", t, local, NB)
     model = CCDMP([Level(lead), Level(fol)])
-    observed = CCDMP([Level(None, observed=True, demo_duration=1.0), Level(PosePrimitive.fit("discrete", t, local, NB))])
+    observed = CCDMP([Level(None, observed=True, demo_duration=1.0),
+                      Level(PosePrimitive.fit("discrete", t, local, NB))])
     model.reset(0.0)
     observed.reset(0.0, leader_pose=L[0])
     cc = [0.0, 0.0]

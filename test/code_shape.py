@@ -23,6 +23,7 @@ def python_files(root=ROOT, packages=PACKAGES):
 
 
 class _Branches(ast.NodeVisitor):
+
     def __init__(self):
         self.count = 0
 

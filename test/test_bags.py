@@ -42,7 +42,7 @@ def test_pose_round_trip_both_storages(tmp_path, storage):
     t2, p2 = _trajectory(50, t0=3.005, dt=0.1, seed=2)
     bag = tmp_path / "demo"
     bags.write_pose_bag(bag, {"/partner/pose": (t1, p1, "world"), "/robot/pose": (t2, p2, "map")},
-                         storage=storage)
+                        storage=storage)
     assert (bag / "metadata.yaml").exists()
     for topic, t, p, frame in (("/partner/pose", t1, p1, "world"), ("/robot/pose", t2, p2, "map")):
         tr, pr, fr = bags.read_pose_topic(bag, topic)

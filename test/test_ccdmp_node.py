@@ -58,11 +58,9 @@ def test_handover_across_processes(handover_model):
     the robot's goal to the handover pose relative to the partner's final hand pose.
     """
     domain = 84
-    tracker = start_node_process("leader_tracker", domain, {"rate_hz": 100.0,
-                                                           "stale_timeout_s": 1.0})
-    ccdmp = start_node_process("ccdmp_node", domain, {"model_path": handover_model,
-                                                       "rate_hz": 100.0,
-                                                       "stale_timeout_s": 1.0})
+    tracker = start_node_process("leader_tracker", domain, {"rate_hz": 100.0, "stale_timeout_s": 1.0})
+    ccdmp = start_node_process("ccdmp_node", domain, {"model_path": handover_model, "rate_hz": 100.0,
+                                                      "stale_timeout_s": 1.0})
     h = RosHarness(domain_id=domain)
     try:
         goals = Goals(h)

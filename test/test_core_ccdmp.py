@@ -138,7 +138,8 @@ def test_rotating_moving_leader_keeps_local_trajectory(axis, angle_rate, speed):
     lead = moving_leader(t, axis, angle_rate, speed)
     follower, _, _ = model.rollout(t, leader_poses=lead)
     seen = to_frame_all(lead, follower)
-    assert np.max(np.abs(seen[:, :3] - ref[:, :3])) < 1e-9, "seen from the leader, the follower must draw its local path"
+    assert np.max(np.abs(seen[:, :3] - ref[:, :3])) < 1e-9, \
+        "seen from the leader, the follower must draw its local path"
     assert np.max(quat_dist(seen[:, 3:], ref[:, 3:])) < 1e-9, "and keep its local orientation"
     # online, stepping with the observed leader, gives the same
     model.reset(t[0], leader_pose=lead[0])

@@ -106,8 +106,8 @@ def test_learn_ccdmp_refuses_bad_demonstrations(demo, problem, words):
     elif problem == "time_length":
         t = t[:-3]
     with pytest.raises(CCDMPError) as e:
-        learn_ccdmp("discrete-discrete", (t, fol), leader=(t[: len(lead)] if problem != "time_length" else
-                                                          np.linspace(0, 3, len(lead)), lead), n_basis=30)
+        lead_t = t[: len(lead)] if problem != "time_length" else np.linspace(0, 3, len(lead))
+        learn_ccdmp("discrete-discrete", (t, fol), leader=(lead_t, lead), n_basis=30)
     one_line_error(e.value, *words)
 
 
@@ -176,7 +176,7 @@ def test_dmp_fit_refuses_mismatched_shapes():
         DiscreteDMP.fit(t, y[:-1], dy, ddy, n_basis=30)
     except CCDMPError as e:
         one_line_error(e, "shape")
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:  # noqa: B902 - any other type is the failure under test
         raise AssertionError(f"DiscreteDMP.fit with mismatched shapes raised {type(e).__name__}: {e}")
     else:
         raise AssertionError("DiscreteDMP.fit accepted mismatched shapes")
@@ -287,14 +287,23 @@ def test_cli_subprocess_learn_and_rollout(files, tmp_path):
 def bad_csvs(d, t, poses):
     lines = ["t,x,y,z,qx,qy,qz,qw"] + [",".join(repr(float(v)) for v in [tt, *p]) for tt, p in zip(t, poses)]
     out = {}
+
     def put(name, ls):
         p = d / f"{name}.csv"
         p.write_text("\n".join(ls) + "\n")
         out[name] = str(p)
-    put("missing_column", ["t,x,y,z,qx,qy,qw"] + [",".join(l.split(",")[:6] + l.split(",")[7:]) for l in lines[1:]])
-    ls = list(lines); ls[12] = ",".join([ls[12].split(",")[0], "nan"] + ls[12].split(",")[2:]); put("nan_row", ls)
-    ls = list(lines); ls[20] = ",".join([ls[18].split(",")[0]] + ls[20].split(",")[1:]); put("non_increasing", ls)
-    ls = list(lines); ls[7] = ",".join(ls[7].split(",")[:4] + ["0", "0", "0", "0"]); put("zero_quaternion", ls)
+
+    put("missing_column",
+        ["t,x,y,z,qx,qy,qw"] + [",".join(row.split(",")[:6] + row.split(",")[7:]) for row in lines[1:]])
+    ls = list(lines)
+    ls[12] = ",".join([ls[12].split(",")[0], "nan"] + ls[12].split(",")[2:])
+    put("nan_row", ls)
+    ls = list(lines)
+    ls[20] = ",".join([ls[18].split(",")[0]] + ls[20].split(",")[1:])
+    put("non_increasing", ls)
+    ls = list(lines)
+    ls[7] = ",".join(ls[7].split(",")[:4] + ["0", "0", "0", "0"])
+    put("zero_quaternion", ls)
     return out, {"missing_column": ("row 1", "qz"), "nan_row": ("row 13", "nan"),
                  "non_increasing": ("row 21", "t"), "zero_quaternion": ("row 8", "zero quaternion")}
 

@@ -66,7 +66,8 @@ def test_orientation_converges_to_goal_from_any_start(axis, angle):
 def handover(T=2.0, n=401):
     t = np.linspace(0.0, T, n)
     s = min_jerk(t / T)
-    leader = np.hstack([np.stack([0.6 + 0 * s, 0.1 * s, 0.3 + 0.1 * s], 1), quat.exp(np.stack([0 * s, 0 * s, 0.5 * s], 1))])
+    leader = np.hstack([np.stack([0.6 + 0 * s, 0.1 * s, 0.3 + 0.1 * s], 1),
+                        quat.exp(np.stack([0 * s, 0 * s, 0.5 * s], 1))])
     local_end = np.array([-0.08, 0.0, 0.0])
     local = np.stack([-0.5 * (1 - s), 0.05 * np.sin(np.pi * s), 0.02 * np.sin(np.pi * s)], 1) + local_end
     follower_p = leader[:, :3] + quat.rotate(leader[:, 3:], local)

@@ -317,7 +317,8 @@ def test_cli_refuses_an_unknown_experiment_with_status_2(tmp_path, capsys):
 
 
 def test_core_never_imports_the_experiments_and_they_import_matplotlib_lazily():
-    code = ("import sys, ccdmp_ros.core.ccdmp, ccdmp_ros.core.learning, ccdmp_ros.core.baseline, ccdmp_ros.cli, ccdmp_ros.io.jobs\n"
+    code = ("import sys, ccdmp_ros.core.ccdmp, ccdmp_ros.core.learning, ccdmp_ros.core.baseline, ccdmp_ros.cli, "
+            "ccdmp_ros.io.jobs\n"
             "assert not [m for m in sys.modules if m.startswith('ccdmp_ros.experiments')]\n"
             "import ccdmp_ros.experiments.handover, ccdmp_ros.experiments.nodes, ccdmp_ros.experiments.balls\n"
             "assert 'matplotlib' not in sys.modules and 'rclpy' not in sys.modules\n")

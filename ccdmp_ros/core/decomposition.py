@@ -554,8 +554,8 @@ def _tempo(tt, model, phase):
     cycle_f = 1.0 / np.diff(bounds)
     at = np.linspace(0.0, T, TEMPO_SAMPLES_PER_KNOT * model.knots.size + 1)
     rate = model.f0 + _spline_basis(at, model.knots, derivative=True) @ model.offsets
-    return dict(cycle_frequencies=cycle_f, frequency_drift=float(np.ptp(cycle_f) / cycle_f.mean()),
-                tempo_progress=at / T, tempo_gain=np.clip(rate / f_mean, 1e-3, None))
+    return {"cycle_frequencies": cycle_f, "frequency_drift": float(np.ptp(cycle_f) / cycle_f.mean()),
+            "tempo_progress": at / T, "tempo_gain": np.clip(rate / f_mean, 1e-3, None)}
 
 
 def decompose(t: ArrayLike, y: ArrayLike) -> Decomposition:

@@ -300,7 +300,8 @@ class DiscreteDMP(Primitive):
         dy = check_values(dy, t.size, "demonstration velocities")
         ddy = check_values(ddy, t.size, "demonstration accelerations")
         if not (y.shape == dy.shape == ddy.shape):
-            raise CCDMPError(f"positions {y.shape}, velocities {dy.shape} and accelerations {ddy.shape} differ in shape")
+            raise CCDMPError(f"positions {y.shape}, velocities {dy.shape} and accelerations {ddy.shape} "
+                             "differ in shape")
         if not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
             raise CCDMPError(f"a discrete DMP needs an integer number of basis functions >= 2, got {n_basis!r}")
         if y.shape[0] < n_basis:

@@ -281,4 +281,3 @@ def check_reproduction(report: dict) -> None:
             raise CCDMPError(f"the fitted {who} primitive reproduces the demonstration only within "
                              f"{report[p_key] * 1000:.0f} mm and {report[q_key]:.1f} degrees RMSE "
                              f"(limits {MAX_RMSE_M * 1000:.0f} mm, {MAX_RMSE_DEG:g} degrees): not saved")
-

@@ -125,7 +125,7 @@ def start_nodes(specs, env: dict, log_dir: Path) -> list:
     try:
         for name, module, params in specs:
             children.append(Child(name, module, params, env, log_dir))
-    except BaseException:
+    except BaseException:  # noqa: B902 - re-raised after the cleanup
         stop_all(children)
         raise
     return children

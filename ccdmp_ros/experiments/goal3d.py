@@ -184,14 +184,15 @@ def run(out_dir):
     """Compute, draw ``goal3d.png``, return the result row."""
     r = compute()
     plot(r, Path(out_dir) / FIGURE)
-    rows = [[x["goal"]] + [num(100 * x[m]["shape_error"]) for m in METHODS] + [mm(x[m]["final_distance_m"])
-                                                                              for m in METHODS]
+    rows = [[x["goal"]] + [num(100 * x[m]["shape_error"]) for m in METHODS]
+            + [mm(x[m]["final_distance_m"]) for m in METHODS]
             + [mm(x["leader_vs_rotation_max_m"])] for x in r["rows"]]
     cols = (["new goal"] + [f"shape error {LABELS[m]} [% of chord]" for m in METHODS]
             + [f"final {LABELS[m]} [mm]" for m in METHODS] + ["leader vs frame-indep. max [mm]"])
     worst = max(r["rows"], key=lambda x: x["per_axis"]["shape_error"])
     headline = (f"shape error (% of the chord): per-axis up to {num(100 * worst['per_axis']['shape_error'], 1)}, "
-                f"frame-independent {num(100 * max(x['rotation']['shape_error'] for x in r['rows']))}, start as leader "
-                f"{num(100 * max(x['start_leader']['shape_error'] for x in r['rows']))}; construction vs scaling at most "
+                f"frame-independent {num(100 * max(x['rotation']['shape_error'] for x in r['rows']))}, "
+                f"start as leader {num(100 * max(x['start_leader']['shape_error'] for x in r['rows']))}; "
+                "construction vs scaling at most "
                 f"{mm(max(x['leader_vs_rotation_max_m'] for x in r['rows']), 1)} mm apart")
     return row(sys.modules[__name__], headline, claims(r), cols, rows, {"rows": r["rows"], "learn": r["report"]})

@@ -244,14 +244,17 @@ def _path_claims(c, v):
     better = f"RMSE to the desired path at most {100 * BETTER:.0f} % of"
     rmse = {k: {m: c[k][m]["rmse_m"] for m in METHODS} for k in FIRST_FOUR}
     return [
-        claim(f"Fig. 4: CCDMP (approach scaling, the default) is closer to the desired path than the original DMP in the first four cases "
-              f"({better} the original DMP's)", all(x == "closer" for x in v["ccdmp"]["original"].values()),
+        claim("Fig. 4: CCDMP (approach scaling, the default) is closer to the desired path than the original DMP "
+              f"in the first four cases ({better} the original DMP's)",
+              all(x == "closer" for x in v["ccdmp"]["original"].values()),
               verdict=v["ccdmp"]["original"], rmse_m=rmse),
         claim(f"the same for CCDMP, rotation scaling: closer than the original DMP in cases 2-4, case 1 {_tie_text()}",
               _tie_then_closer(v["ccdmp_rotation"]["original"]), verdict=v["ccdmp_rotation"]["original"]),
-        claim(f"beyond the paper: CCDMP (approach scaling) is closer than the Eq. 10 DMP in the moving-goal cases 2-4 ({better} "
-              "Eq. 10's)", all(v["ccdmp"]["eq10"][k] == "closer" for k in MOVING), verdict=v["ccdmp"]["eq10"]),
-        claim(f"beyond the paper: CCDMP, rotation scaling, is closer than the Eq. 10 DMP in cases 2-4, case 1 {_tie_text()}",
+        claim("beyond the paper: CCDMP (approach scaling) is closer than the Eq. 10 DMP in the moving-goal cases 2-4 "
+              f"({better} Eq. 10's)", all(v["ccdmp"]["eq10"][k] == "closer" for k in MOVING),
+              verdict=v["ccdmp"]["eq10"]),
+        claim("beyond the paper: CCDMP, rotation scaling, is closer than the Eq. 10 DMP in cases 2-4, "
+              f"case 1 {_tie_text()}",
               _tie_then_closer(v["ccdmp_rotation"]["eq10"]), verdict=v["ccdmp_rotation"]["eq10"]),
     ]
 

@@ -189,7 +189,7 @@ class _OpenBag:
         try:
             reader = Reader(self.path)
             reader.open()
-        except Exception as exc:  # rosbags, sqlite3 and mcap errors alike
+        except Exception as exc:  # noqa: B902 - rosbags, sqlite3 and mcap errors alike become a CCDMPError
             raise CCDMPError(
                 f"bag {self.display!r} is not a readable rosbag2 bag: {first_line(exc)}"
             ) from exc
@@ -199,7 +199,7 @@ class _OpenBag:
     def __exit__(self, *exc):
         try:
             self.reader.close()
-        except Exception:
+        except Exception:  # noqa: B902 - a failed close must not hide the block's own outcome
             pass
         return False
 
@@ -292,7 +292,7 @@ def iter_raw_messages(bag_path: str | os.PathLike,
             )
         except CCDMPError:
             raise
-        except Exception as exc:
+        except Exception as exc:  # noqa: B902 - any rosbags/storage error becomes a CCDMPError, chained
             raise CCDMPError(
                 f"bag {bag.display!r} could not be read: {first_line(exc)}"
             ) from exc
@@ -378,7 +378,7 @@ def _read_pose_messages(where: str, reader, conns: list) -> _PoseMessages:
             q = msg.pose.orientation
             out.rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
             out.frames.append(msg.header.frame_id)
-    except Exception as exc:
+    except Exception as exc:  # noqa: B902 - any deserialization error becomes a CCDMPError, chained
         raise CCDMPError(f"{where} could not be read: {first_line(exc)}") from exc
     return out
 
@@ -553,7 +553,7 @@ def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sq
                 writer.write(conns[topic], ts, store.serialize_cdr(msg, POSE_STAMPED))
         finally:
             writer.close()
-    except Exception as exc:
+    except Exception as exc:  # noqa: B902 - no partial bag is left; any error becomes a CCDMPError, chained
         shutil.rmtree(path, ignore_errors=True)
         raise CCDMPError(f"bag {str(path)!r} could not be written: {first_line(exc)}") from exc
     return path
@@ -633,7 +633,7 @@ class RawBagWriter:
         self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=plugin)
         try:
             self._writer.open()
-        except Exception as exc:
+        except Exception as exc:  # noqa: B902 - any rosbags/storage error becomes a CCDMPError, chained
             raise CCDMPError(f"bag {str(self.path)!r} could not be created: {first_line(exc)}") from exc
         self._conns: dict[str, object] = {}
         #: Messages written per topic.
@@ -669,7 +669,7 @@ class RawBagWriter:
                 typestore=self._store,
                 offered_qos_profiles=list(qos) if qos else [default_qos()],
             )
-        except Exception as exc:
+        except Exception as exc:  # noqa: B902 - any rosbags error becomes a CCDMPError, chained
             raise CCDMPError(f"topic {topic!r} could not be added: {first_line(exc)}") from exc
         self._conns[topic] = conn
         self.counts[topic] = 0

@@ -203,7 +203,7 @@ class LearnerNode(Node):
                                         smoothing_s=p["smoothing_s"] or None)
         except CCDMPError as exc:
             return False, first_line(exc)
-        except Exception as exc:  # noqa: BLE001 - the node must keep serving
+        except Exception as exc:  # noqa: B902 - the node must keep serving
             self.get_logger().error(traceback.format_exc())
             return False, f"fit failed ({type(exc).__name__}): {first_line(exc)}"
         return True, json.dumps(result, default=_json_default)
@@ -271,7 +271,7 @@ class LearnerNode(Node):
             self.recorder.destroy_subscription(s)
         duration = time.monotonic() - rec.t_start
         messages = list(rec.messages)
-        counts = {t: 0 for t in rec.topics}
+        counts = dict.fromkeys(rec.topics, 0)
         for topic, _ns, _raw in messages:
             counts[topic] += 1
         empty = [t for t in rec.topics if counts[t] == 0]
@@ -286,7 +286,7 @@ class LearnerNode(Node):
                 response.success = False
                 response.message = f"cannot write {rec.path}: {first_line(exc)}"
             else:
-                self.params.set("bag_path", rec.path)
+                self.params.set_parameter("bag_path", rec.path)
                 response.success = True
                 response.message = json.dumps({"bag": rec.path, "messages": counts,
                                                "duration_s": round(duration, 3)})

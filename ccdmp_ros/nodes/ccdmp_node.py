@@ -266,7 +266,7 @@ class CCDMPNode(Node):
             return
         try:
             pose, _twist = self.model.step(t, self._leader if self._use_topic else None)
-        except Exception as exc:  # noqa: BLE001 - a model failure must not kill the node
+        except Exception as exc:  # noqa: B902 - a model failure must not kill the node
             self.state = IDLE
             self._log.error(f"model step failed, run ended: {type(exc).__name__}: {exc}")
             return
@@ -288,7 +288,7 @@ class CCDMPNode(Node):
                 return False
             try:
                 self._begin_run(now_ns * 1e-9)
-            except Exception as exc:  # noqa: BLE001 - a model failure must not kill the node
+            except Exception as exc:  # noqa: B902 - a model failure must not kill the node
                 self.state = IDLE
                 self._log.error(f"cannot start the run: {type(exc).__name__}: {exc}")
                 return False

@@ -55,7 +55,7 @@ def make_executor(kind: str = "events", context=None):
             from rclpy.experimental import EventsExecutor
 
             return EventsExecutor(context=context)
-        except Exception:  # noqa: BLE001 - not in this build, or no stderr file (captured output)
+        except Exception:  # noqa: B902 - not in this build, or no stderr file: fall back
             pass
     return SingleThreadedExecutor(context=context)
 
@@ -109,7 +109,7 @@ class _Background:
 def _shutdown(executor) -> None:
     try:
         executor.shutdown()
-    except Exception:  # noqa: BLE001 - already shut down by the signal
+    except Exception:  # noqa: B902 - already shut down by the signal
         pass
 
 

@@ -252,7 +252,7 @@ class DescribedParameters:
         if changed and self._on_change is not None:
             self._on_change(changed)
 
-    def set(self, name: str, value) -> None:
+    def set_parameter(self, name: str, value) -> None:
         """Set a parameter from inside the node (validated like any other change).
 
         Raises

@@ -52,7 +52,7 @@ def _new_context(domain_id):
     try:
         rclpy.init(args=[], context=context, domain_id=domain_id,
                    signal_handler_options=SignalHandlerOptions.NO)
-    except Exception as exc:
+    except Exception as exc:  # noqa: B902 - any rclpy.init failure becomes a CCDMPError, chained
         raise CCDMPError(
             f"could not start ROS 2 (is ROS_LOG_DIR or HOME writable?): {first_line(exc)}"
         ) from exc
@@ -101,7 +101,7 @@ class RosSession:
             self.node = rclpy.create_node(node_name, context=self.context)
             self.executor = make_executor(executor, context=self.context)
             self.executor.add_node(self.node)
-        except BaseException:
+        except BaseException:  # noqa: B902 - re-raised after the cleanup
             self.context.try_shutdown()
             raise
         self.domain_id = self.context.get_domain_id()
@@ -137,7 +137,7 @@ class RosSession:
         try:
             while self._running.is_set() and self.context.ok():
                 self.executor.spin_once(timeout_sec=step)
-        except Exception as exc:  # noqa: BLE001 - reported by the waits and close()
+        except Exception as exc:  # noqa: B902 - reported by the waits and close()
             if self._running.is_set():
                 self.error = exc
                 traceback.print_exc()
