@@ -1,4 +1,5 @@
-"""Speed of the ccdmp_ros core beside movement_primitives (Cython path) and pydmps, in one run.
+"""
+Speed of the ccdmp_ros core beside movement_primitives (Cython path) and pydmps, in one run.
 
 Run: ``.venv/bin/python benchmarks/bench_core.py`` (or ``make bench``). Prints a markdown table
 and writes it to ``benchmarks/core_results.md``. The machines are shared and noisy: every case

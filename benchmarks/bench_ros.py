@@ -1,4 +1,5 @@
-"""ROS benchmark: goal-stream rate, period jitter and partner-to-goal latency at 100/500/1000 Hz.
+"""
+ROS benchmark: goal-stream rate, period jitter and partner-to-goal latency at 100/500/1000 Hz.
 
 Set-up (all on localhost-only DDS, one domain of its own)
 --------------------------------------------------------
@@ -43,6 +44,7 @@ What is measured, and how
 
 Results are printed as a markdown table and written to ``benchmarks/ros_results.md``.
 Run: ``ROS_LOG_DIR=$(mktemp -d) .venv/bin/python benchmarks/bench_ros.py`` (``make bench``).
+
 """
 
 from __future__ import annotations
@@ -82,7 +84,7 @@ def _env() -> dict:
 
 # --------------------------------------------------------------------------- relay process
 def relay_main() -> None:
-    """The trivial relay: /partner/pose -> /bench/relay, same executor and QoS as the nodes."""
+    """Run the trivial relay: /partner/pose -> /bench/relay, same executor and QoS as the nodes."""
     from geometry_msgs.msg import PoseStamped
     import rclpy
     from rclpy.node import Node
@@ -98,9 +100,12 @@ def relay_main() -> None:
 
 
 def timer_relay_main() -> None:
-    """The trivial timer relay: keeps the latest /bench/timer_in and republishes it on
-    /bench/timer_relay from an rclpy timer at ``rate_hz`` (while the input is fresh): the plain
-    rclpy fixed-rate node, with no work in it."""
+    """
+    Run the trivial timer relay: the plain rclpy fixed-rate node, with no work in it.
+
+    It keeps the latest /bench/timer_in and republishes it on /bench/timer_relay from an rclpy
+    timer at ``rate_hz`` (while the input is fresh).
+    """
     from geometry_msgs.msg import PoseStamped
     import rclpy
     from rclpy.node import Node
@@ -399,7 +404,7 @@ def bench() -> str:
 
 def main() -> None:
     """Run the benchmark (or, with ``--relay``, the relay node)."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--relay", action="store_true", help="run the relay node (internal)")
     parser.add_argument("--timer-relay", action="store_true", help="run the timer relay node (internal)")
     parser.add_argument("--out", default=os.path.join(HERE, "ros_results.md"))

@@ -1,5 +1,9 @@
-"""Put a benchmark's table into README.md between its markers, so the README's figures are the last
-run's and never typed in: ``<!-- bench:NAME:begin -->`` ... ``<!-- bench:NAME:end -->``."""
+"""
+Put a benchmark's table into README.md between its markers.
+
+So the README's figures are the last run's and never typed in: ``<!-- bench:NAME:begin -->`` ...
+``<!-- bench:NAME:end -->``.
+"""
 import os
 import re
 

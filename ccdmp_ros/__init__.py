@@ -1,4 +1,5 @@
-"""Coordinate Change Dynamic Movement Primitives (Zhou, Do, Asfour) for ROS 2.
+"""
+Coordinate Change Dynamic Movement Primitives (Zhou, Do, Asfour) for ROS 2.
 
 The public API::
 

@@ -1,4 +1,5 @@
-"""Regenerate docs/wiping.png: the paper's Fig. 6 with this library (run from the repo root).
+"""
+Regenerate docs/wiping.png: the paper's Fig. 6 with this library (run from the repo root).
 
 One wiping demonstration (a discrete path with a periodic pattern on top) is decomposed and
 learned as a discrete-periodic CCDMP, then run with a new leader goal, triple amplitude and

@@ -1,4 +1,5 @@
-"""Conversions between ROS 2 messages and numpy arrays.
+"""
+Conversions between ROS 2 messages and numpy arrays.
 
 This package is the only place in ccdmp_ros that reads or writes the fields of
 ``geometry_msgs``, ``std_msgs`` and ``builtin_interfaces`` messages. Everything
@@ -50,7 +51,8 @@ _INT32_MAX = 2**31 - 1
 
 
 def stamp_to_seconds(stamp) -> float:
-    """Convert a ``builtin_interfaces/msg/Time`` (or ``Duration``) to seconds.
+    """
+    Convert a ``builtin_interfaces/msg/Time`` (or ``Duration``) to seconds.
 
     Parameters
     ----------
@@ -62,6 +64,7 @@ def stamp_to_seconds(stamp) -> float:
     -------
     float
         ``sec + nanosec * 1e-9``.
+
     """
     if hasattr(stamp, "sec"):
         return stamp.sec + stamp.nanosec * 1e-9
@@ -69,7 +72,8 @@ def stamp_to_seconds(stamp) -> float:
 
 
 def seconds_to_stamp(s: float, out=None):
-    """Convert seconds to a ``builtin_interfaces/msg/Time``.
+    """
+    Convert seconds to a ``builtin_interfaces/msg/Time``.
 
     Parameters
     ----------
@@ -88,6 +92,7 @@ def seconds_to_stamp(s: float, out=None):
     ------
     CCDMPError
         If ``s`` is NaN, infinite or out of the int32 range of ``sec``.
+
     """
     s = float(s)
     if not math.isfinite(s):
@@ -109,7 +114,8 @@ def seconds_to_stamp(s: float, out=None):
 
 
 def pose_stamped_to_array(msg, out=None):
-    """Read a ``geometry_msgs/msg/PoseStamped`` into a pose array.
+    """
+    Read a ``geometry_msgs/msg/PoseStamped`` into a pose array.
 
     Parameters
     ----------
@@ -129,6 +135,7 @@ def pose_stamped_to_array(msg, out=None):
         (:func:`ccdmp_ros.core.quaternion.unit_scalar`); otherwise it is
         returned as received, so that :func:`check_pose` reports it. NaN and
         Inf are passed through unchanged.
+
     """
     if hasattr(msg, "header"):
         stamp_s = stamp_to_seconds(msg.header.stamp)
@@ -155,7 +162,8 @@ def pose_stamped_to_array(msg, out=None):
 
 
 def fill_pose_stamped(msg, pose, stamp_s: float, frame_id: str) -> None:
-    """Write a pose array into a ``geometry_msgs/msg/PoseStamped`` in place.
+    """
+    Write a pose array into a ``geometry_msgs/msg/PoseStamped`` in place.
 
     Allocation-free (no numpy arrays are made); meant for 1 kHz loops that
     reuse one message.
@@ -175,6 +183,7 @@ def fill_pose_stamped(msg, pose, stamp_s: float, frame_id: str) -> None:
     ------
     CCDMPError
         If ``stamp_s`` is not a representable ROS time.
+
     """
     header = msg.header
     seconds_to_stamp(stamp_s, out=header.stamp)
@@ -193,7 +202,8 @@ def fill_pose_stamped(msg, pose, stamp_s: float, frame_id: str) -> None:
 
 
 def pose_to_pose_stamped(pose, stamp_s: float, frame_id: str):
-    """Make a new ``geometry_msgs/msg/PoseStamped`` from a pose array.
+    """
+    Make a new ``geometry_msgs/msg/PoseStamped`` from a pose array.
 
     Parameters
     ----------
@@ -213,6 +223,7 @@ def pose_to_pose_stamped(pose, stamp_s: float, frame_id: str):
     ------
     CCDMPError
         If ``pose`` does not have shape (7,) or the stamp is not representable.
+
     """
     from geometry_msgs.msg import PoseStamped
 
@@ -225,7 +236,8 @@ def pose_to_pose_stamped(pose, stamp_s: float, frame_id: str):
 
 
 def check_pose(pose) -> str | None:
-    """Tell why a pose must be refused, if it must.
+    """
+    Tell why a pose must be refused, if it must.
 
     Parameters
     ----------
@@ -238,6 +250,7 @@ def check_pose(pose) -> str | None:
         A one-line reason (wrong shape, not numbers, or ``"pose "`` and the
         reason of :func:`ccdmp_ros.core.poses.pose_problem`: NaN or Inf, a
         zero quaternion), or None when the pose is usable.
+
     """
     shape = getattr(pose, "shape", None)
     if shape is None:
@@ -257,7 +270,8 @@ def check_pose(pose) -> str | None:
 
 
 def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
-    """Write values into a ``std_msgs/msg/Float64MultiArray`` in place.
+    """
+    Write values into a ``std_msgs/msg/Float64MultiArray`` in place.
 
     When the message already holds as many values, they are overwritten one
     by one (no allocation); otherwise the data array is replaced.
@@ -271,6 +285,7 @@ def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
     label : str, optional
         If given, the layout gets one dimension with this label, the size and
         the stride of ``values`` (set only when it changes).
+
     """
     n = len(values)
     data = msg.data

@@ -1,4 +1,5 @@
-"""Serialized (CDR) messages for the high-rate streams, without Python message objects.
+"""
+Serialized (CDR) messages for the high-rate streams, without Python message objects.
 
 rclpy turns every received message into a tree of Python objects and every published one back
 into C structures: work on every message of a 1 kHz stream that does not depend on the message's
@@ -39,7 +40,8 @@ def _split_ns(stamp_ns: int):
 
 
 def decode_pose_stamped(raw, out):
-    """Read a serialized ``geometry_msgs/msg/PoseStamped``.
+    """
+    Read a serialized ``geometry_msgs/msg/PoseStamped``.
 
     Parameters
     ----------
@@ -62,6 +64,7 @@ def decode_pose_stamped(raw, out):
     ------
     CCDMPError
         If the bytes are not a PoseStamped (bad header, truncated).
+
     """
     n = len(raw)
     if n < 16 or raw[0] != 0 or raw[1] > 1:
@@ -81,11 +84,13 @@ def decode_pose_stamped(raw, out):
 
 
 def accept_pose_stamped(raw, out, frame_id: bytes):
-    """Decode a serialized PoseStamped into ``out`` and apply the rules every node shares.
+    """
+    Decode a serialized PoseStamped into ``out`` and apply the rules every node shares.
 
     Parameters
     ----------
     raw : bytes
+        The serialized (CDR) message.
     out : numpy.ndarray
         Float64 array (7,), filled as by :func:`decode_pose_stamped`.
     frame_id : bytes
@@ -99,6 +104,7 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
         Why it is refused: ``malformed``, ``frame``, ``non_finite`` or ``zero_quaternion``.
     reason : str or None
         A one-line reason.
+
     """
     from msg_adapters import check_pose
 
@@ -116,7 +122,8 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
 
 
 class PoseStampedEncoder:
-    """Writes ``geometry_msgs/msg/PoseStamped`` CDR bytes for one frame id (little endian).
+    """
+    Writes ``geometry_msgs/msg/PoseStamped`` CDR bytes for one frame id (little endian).
 
     The buffer is built once; :meth:`encode` packs the stamp and the pose into it and returns
     the bytes to hand to ``Publisher.publish``.
@@ -124,6 +131,7 @@ class PoseStampedEncoder:
     Parameters
     ----------
     frame_id : str
+
     """
 
     def __init__(self, frame_id: str):
@@ -151,7 +159,8 @@ class PoseStampedEncoder:
 
 
 class Float64ArrayEncoder:
-    """Writes serialized ``std_msgs/msg/Float64MultiArray`` messages of a fixed layout.
+    """
+    Writes serialized ``std_msgs/msg/Float64MultiArray`` messages of a fixed layout.
 
     The template message (layout and labels) is serialized once with rclpy; :meth:`encode`
     writes new values over its data.
@@ -160,6 +169,7 @@ class Float64ArrayEncoder:
     ----------
     template : std_msgs.msg.Float64MultiArray
         The message with its layout and ``n`` data values.
+
     """
 
     def __init__(self, template):

@@ -1,4 +1,5 @@
-"""Measures of the code's shape used by the gates in test_layers.py: function length and branches.
+"""
+Measures of the code's shape used by the gates in test_layers.py: function length and branches.
 
 ``branches`` counts the decision points of a function (McCabe's cyclomatic complexity minus one):
 ``if``/``elif``, conditional expressions, loops, ``except`` clauses, ``case`` clauses, extra

@@ -1,4 +1,5 @@
-"""Test helpers for the node tests: the harness (a RosSession), node subprocesses, pose streams, demonstrations.
+"""
+Test helpers for the node tests: the harness (a RosSession), node subprocesses, pose streams, demonstrations.
 
 Every helper keeps DDS on localhost (``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``), on the
 test's own ``ROS_DOMAIN_ID`` and logs into a temporary ``ROS_LOG_DIR``.
@@ -46,7 +47,8 @@ def _yaml_scalar(v) -> str:
 
 def start_node_process(module: str, domain_id: int, params: dict | None = None,
                        params_file: str | None = None, cwd: str | None = None) -> subprocess.Popen:
-    """Start ``python -m ccdmp_ros.nodes.<module> --ros-args -p ...`` as a subprocess.
+    """
+    Start ``python -m ccdmp_ros.nodes.<module> --ros-args -p ...`` as a subprocess.
 
     stdout and stderr go to a temporary file (read with :func:`process_output`).
     """
@@ -81,9 +83,11 @@ def stop_process(proc, timeout: float = 10.0) -> int:
 
 
 class RosHarness(RosSession):
-    """The tests' :class:`~ccdmp_ros.ros.session.RosSession`: node ``test_probe`` on its own
-    context on ``domain_id``, a single-threaded executor spun in a thread (unless ``spin`` is
-    false: the test spins ``h.executor`` itself), failures raised as AssertionError.
+    """
+    The tests' :class:`~ccdmp_ros.ros.session.RosSession`.
+
+    Node ``test_probe`` on its own context on ``domain_id``, a single-threaded executor spun in a thread (unless
+    ``spin`` is false: the test spins ``h.executor`` itself), failures raised as AssertionError.
 
     Nodes under test join with ``h.add_node(Node(context=h.context, ...))``; the helpers
     (``wait_for``, ``wait_for_service``, ``trigger``, ``set_params``, ``get_params``, ``poses``,
@@ -97,8 +101,7 @@ class RosHarness(RosSession):
 
 
 class PoseStreamer:
-    """Publishes a (changeable) pose on a topic at a fixed rate from a thread, stamped with the
-    node's clock."""
+    """Publishes a (changeable) pose on a topic at a fixed rate from a thread, stamped with the node's clock."""
 
     def __init__(self, node, topic, pose, rate_hz=100.0, frame="world"):
         self.pub = node.create_publisher(PoseStamped, topic, STREAM_PUB_QOS)
@@ -159,7 +162,8 @@ def partner_motion(t, duration, p0, p1, yaw0, yaw1):
 
 
 def handover_demo(duration: float = 2.0, rate_hz: float = 100.0):
-    """A handover demonstration: partner hand moving and turning, robot hand meeting it.
+    """
+    Return a handover demonstration: partner hand moving and turning, robot hand meeting it.
 
     Returns
     -------
@@ -169,6 +173,7 @@ def handover_demo(duration: float = 2.0, rate_hz: float = 100.0):
     follower : ndarray (n, 7)
         Robot hand from (0.1, -0.1, 0.9), yaw 0, along a minimum-jerk path to the handover pose
         (the partner hand's end pose composed with :data:`HANDOVER_OFFSET`).
+
     """
     n = int(round(duration * rate_hz)) + 1
     t = np.arange(n) / rate_hz

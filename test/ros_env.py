@@ -1,4 +1,5 @@
-"""Localhost-only ROS 2 environments for tests.
+"""
+Localhost-only ROS 2 environments for tests.
 
 * :func:`ros_env` gives the environment for a subprocess on its own domain.
 * :func:`ros_domain` (pytest fixture) puts a fresh domain into ``os.environ``
@@ -24,18 +25,21 @@ _counter = itertools.count()
 
 
 def next_domain_id() -> int:
-    """Return a domain id in 60-79, different for consecutive calls (counter + pid).
+    """
+    Return a domain id in 60-79, different for consecutive calls (counter + pid).
 
     Returns
     -------
     int
         The domain id.
+
     """
     return DOMAIN_BASE + (os.getpid() * 7 + next(_counter)) % DOMAIN_COUNT
 
 
 def ros_env(domain_id: int, **extra) -> dict:
-    """Environment for a ROS 2 subprocess on ``domain_id``, localhost only.
+    """
+    Environment for a ROS 2 subprocess on ``domain_id``, localhost only.
 
     Parameters
     ----------
@@ -50,6 +54,7 @@ def ros_env(domain_id: int, **extra) -> dict:
         A copy of ``os.environ`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
         ``ROS_DOMAIN_ID`` and ``ROS_LOG_DIR`` (a new temporary folder) set and
         ``ROS_LOCALHOST_ONLY`` removed.
+
     """
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -67,12 +72,14 @@ _KEYS = ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID", "ROS_LOG_DIR", "ROS_L
 
 @pytest.fixture
 def ros_domain():
-    """Set a fresh localhost-only ROS domain in ``os.environ`` for one test.
+    """
+    Set a fresh localhost-only ROS domain in ``os.environ`` for one test.
 
     Yields
     ------
     int
         The domain id (60-79).
+
     """
     old = {k: os.environ.get(k) for k in _KEYS}
     domain = next_domain_id()

@@ -35,7 +35,7 @@ def learner(tmp_path, request):
 
 
 def check_handover_model(path):
-    """The learned model reproduces the handover: demo leader in, demo handover pose out."""
+    """Check that the learned model reproduces the handover: demo leader in, demo handover pose out."""
     from ccdmp_ros.io.model_file import load_model
 
     model = load_model(path)

@@ -23,7 +23,7 @@ from node_helpers import (angle_between, compose, handover_demo, HANDOVER_OFFSET
 
 @pytest.fixture(scope="module")
 def handover_model(tmp_path_factory):
-    """A discrete-discrete model learned from :func:`handover_demo`."""
+    """Return a discrete-discrete model learned from :func:`handover_demo`."""
     from ccdmp_ros.io import jobs
 
     path = tmp_path_factory.mktemp("models") / "handover.yaml"
@@ -52,7 +52,8 @@ class Goals:
 
 
 def test_handover_across_processes(handover_model):
-    """partner poses -> leader_tracker process -> ccdmp process -> goals reach the handover pose.
+    """
+    Partner poses -> leader_tracker process -> ccdmp process -> goals reach the handover pose.
 
     The partner's new motion (different start, end and turn than the demonstration) must bring
     the robot's goal to the handover pose relative to the partner's final hand pose.
@@ -352,8 +353,11 @@ def test_config_files_load(config, domain, tmp_path):
 
 
 def test_bad_leader_poses_are_dropped_and_change_nothing(harness, handover_model):
-    """A leader pose with NaN/Inf, a zero quaternion, another frame or broken bytes is dropped
-    (counted, warned) and the goals keep following the last good leader pose."""
+    """
+    Drop a leader pose with NaN/Inf, a zero quaternion, another frame or broken bytes.
+
+    Such a pose is counted and warned about, and the goals keep following the last good leader pose.
+    """
     h = harness
     node = make_node(h, model_path=handover_model, rate_hz=100.0, stale_timeout_s=5.0)
     goals = Goals(h)

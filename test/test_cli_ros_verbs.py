@@ -381,8 +381,11 @@ def test_session_helper_shuts_down_cleanly(ros_domain):
 
 
 def test_session_drives_a_node_without_a_thread(ros_domain):
-    """What the demo's probe does, spun by the caller: set parameters (refusals raise), trigger,
-    publish poses and log what arrives, wait with a reason."""
+    """
+    What the demo's probe does, spun by the caller.
+
+    Set parameters (refusals raise), trigger, publish poses and log what arrives, wait with a reason.
+    """
     target = _ParamNode()
     s = RosSession("probe_like")
     try:

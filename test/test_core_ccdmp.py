@@ -45,7 +45,7 @@ def leader_demo(t, duration=T):
 
 
 def local_discrete_demo(t, duration=T):
-    """The follower's motion in the leader frame: a handover-like approach ending at rest."""
+    """Return the follower's motion in the leader frame: a handover-like approach ending at rest."""
     s = t / duration
     a, b = np.array([0.3, -0.2, 0.15]), np.array([0.05, 0.0, 0.0])
     p = a + np.outer(min_jerk(s), b - a) + np.outer(bell(s), [0.0, 0.05, 0.05])

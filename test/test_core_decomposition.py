@@ -1,5 +1,8 @@
-"""Decomposition of discrete-periodic demonstrations (Sec. III-E, IV-B): the moving average over a
-fractional period, few cycles, and a tempo that drifts (issue 6, items 4, 5 and 8).
+"""
+Decomposition of discrete-periodic demonstrations (Sec.
+
+III-E, IV-B): the moving average over a fractional period, few cycles, and a tempo that drifts (issue 6, items 4, 5 and
+8).
 
 Demonstrations as in ``test_core_learning.wiping``: a minimum-jerk discrete path with a
 two-harmonic wiping pattern on top and 0.3 mm of noise, here at 100 Hz (the ROS default rate).
@@ -23,15 +26,18 @@ def min_jerk(s):
 
 
 def pattern(phase):
-    """The wiping pattern (n, 3) at ``phase`` (cycles): 40 mm wide, a second harmonic across."""
+    """Return the wiping pattern at ``phase`` (cycles), shape (n, 3): 40 mm wide, a second harmonic across."""
     w = 2 * np.pi * np.asarray(phase)
     return np.column_stack([0.04 * np.sin(w), 0.02 * np.sin(2 * w + 0.5), 0.005 * np.cos(w)])
 
 
 def demo(T, f=F_WIPE, fs=100, seed=1, noise=0.0003, drift=0.0, bowed=False):
-    """``T`` s of a discrete path (0.59 m minimum jerk, or 0.4 m bowed sideways by 0.15 m) with the
-    pattern at the tempo ``f (1 + drift sin(2 pi t / T))`` Hz (mean ``f``). Returns t, y, path and
-    the true phase (cycles)."""
+    """
+    Return ``T`` s of a discrete path with the pattern at the tempo ``f (1 + drift sin(2 pi t / T))`` Hz.
+
+    The path is 0.59 m minimum jerk, or 0.4 m bowed sideways by 0.15 m; the mean tempo is ``f``.
+    Returns t, y, path and the true phase (cycles).
+    """
     rng = np.random.default_rng(seed)
     t = np.linspace(0.0, T, int(round(T * fs)) + 1)
     s = t / T
@@ -96,8 +102,12 @@ def test_constant_tempo_wiping_is_unchanged():
 
 @pytest.mark.parametrize("cycles, bowed", [(3.0, False), (3.2, False), (3.5, False), (4.0, False), (3.0, True)])
 def test_three_to_four_cycles_decompose(cycles, bowed):
-    """The module's stated bound from 3 cycles on: frequency within 0.2 %, leader within 2.5 mm
-    while the path moves 0.59 m (was 36-93 mm, or refused), gains within 2 % of 1 (was 0.57-1.37)."""
+    """
+    The module's stated bound from 3 cycles on.
+
+    Frequency within 0.2 %, leader within 2.5 mm while the path moves 0.59 m (was 36-93 mm, or refused), gains within 2
+    % of 1 (was 0.57-1.37).
+    """
     t, y, path, _ = demo(cycles / F_WIPE, bowed=bowed)
     dec = decompose(t, y)
     assert abs(dec.frequency - F_WIPE) / F_WIPE < 0.002, dec.frequency
@@ -116,8 +126,12 @@ def test_between_the_minimum_and_three_cycles():
 
 
 def test_a_small_pattern_is_found_above_the_discrete_motions_curvature():
-    """A 4 mm pattern on the bowed path: the spectrum's strongest peak (1.7 cycles) is the path's
-    curvature, below the minimum; the pattern above it is taken (was refused)."""
+    """
+    A 4 mm pattern on the bowed path.
+
+    The spectrum's strongest peak (1.7 cycles) is the path's curvature, below the minimum; the pattern above it is taken
+    (was refused).
+    """
     t, y, path, _ = demo(12.0, bowed=True)
     y = path + 0.1 * (y - path)
     dec = decompose(t, y)
@@ -230,8 +244,11 @@ def test_learning_a_drifting_wipe_fits_the_follower_on_the_measured_phase(drifti
 
 
 def test_tempo_profile_survives_the_model_file_and_online_equals_offline(drifting, tmp_path):
-    """The tempo profile drives the follower's clock online exactly as in the offline rollout,
-    also when the caller steps unevenly, and is kept by the model file."""
+    """
+    The tempo profile drives the follower's clock online exactly as in the offline rollout.
+
+    Also when the caller steps unevenly; and the model file keeps it.
+    """
     from ccdmp_ros.io.model_file import load_model, save_model
 
     t, y, _, _, _ = drifting

@@ -20,7 +20,7 @@ def min_jerk(s):
 
 
 def smooth_demo(y0=(0.1, 0.2, 0.3), g=(0.5, -0.1, 0.6), T=T_DEMO, n=N_DEMO):
-    """A non-planar 3-D minimum-jerk based reach that starts and ends at rest."""
+    """Return a non-planar 3-D minimum-jerk based reach that starts and ends at rest."""
     t = np.linspace(0.0, T, n)
     s = t / T
     y0 = np.asarray(y0, float)
@@ -306,8 +306,11 @@ def test_reproduction_at_least_as_good_as_movement_primitives():
 # --- configuration before the first reset ------------------------------------------------------------
 
 def test_set_goal_before_first_reset():
-    """Moving the goal of a freshly fitted (or loaded) DMP before it runs is ordinary use
-    (CCDMP.set_leader_goal on a loaded model, `ccdmp rollout --leader-goal`)."""
+    """
+    Moving the goal of a freshly fitted (or loaded) DMP before it runs is ordinary use.
+
+    As in CCDMP.set_leader_goal on a loaded model, `ccdmp rollout --leader-goal`.
+    """
     t, y = smooth_demo()
     d = fit(t, y)
     goal = y[-1] + np.array([0.1, -0.2, 0.05])

@@ -168,7 +168,7 @@ def test_dmp_fit_refuses_non_increasing_time():
 
 
 def test_dmp_fit_refuses_mismatched_shapes():
-    """y and dy of different lengths: a CCDMPError naming the shapes, not numpy's ValueError."""
+    """Fitting y and dy of different lengths raises a CCDMPError naming the shapes, not numpy's ValueError."""
     t = np.linspace(0, 2, 201)
     y = np.outer(min_jerk(t / 2), [0.3, 0.1, -0.2])
     dy, ddy = derivatives(y, t[1] - t[0])
@@ -421,8 +421,11 @@ def test_cli_rollout_bad_options_exit_2(hand_model, tmp_path, capsys):
 # --- the verb modules: one per verb, callable with keyword arguments -----------------------------
 
 def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
-    """``ccdmp_ros.cli.<verb>``: ``add_arguments``, ``main`` and a job taking keyword arguments
-    that returns what the command prints."""
+    """
+    ``ccdmp_ros.cli.<verb>``.
+
+    ``add_arguments``, ``main`` and a job taking keyword arguments that returns what the command prints.
+    """
     from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, VERBS
 
     assert list(VERBS) == ["learn", "rollout", "demo", "experiments", "play", "record", "call"]
@@ -446,8 +449,11 @@ def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
 
 
 def test_a_chained_error_prints_only_its_first_line(tmp_path, capsys, monkeypatch):
-    """Errors are chained (``raise ... from exc``) and may carry detail lines: the command prints
-    one line ``ccdmp <verb>: error: <first line>``, exits 2."""
+    """
+    Errors are chained (``raise ...
+
+    from exc``) and may carry detail lines: the command prints one line ``ccdmp <verb>: error: <first line>``, exits 2.
+    """
     from ccdmp_ros.io import jobs
 
     def refuse(*args, **kwargs):

@@ -63,8 +63,11 @@ def test_decomposition_recovers_path_and_amplitude_envelope():
 
 
 def test_decomposition_at_100hz_sampling():
-    """A 100 Hz recording (the ROS default rate) of a 1.37 Hz wiping pattern must decompose:
-    only ~73 samples per period, so the periods must be averaged at any sampling rate."""
+    """
+    A 100 Hz recording (the ROS default rate) of a 1.37 Hz wiping pattern must decompose.
+
+    Only ~73 samples per period, so the periods must be averaged at any sampling rate.
+    """
     t, y, path, _ = wiping(100)
     try:
         dec = decompose(t, y)
@@ -146,9 +149,11 @@ def test_uneven_noisy_timestamps_give_nearly_the_same_model():
 
 
 def test_sub_millimetre_position_noise_does_not_throw_the_follower_off_after_the_demo():
-    """0.2 mm of position noise (a good motion-capture system) must not change the motion by
-    more than a few millimetres, in particular not after the demonstration's end (where a noisy
-    last forcing target would otherwise blow up the last kernel's weight).
+    """
+    0.2 mm of position noise (a good motion-capture system) changes the motion by a few mm at most.
+
+    In particular not after the demonstration's end, where a noisy last forcing target would
+    otherwise blow up the last kernel's weight.
     """
     T, fs = 4.0, 100
     t = np.linspace(0.0, T, int(T * fs) + 1)

@@ -19,7 +19,7 @@ def angle_between(qa, qb):
 
 
 def turning_demo(T=2.0, n=401, total=np.deg2rad(150.0)):
-    """A pose turning 150 degrees about a tilted axis with a wobble, moving 30 cm."""
+    """Return a pose turning 150 degrees about a tilted axis with a wobble, moving 30 cm."""
     t = np.linspace(0.0, T, n)
     s = min_jerk(t / T)
     axis = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
@@ -46,8 +46,11 @@ def test_orientation_is_reproduced_and_stays_unit():
 @given(st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(-1, 1)).filter(lambda v: np.linalg.norm(v) > 0.1),
        st.floats(0.1, 3.0))
 def test_orientation_converges_to_goal_from_any_start(axis, angle):
-    """From a start up to 172 degrees away from the goal the orientation reaches the goal, and
-    stays on the unit sphere all the way."""
+    """
+    From a start up to 172 degrees away from the goal the orientation reaches the goal.
+
+    And it stays on the unit sphere all the way.
+    """
     t, poses = turning_demo()
     pp = PosePrimitive.fit("discrete", t, poses, 30)
     goal = poses[-1, 3:]
@@ -76,8 +79,12 @@ def handover(T=2.0, n=401):
 
 
 def test_ccdmp_reaches_a_fast_moving_partner_where_the_eq10_baseline_lags():
-    """Fig. 4, last case: the partner's hand keeps moving fast. The CCDMP reaches it early and
-    then follows it (its local motion ends); the moving-goal DMP of Eq. 10 trails behind."""
+    """
+    Fig.
+
+    4, last case: the partner's hand keeps moving fast. The CCDMP reaches it early and then follows it (its local motion
+    ends); the moving-goal DMP of Eq. 10 trails behind.
+    """
     t, leader, follower = handover()
     model, _ = learn_ccdmp("discrete-discrete", (t, follower), leader=(t, leader), n_basis=30)
     base = MovingGoalDMP.fit(t, follower[:, :3], leader, n_basis=30)

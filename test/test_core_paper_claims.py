@@ -1,6 +1,9 @@
-"""The paths the paper promises (Sec. III-A, IV-A, Fig. 5), measured: the side the follower docks
-from, no surprise motion near the goal, leaders that turn more than half a turn, run-time changes
-without velocity steps, and the learning options a user needs."""
+"""
+The paths the paper promises (Sec.
+
+III-A, IV-A, Fig. 5), measured: the side the follower docks from, no surprise motion near the goal, leaders that turn
+more than half a turn, run-time changes without velocity steps, and the learning options a user needs.
+"""
 import json
 import os
 
@@ -48,9 +51,11 @@ def angle_deg(a, b):
 
 
 def handover(T=3.0, fs=100):
-    """A handover: the partner's hand moves and turns to the meeting point (x: the palm's normal);
-    the robot's hand goes straight from its start to 8 cm in front of the palm, i.e. it enters the
-    palm from its front."""
+    """
+    Return a handover: the partner's hand moves and turns to the meeting point (x: the palm's normal).
+
+    The robot's hand goes straight from its start to 8 cm in front of the palm, i.e. it enters the palm from its front.
+    """
     t = np.linspace(0.0, T, int(T * fs) + 1)
     s = min_jerk(t / T)
     p0, p1 = np.array([1.05, 0.35, 0.95]), np.array([0.65, 0.05, 1.05])
@@ -70,8 +75,11 @@ def handover_model():
 
 
 def approach_direction(local, fraction=0.3):
-    """Unit vector, in the hand's frame, of the follower's last approach: from where its local path
-    first comes within ``fraction`` of its start-goal distance of the local goal, to the goal."""
+    """
+    Return the unit vector, in the hand's frame, of the follower's last approach.
+
+    From where its local path first comes within ``fraction`` of its start-goal distance of the local goal, to the goal.
+    """
     goal = local[-1, :3]
     d = np.linalg.norm(local[:, :3] - goal, axis=1)
     k = np.flatnonzero(d <= fraction * np.linalg.norm(local[0, :3] - goal))[0]
@@ -80,7 +88,7 @@ def approach_direction(local, fraction=0.3):
 
 
 def turned(hand, degrees):
-    """The same hand motion, turned about the vertical through the hand."""
+    """Return the same hand motion, turned about the vertical through the hand."""
     return np.hstack([hand[:, :3], quat.multiply(yaw_quat(np.radians(degrees))[None], hand[:, 3:])])
 
 
@@ -95,10 +103,14 @@ def run_docking(model, hand, robot_start, T=3.0):
 
 @pytest.mark.parametrize("degrees", [45, 90])
 def test_docks_from_the_demonstrated_side_with_the_robot_at_its_real_start(handover_model, degrees):
-    """Fig. 5: the partner's hand turned, the robot starting where it really is (its demonstrated
-    global pose, as follower_state_topic gives it): the last part of the approach, seen from the
-    hand, comes from the demonstrated side. The world-frame rotation scaling turned it away by
-    50-95 degrees (checked below, so this test can tell the two apart)."""
+    """
+    Fig.
+
+    5: the partner's hand turned, the robot starting where it really is (its demonstrated global pose, as
+    follower_state_topic gives it): the last part of the approach, seen from the hand, comes from the demonstrated side.
+    The world-frame rotation scaling turned it away by 50-95 degrees (checked below, so this test can tell the two
+    apart).
+    """
     model, _, (t, hand, robot) = handover_model
     demo_dir = approach_direction(to_local(hand, robot))
     local, follower, lead = run_docking(model, turned(hand, degrees), robot[0])
@@ -128,8 +140,12 @@ def near_goal_start(hand0, offset_m=0.0, offset_deg=0.0):
 
 @pytest.mark.parametrize("offset_m, offset_deg", [(0.0, 0.0), (1e-6, 0.0), (1e-3, 0.0), (1e-3, 1.0), (0.0, 1.0)])
 def test_follower_started_at_or_near_its_goal_stays_put(handover_model, offset_m, offset_deg):
-    """Sec. III-A: the scaling matrix "avoids unexpected movement". Started at its local goal (or
-    within 1 mm and 1 degree) the follower moved 0.25-0.3 m and turned 65 degrees away and back."""
+    """
+    Sec.
+
+    III-A: the scaling matrix "avoids unexpected movement". Started at its local goal (or within 1 mm and 1 degree) the
+    follower moved 0.25-0.3 m and turned 65 degrees away and back.
+    """
     model, _, (_, hand, _) = handover_model
     local, _, _ = run_docking(model, hand, near_goal_start(hand[0], offset_m, offset_deg))
     moved = np.linalg.norm(local[:, :3] - HANDOVER_LOCAL[:3], axis=1).max()
@@ -175,8 +191,12 @@ def turning_demo(total_deg, T=4.0, fs=100):
 
 @pytest.mark.parametrize("total_deg", [190, 270, 300])
 def test_a_leader_turning_more_than_half_a_turn_is_reproduced(total_deg):
-    """A turntable or a partner turning 190-300 degrees: the log map alone learned the turn the
-    other way round (170 degrees off, the follower 0.5 m off) while the report said 0.0 mm."""
+    """
+    A turntable or a partner turning 190-300 degrees.
+
+    The log map alone learned the turn the other way round (170 degrees off, the follower 0.5 m off) while the report
+    said 0.0 mm.
+    """
     t, lead, fol = turning_demo(total_deg)
     model, report = learn_ccdmp("discrete-discrete", (t, fol), leader=(t, lead))
     pp = model.levels[0].primitive
@@ -197,8 +217,11 @@ def test_a_leader_turning_more_than_half_a_turn_is_reproduced(total_deg):
 
 
 def test_full_turns_are_refused_with_one_line():
-    """At a full turn the rotation vector is singular (a noisy pass through 360 degrees has no
-    continuous representation, measured: 29 degrees RMSE): refused, never learned wrong."""
+    """
+    At a full turn the rotation vector is singular: refused, never learned wrong.
+
+    A noisy pass through 360 degrees has no continuous representation (measured: 29 degrees RMSE).
+    """
     t, lead, fol = turning_demo(720)
     rng = np.random.default_rng(1)
     lead[:, 3:] = quat.multiply(quat.exp(rng.normal(0.0, np.radians(0.3), (t.size, 3))), lead[:, 3:])
@@ -219,8 +242,11 @@ def test_a_model_that_does_not_reproduce_its_demonstration_is_refused():
 # --- item 6: run-time changes ------------------------------------------------------------------------
 
 def test_temporal_factor_ratio_change_keeps_the_velocity_continuous(handover_model):
-    """TFR 1 -> 3 in the middle of the motion stepped the follower's velocity (0.27 -> 0.78 m/s
-    within one 10 ms tick); ramped over RATIO_RAMP_S it changes gradually and arrives at 3x."""
+    """
+    TFR 1 -> 3 in the middle of the motion stepped the follower's velocity (0.27 -> 0.78 m/s within one 10 ms tick).
+
+    Ramped over RATIO_RAMP_S it changes gradually and arrives at 3x.
+    """
     model, _, _ = handover_model
     model.levels[0].observed = False
     try:
@@ -259,8 +285,11 @@ def test_a_paused_run_reports_zero_velocity(handover_model):
 
 
 def test_observed_leader_velocity_has_no_half_step_lag(handover_model):
-    """The observed leader's velocity comes from its last three poses (exact for a constant
-    acceleration, on uneven steps); a backward difference lagged by half a step (a h / 2)."""
+    """
+    The observed leader's velocity comes from its last three poses (exact for a constant acceleration, on uneven steps).
+
+    A backward difference lagged by half a step (a h / 2).
+    """
     model, _, (_, hand, _) = handover_model
     acc, alpha = np.array([0.8, -0.4, 0.2]), 1.5  # m/s^2, rad/s^2 about z
     rng = np.random.default_rng(2)
@@ -302,8 +331,11 @@ def dip_kept(model, t, lead):
 
 
 def test_default_smoothing_keeps_a_short_dip_of_a_long_demonstration():
-    """The derivative window was 2 % of the duration: 0.4 s on a 20 s demonstration, which lost a
-    fifth of a 0.4 s dip. The default is now at most 0.1 s; the window is an option."""
+    """
+    The derivative window was 2 % of the duration: 0.4 s on a 20 s demonstration, which lost a fifth of a 0.4 s dip.
+
+    The default is now at most 0.1 s; the window is an option.
+    """
     t, lead, fol = dip_demo()
     model, report = learn_ccdmp("discrete-discrete", (t, fol), leader=(t, lead), n_basis=200)
     assert report["smoothing_s"] <= 0.11
@@ -343,8 +375,11 @@ def test_learn_command_exposes_smoothing_and_scaling(tmp_path, capsys):
 
 
 def test_a_partner_that_keeps_turning_cannot_be_a_periodic_leader():
-    """A turntable turning on and on has no periodic orientation pattern: refused with one line,
-    while a periodic leader swinging +-120 degrees (past the log map's pi) is learned."""
+    """
+    A turntable turning on and on has no periodic orientation pattern.
+
+    Refused with one line, while a periodic leader swinging +-120 degrees (past the log map's pi) is learned.
+    """
     t = np.linspace(0.0, 8.0, 801)
     w = 2 * np.pi * 0.5 * t
     pos = np.column_stack([0.5 + 0.1 * np.sin(w), 0.1 * np.cos(w), 0.3 + 0 * w])

@@ -1,4 +1,5 @@
-"""One pose toolkit: a pose is refused with the same one-line reason wherever it comes from.
+"""
+One pose toolkit: a pose is refused with the same one-line reason wherever it comes from.
 
 A quaternion of norm 5e-7 (below MIN_QUATERNION_NORM = 1e-6) used to be accepted from a CSV file
 and by the CCDMP API and refused from a bag or a topic; it now meets the one rule of
@@ -23,7 +24,7 @@ ROW = 7  # the bad sample's index
 
 
 def demo(n=101):
-    """A leader moving and turning, a follower reaching a pose in its frame: (t, leader, follower)."""
+    """Return a leader moving and turning, a follower reaching a pose in its frame: (t, leader, follower)."""
     t = np.linspace(0.0, 2.0, n)
     s = t / t[-1]
     m = 10 * s**3 - 15 * s**4 + 6 * s**5
@@ -39,7 +40,7 @@ def with_bad(p, k=ROW):
 
 
 def refused(f):
-    """The message of the CCDMPError ``f()`` raises, checked to be one line."""
+    """Return the message of the CCDMPError ``f()`` raises, checked to be one line."""
     with pytest.raises(CCDMPError) as e:
         f()
     msg = str(e.value)

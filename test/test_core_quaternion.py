@@ -1,6 +1,9 @@
-"""The quaternion maths of ccdmp_ros.core.quaternion and ccdmp_ros.core.poses against scipy's
-``Rotation`` as the oracle, on hypothesis-generated rotations. Both use ROS order (x, y, z, w):
-``Rotation.from_quat`` and ``as_quat`` are scalar-last by default."""
+"""
+The quaternion maths of ccdmp_ros.core.quaternion and ccdmp_ros.core.poses against scipy's ``Rotation``.
+
+scipy is the oracle, on hypothesis-generated rotations. Both use ROS order (x, y, z, w):
+``Rotation.from_quat`` and ``as_quat`` are scalar-last by default.
+"""
 import math
 
 from hypothesis import assume, given, settings

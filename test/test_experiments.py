@@ -1,4 +1,5 @@
-"""The experiments of issue 6 (``ccdmp experiments``): each claim asserted with a margin.
+"""
+The experiments of issue 6 (``ccdmp experiments``): each claim asserted with a margin.
 
 The tests call each experiment's ``compute()`` (the numbers, no figure) once per module and
 assert what the paper claims, with the criteria the results page states. The nodes experiment
@@ -58,8 +59,11 @@ def node_run(tmp_path_factory):
 # --- 1. handover, Fig. 4 ---------------------------------------------------------------------------
 
 def test_handover_rotation_scaling_ties_on_the_static_goal(hand):
-    """A straight minimum-jerk demonstration and a still goal: a start->goal mapping draws the
-    desired path (~1 mm): the rotation-scaled CCDMP and both DMPs, a tie."""
+    """
+    A straight minimum-jerk demonstration and a still goal: a start->goal mapping draws the desired path (~1 mm).
+
+    The rotation-scaled CCDMP and both DMPs, a tie.
+    """
     rmse = {m: hand["static"][m]["rmse_m"] for m in ("ccdmp_rotation", "eq10", "original")}
     assert max(rmse.values()) < 2e-3, rmse
 
@@ -72,10 +76,13 @@ def test_handover_rotation_scaling_is_closer_to_the_desired_path_with_a_moving_g
 
 
 def test_handover_approach_scaling_is_closer_only_where_the_start_lies_in_the_demonstrated_direction(hand):
-    """The default scaling turns onto the demonstrated direction in the hand's frame: from a start
-    in about that direction (cases 2, 4) it is closer than the original DMP, from a start in
-    another direction (cases 1, 3) the turn is a detour and it loses to both DMPs, and to Eq. 10
-    in case 4 as well; only case 2 beats Eq. 10."""
+    """
+    The default scaling turns onto the demonstrated direction in the hand's frame.
+
+    From a start in about that direction (cases 2, 4) it is closer than the original DMP, from a start in another
+    direction (cases 1, 3) the turn is a detour and it loses to both DMPs, and to Eq. 10 in case 4 as well; only case 2
+    beats Eq. 10.
+    """
     v = handover.verdicts(hand)["ccdmp"]
     assert v["original"] == {"static": "loses", "moving": "closer", "new_start": "loses", "exchanged": "closer"}, v
     assert v["eq10"] == {"static": "loses", "moving": "closer", "new_start": "loses", "exchanged": "loses"}, v
@@ -85,9 +92,12 @@ def test_handover_approach_scaling_is_closer_only_where_the_start_lies_in_the_de
 
 
 def test_handover_approach_scaling_arrives_along_the_demonstrated_direction(hand):
-    """The other side of the trade-off, in the hand's frame: the default scaling arrives within
-    10 deg of the demonstrated approach in every case, the rotation scaling from wherever the
-    robot started (cases 1 and 3: more than 15 deg off)."""
+    """
+    The other side of the trade-off, in the hand's frame.
+
+    The default scaling arrives within 10 deg of the demonstrated approach in every case, the rotation scaling from
+    wherever the robot started (cases 1 and 3: more than 15 deg off).
+    """
     for case, c in hand.items():
         assert c["ccdmp"]["approach_angle_deg"] is not None and c["ccdmp"]["approach_angle_deg"] <= 10.0, (case, c)
     for case in ("static", "new_start"):
@@ -116,17 +126,19 @@ def test_handover_eq10_ties_with_a_constant_velocity_partner(hand):
 
 
 def test_handover_verdict_criterion():
-    """closer: at most 85 % of the other's RMSE; loses: the other at most 85 % of ours; else, or
-    within 2 mm, a tie."""
+    """closer: at most 85 % of the other's RMSE; loses: the other at most 85 % of ours; else, or within 2 mm, a tie."""
     assert handover.verdict(0.010, 0.020) == "closer" and handover.verdict(0.020, 0.010) == "loses"
     assert handover.verdict(0.0105, 0.0100) == "tie" and handover.verdict(0.0009, 0.0025) == "tie"
     assert handover.verdict(0.050, 0.070) == "closer" and handover.verdict(0.060, 0.050) == "loses"
 
 
 def test_original_dmp_is_ijspeerts_formulation():
-    """A straight demonstration generalises to a straight minimum-jerk path for any still goal
-    (the (g - y0) scale), and a goal moving at constant speed is trailed by D tau v / K
-    (no goal-velocity term)."""
+    """
+    A straight demonstration generalises to a straight minimum-jerk path for any still goal.
+
+    That is the (g - y0) scale; a goal moving at constant speed is trailed by D tau v / K (no
+    goal-velocity term).
+    """
     t = np.linspace(0.0, 2.0, 401)
     y = demos.min_jerk_path(t, [0.0, 0.0, 0.0], [0.4, 0.2, 0.1], 2.0)
     still = np.tile([0.5, 0.2, 0.1, 0.0, 0.0, 0.0, 1.0], (t.size, 1))
@@ -148,16 +160,23 @@ def test_original_dmp_is_ijspeerts_formulation():
 # --- 2. docking, Fig. 5 ----------------------------------------------------------------------------
 
 def test_docking_ccdmp_approaches_from_the_palm_side_for_turns_up_to_90_degrees(dock):
-    """With the follower's default scaling ("approach": it turns onto the demonstrated direction in
-    the hand's frame over the first 30 % of the motion)."""
+    """
+    With the follower's default scaling ("approach") the robot docks from the palm's side up to 90 degrees.
+
+    That scaling turns onto the demonstrated direction in the hand's frame over the first 30 % of the motion.
+    """
     for angle, x in dock.items():
         if angle <= 90:
             assert x["ccdmp"]["approach_angle_deg"] is not None and x["ccdmp"]["approach_angle_deg"] <= 20.0, x
 
 
 def test_docking_rotation_scaling_comes_from_where_the_robot_started(dock):
-    """The contrast: the rotation scaling keeps the start's direction, so it docks off the palm's
-    side by about the turn (more than 20 deg from 60 deg on), as the DMPs do."""
+    """
+    The contrast.
+
+    The rotation scaling keeps the start's direction, so it docks off the palm's side by about the turn (more than 20
+    deg from 60 deg on), as the DMPs do.
+    """
     for angle, x in dock.items():
         if angle >= 60:
             assert x["ccdmp_rotation"]["approach_angle_deg"] > 20.0, x

@@ -1,5 +1,9 @@
-"""The architecture as gates: imports only go down the layers, the core needs only numpy and scipy,
-core and I/O work without rclpy, and functions stay small (docs/architecture.md)."""
+"""
+The architecture as gates.
+
+Imports only go down the layers, the core needs only numpy and scipy, core and I/O work without rclpy, and functions
+stay small (docs/architecture.md).
+"""
 import ast
 import os
 import subprocess
@@ -86,8 +90,11 @@ for m in {modules!r}:
     ("io", ["rclpy", "matplotlib", "geometry_msgs"]),
 ])
 def test_core_and_io_import_without_ros(layer, blocked):
-    """Every core module imports with rclpy, file formats and plotting made unimportable (numpy
-    and scipy only); every I/O module with rclpy made unimportable."""
+    """
+    Every core module imports with rclpy, file formats and plotting made unimportable (numpy and scipy only).
+
+    Every I/O module with rclpy made unimportable.
+    """
     modules = _modules(layer)
     assert len(modules) >= 4, modules
     code = BLOCK.format(blocked=blocked, modules=modules)

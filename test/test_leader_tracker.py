@@ -25,7 +25,7 @@ def pose_at(x, y=0.0, z=0.0, q=(0.0, 0.0, 0.0, 1.0)):
 
 
 def stream(h, topic, x, rate_hz=200.0):
-    """A partner pose stream at ``x`` (its ``pose`` can be changed), not started."""
+    """Return a partner pose stream at ``x`` (its ``pose`` can be changed), not started."""
     return PoseStreamer(h.node, topic, pose_at(x), rate_hz=rate_hz)
 
 

@@ -1,4 +1,5 @@
-"""Simulated time: leader_tracker + ccdmp stepped in lock-step with /clock, twice, identically.
+"""
+Simulated time: leader_tracker + ccdmp stepped in lock-step with /clock, twice, identically.
 
 The recipe (docs: deterministic sim time): one process, one single-threaded executor spun by
 the test; publish a /clock value, spin until every node's clock shows it, and wait for exactly

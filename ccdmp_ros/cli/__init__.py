@@ -1,4 +1,5 @@
-"""The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call.
+"""
+The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call.
 
 One module per verb (``ccdmp_ros/cli/<verb>.py``), each with ``add_arguments(parser)``, a job
 that takes keyword arguments (``learn.learn``, ``rollout.rollout``, ``demo.run``,
@@ -26,7 +27,7 @@ VERBS = {
 
 
 def build_parser():
-    """The ``ccdmp`` parser: one subparser per verb, whose ``func`` default is its ``main``."""
+    """Return the ``ccdmp`` parser: one subparser per verb, whose ``func`` default is its ``main``."""
     parser = argparse.ArgumentParser(prog="ccdmp", description="Coordinate Change DMPs: learn, run and test.")
     sub = parser.add_subparsers(dest="command", required=True)
     for name, helptext in VERBS.items():

@@ -1,4 +1,5 @@
-"""``ccdmp call SERVICE [--set NODE:NAME=VALUE ...]``: ``ros2 param set`` + ``ros2 service call``.
+"""
+``ccdmp call SERVICE [--set NODE:NAME=VALUE ...]``: ``ros2 param set`` + ``ros2 service call``.
 
 Sets parameters through ``NODE/set_parameters`` (VALUE is YAML: bool, int, float, string or
 list, converted to the type the node declared where that is clear: ``rate_hz=200`` for a
@@ -34,13 +35,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 
 def parse_set(item: str):
-    """Split ``NODE:NAME=VALUE`` into ``(node, name, value, text)``: the absolute node name,
-    the parameter name, VALUE parsed as YAML and VALUE as typed.
+    """
+    Split ``NODE:NAME=VALUE`` into ``(node, name, value, text)``.
+
+    The absolute node name, the parameter name, VALUE parsed as YAML and VALUE as typed.
 
     Raises
     ------
     CCDMPError
         If the item is not of that form or VALUE is empty or null.
+
     """
     import yaml
 
@@ -84,7 +88,8 @@ def _trigger(session, service: str, timeout: float):
 
 def call(service: str, sets=(), timeout: float = 10.0,
          stop_event: threading.Event | None = None) -> int:
-    """Set parameters, then call a ``std_srvs/srv/Trigger`` service.
+    """
+    Set parameters, then call a ``std_srvs/srv/Trigger`` service.
 
     Parameters
     ----------
@@ -101,6 +106,7 @@ def call(service: str, sets=(), timeout: float = 10.0,
     -------
     int
         0 ``success: true``, 1 ``success: false``, 2 bad input or failure, 130 interrupted.
+
     """
     from ccdmp_ros.ros.names import normalise_name, unique_name
     from ccdmp_ros.ros.session import RosSession

@@ -1,4 +1,5 @@
-"""``ccdmp demo``: the end-to-end handover demo over localhost DDS (:mod:`ccdmp_ros.demo`).
+"""
+``ccdmp demo``: the end-to-end handover demo over localhost DDS (:mod:`ccdmp_ros.demo`).
 
 :func:`run` is the job (returns the summary the command prints); :func:`main` is the argparse
 adapter. The demo imports rclpy only when it runs.
@@ -22,6 +23,6 @@ def run(out=DEFAULT_OUT) -> dict:
 
 
 def main(args) -> int:
-    """The argparse adapter: run :func:`run`, print the summary as JSON; returns 0."""
+    """Run :func:`run` and print the summary as JSON; return 0 (the argparse adapter)."""
     print(json.dumps(run(out=args.out)))
     return 0

@@ -1,4 +1,5 @@
-"""``ccdmp experiments``: rerun the paper's experiments (:mod:`ccdmp_ros.experiments`).
+"""
+``ccdmp experiments``: rerun the paper's experiments (:mod:`ccdmp_ros.experiments`).
 
 :func:`run` is the job (returns the JSON object the command prints); :func:`main` is the argparse
 adapter, whose status is 1 when an experiment failed (it is written up, but the run is not a
@@ -24,13 +25,15 @@ def _failed(row) -> bool:
 
 
 def run(out=DEFAULT_OUT, only=None) -> dict:
-    """Run the experiments (all, or the names in ``only``) into ``out`` and write the results.
+    """
+    Run the experiments (all, or the names in ``only``) into ``out`` and write the results.
 
     Returns
     -------
     dict
         ``out``, ``ran`` (the names asked for), ``experiments`` (the rows written), ``claims_held``,
         ``claims``, ``failed`` (experiments the core refused) and ``wall_time_s``.
+
     """
     from ccdmp_ros.experiments import run_all
 
@@ -45,7 +48,7 @@ def run(out=DEFAULT_OUT, only=None) -> dict:
 
 
 def main(args) -> int:
-    """The argparse adapter: run :func:`run`, print its JSON object; 1 if an experiment failed."""
+    """Run :func:`run` and print its JSON object; return 1 if an experiment failed (the argparse adapter)."""
     result = run(out=args.out, only=args.only)
     print(json.dumps(result))
     return 1 if result["failed"] else 0

@@ -1,4 +1,5 @@
-"""``ccdmp learn``: fit a CCDMP from one demonstration and write the model file.
+"""
+``ccdmp learn``: fit a CCDMP from one demonstration and write the model file.
 
 :func:`learn` is the job (keyword arguments, returns the JSON object the command prints);
 :func:`main` is the argparse adapter. A fit that fails raises
@@ -36,7 +37,8 @@ def add_arguments(parser):
 
 def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_scaling=LEADER_SCALING,
           follower_scaling=FOLLOWER_SCALING) -> dict:
-    """Fit a model from one demonstration and write it to ``output``.
+    """
+    Fit a model from one demonstration and write it to ``output``.
 
     Parameters
     ----------
@@ -58,6 +60,7 @@ def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_
     -------
     dict
         The JSON object of ``ccdmp learn``: model, mode, samples, measured reproduction errors, ...
+
     """
     from ccdmp_ros.io.jobs import learn_to_file
 
@@ -66,7 +69,7 @@ def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_
 
 
 def main(args) -> int:
-    """The argparse adapter: run :func:`learn`, print its JSON object; returns 0."""
+    """Run :func:`learn` and print its JSON object; return 0 (the argparse adapter)."""
     result = learn(args.mode, args.follower, args.output, leader=args.leader, basis=args.basis,
                    smoothing=args.smoothing, leader_scaling=args.leader_scaling,
                    follower_scaling=args.follower_scaling)

@@ -1,4 +1,5 @@
-"""``ccdmp play BAG [--rate R] [--clock]``: ``ros2 bag play`` on a machine without it.
+"""
+``ccdmp play BAG [--rate R] [--clock]``: ``ros2 bag play`` on a machine without it.
 
 Publishes the bag's serialized messages on their topics at their recorded (log-time) spacing
 divided by ``R`` (:mod:`ccdmp_ros.ros.bag_player`); with ``--clock`` also
@@ -35,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 
 def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0, topics=None,
          wait: float = 1.0, stop_event: threading.Event | None = None) -> int:
-    """Publish a bag's messages with their recorded timing.
+    """
+    Publish a bag's messages with their recorded timing.
 
     Parameters
     ----------
@@ -44,7 +46,9 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
     rate : float
         Speed factor (> 0).
     clock : bool
-        Also publish ``/clock`` at ``clock_rate`` Hz (> 0).
+        Also publish ``/clock`` at ``clock_rate`` Hz.
+    clock_rate : float
+        Rate of ``/clock`` in Hz (> 0).
     topics : list of str, optional
         Play only these topics.
     wait : float
@@ -56,6 +60,7 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
     -------
     int
         0 when everything was published, 2 on bad input, 130 if interrupted.
+
     """
     from ccdmp_ros.ros.bag_player import BagPlayer, load_playlist
     from ccdmp_ros.ros.names import unique_name

@@ -1,4 +1,5 @@
-"""``ccdmp record -o BAG TOPIC [TOPIC ...]``: ``ros2 bag record`` on a machine without it.
+"""
+``ccdmp record -o BAG TOPIC [TOPIC ...]``: ``ros2 bag record`` on a machine without it.
 
 Subscribes (serialized) to the topics as soon as their types are known from the graph and
 writes what arrives, stamped with the receive time, until SIGINT/SIGTERM (or ``--duration``),
@@ -35,7 +36,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
 def record(output, topics, storage: str = "sqlite3", duration: float | None = None,
            stop_event: threading.Event | None = None,
            ready_event: threading.Event | None = None) -> int:
-    """Record topics into a new rosbag2 bag until stopped.
+    """
+    Record topics into a new rosbag2 bag until stopped.
 
     Parameters
     ----------
@@ -44,6 +46,7 @@ def record(output, topics, storage: str = "sqlite3", duration: float | None = No
     topics : list of str
         Topics to record (relative names are made absolute).
     storage : {"sqlite3", "mcap"}
+        Storage plugin of the bag.
     duration : float, optional
         Stop after this many seconds (> 0); default: until stopped.
     stop_event : threading.Event, optional
@@ -55,6 +58,7 @@ def record(output, topics, storage: str = "sqlite3", duration: float | None = No
     -------
     int
         0 after a clean stop, 2 on bad input.
+
     """
     from ccdmp_ros.io.bags import RawBagWriter
     from ccdmp_ros.ros.names import normalise_name, unique_name

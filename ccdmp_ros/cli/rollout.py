@@ -1,4 +1,5 @@
-"""``ccdmp rollout``: run a model offline and write the follower's and the leader's poses.
+"""
+``ccdmp rollout``: run a model offline and write the follower's and the leader's poses.
 
 :func:`rollout` is the job (keyword arguments, returns the JSON object the command prints);
 :func:`main` is the argparse adapter.
@@ -22,7 +23,8 @@ def add_arguments(parser):
 
 def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=None, leader_goal=None, tfr=1.0,
             amplitude=1.0) -> dict:
-    """Roll the model file ``model`` out and write the poses to the CSV ``output``.
+    """
+    Roll the model file ``model`` out and write the poses to the CSV ``output``.
 
     Parameters
     ----------
@@ -42,6 +44,7 @@ def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=N
     -------
     dict
         The JSON object of ``ccdmp rollout``.
+
     """
     from ccdmp_ros.io.jobs import rollout_to_file
 
@@ -50,7 +53,7 @@ def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=N
 
 
 def main(args) -> int:
-    """The argparse adapter: run :func:`rollout`, print its JSON object; returns 0."""
+    """Run :func:`rollout` and print its JSON object; return 0 (the argparse adapter)."""
     result = rollout(args.model, args.output, leader=args.leader, dt=args.dt, duration=args.duration,
                      follower_start=args.follower_start, leader_goal=args.leader_goal, tfr=args.tfr,
                      amplitude=args.amplitude)

@@ -1,2 +1,5 @@
-"""The numerical core: the equations of the paper, learning and decomposition (numpy and scipy only;
-never rclpy, never file formats)."""
+"""
+The numerical core.
+
+The equations of the paper, learning and decomposition (numpy and scipy only; never rclpy, never file formats).
+"""

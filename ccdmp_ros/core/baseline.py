@@ -1,4 +1,5 @@
-"""The baseline the paper compares CCDMP against: a plain DMP chasing a moving goal (Eq. 10).
+"""
+The baseline the paper compares CCDMP against: a plain DMP chasing a moving goal (Eq. 10).
 
 ::
 
@@ -26,7 +27,8 @@ __all__ = ["MovingGoalDMP", "OriginalDMP"]
 
 
 class MovingGoalDMP:
-    """Eq. 10: a discrete position DMP whose goal follows the leader.
+    """
+    Eq. 10: a discrete position DMP whose goal follows the leader.
 
     Parameters
     ----------
@@ -34,6 +36,7 @@ class MovingGoalDMP:
         Learned from the follower's *global* demonstration (3-D position).
     local_goal : ndarray (3,)
         The follower's demonstrated goal in the leader's frame.
+
     """
 
     def __init__(self, dmp: DiscreteDMP, local_goal: ArrayLike) -> None:
@@ -56,7 +59,7 @@ class MovingGoalDMP:
         return cls(dmp, points_to_frame(leader_poses[-1], follower_positions[-1]))
 
     def goals(self, leader_poses: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Global goals (n, 3): the leader's poses composed with the local goal."""
+        """Return the global goals, (n, 3): the leader's poses composed with the local goal."""
         return transform_points(leader_poses, self.local_goal)
 
     def rollout(self, t: ArrayLike, leader_poses: NDArray[np.float64],
@@ -80,7 +83,8 @@ class MovingGoalDMP:
 
 
 class OriginalDMP(MovingGoalDMP):
-    """The *original* DMP of Ijspeert et al., the comparison of the paper's Fig. 4.
+    """
+    The *original* DMP of Ijspeert et al., the comparison of the paper's Fig. 4.
 
     ::
 
@@ -111,6 +115,7 @@ class OriginalDMP(MovingGoalDMP):
     -----
     The equation is linear in ``y`` with input ``K g + (g - y0) f``, known over the whole
     trajectory, so the rollout is the exact filter of :mod:`ccdmp_ros.core.transformation`.
+
     """
 
     MIN_AMPLITUDE_M = 1e-6

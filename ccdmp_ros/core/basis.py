@@ -1,4 +1,5 @@
-"""Kernel bases of the forcing term (Eq. 2) and their dense lookup tables.
+"""
+Kernel bases of the forcing term (Eq. 2) and their dense lookup tables.
 
 The forcing term is evaluated online from a table sampled densely in the primitive's progress
 ``s`` and interpolated linearly, so one step costs the same whatever the number of basis
@@ -24,7 +25,8 @@ def gaussian_sigma(n_basis: int) -> float:
 
 
 def gaussian_band(s: ArrayLike, n_basis: int, alpha: float) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-    """The non-negligible part of Eq. 2's features: kernel indices and values (n, band).
+    """
+    Return the non-negligible part of Eq. 2's features: kernel indices and values (n, band).
 
     Kernels are Gaussians in progress ``s = -ln(u) / alpha`` (evenly spaced in time), width half
     their spacing; the values are ``Psi_i(u) / sum_j Psi_j(u) * u``. Only the ``GAUSSIAN_BAND``
@@ -55,13 +57,17 @@ def gaussian_features(s: ArrayLike, n_basis: int, alpha: float) -> NDArray[np.fl
 
 
 def gaussian_rows_per_spacing(n_basis: int) -> int:
-    """Rows of a discrete DMP's forcing table per kernel spacing: 48, and at least 1024 per
-    unit of progress (the phase factor ``u`` must be resolved too when there are few kernels)."""
+    """
+    Rows of a discrete DMP's forcing table per kernel spacing.
+
+    48, and at least 1024 per unit of progress (the phase factor ``u`` must be resolved too when there are few kernels).
+    """
     return max(48, -(-1024 // max(n_basis - 1, 1)))
 
 
 def gaussian_table(weights: NDArray[np.float64], alpha: float, n_rows: int) -> NDArray[np.float64]:
-    """Eq. 2's forcing term on a fine even grid (the table of a discrete DMP), polyphase.
+    """
+    Eq. 2's forcing term on a fine even grid (the table of a discrete DMP), polyphase.
 
     With ``R = gaussian_rows_per_spacing(n_basis)`` rows per kernel spacing, row ``r = k R + p``
     sits ``p / R`` spacings after kernel ``k``, so its kernel values depend only on ``p`` and the
@@ -86,17 +92,20 @@ def gaussian_table(weights: NDArray[np.float64], alpha: float, n_rows: int) -> N
 
 
 def von_mises_features(phi: ArrayLike, n_basis: int) -> NDArray[np.float64]:
-    """Normalised von Mises kernels ``exp(h (cos(phi - c_i) - 1))`` of the periodic DMP.
+    """
+    Normalised von Mises kernels ``exp(h (cos(phi - c_i) - 1))`` of the periodic DMP.
 
     Parameters
     ----------
     phi : ndarray (n,)
         Phase in radians.
     n_basis : int
+        Number of kernels.
 
     Returns
     -------
     ndarray (n, n_basis)
+
     """
     phi = np.asarray(phi, dtype=float)[:, None]
     centers = np.linspace(0.0, 2.0 * np.pi, n_basis, endpoint=False)[None, :]
@@ -107,7 +116,8 @@ def von_mises_features(phi: ArrayLike, n_basis: int) -> NDArray[np.float64]:
 
 def ridge_weights(features: NDArray[np.float64], targets: NDArray[np.float64],
                   regularization: float = 1e-9) -> NDArray[np.float64]:
-    """Regularised least squares ``W = (Phi^T Phi + lambda I)^-1 Phi^T F``, all dimensions at once.
+    """
+    Regularised least squares ``W = (Phi^T Phi + lambda I)^-1 Phi^T F``, all dimensions at once.
 
     ``lambda`` is relative to the mean diagonal of ``Phi^T Phi`` so that it does not depend on
     the number of samples.

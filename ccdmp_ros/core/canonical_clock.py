@@ -1,4 +1,5 @@
-"""The multi-dimensional canonical clock (Eq. 3 and its periodic counterpart).
+"""
+The multi-dimensional canonical clock (Eq. 3 and its periodic counterpart).
 
 Every primitive of a CCDMP owns one dimension of a single clock, so that leader and follower
 stay synchronised (Sec. III-C: "one solution is to have a multi-dimensional canonical system.
@@ -48,7 +49,8 @@ DEFAULT_ALPHA = math.log(100.0)
 
 
 class CanonicalClock:
-    """Several phase dimensions driven by one elapsed time.
+    """
+    Several phase dimensions driven by one elapsed time.
 
     Parameters
     ----------
@@ -68,6 +70,7 @@ class CanonicalClock:
     speed_factors : list of float
         Each dimension's speed ``ds_i/dt`` over its demonstrated rate ``r_i`` at :attr:`time`:
         the factor a primitive's velocity is multiplied by (0 while paused).
+
     """
 
     def __init__(self, kinds: Sequence[str], rates: ArrayLike, alpha: float = DEFAULT_ALPHA) -> None:
@@ -140,7 +143,8 @@ class CanonicalClock:
             sf[i] = self._factor(i, t) * c0 * (1.0 if w is None else w(s0))
 
     def advance(self, t: float) -> list[float]:
-        """Move the clock to time ``t`` (s) and return the progress of every dimension.
+        """
+        Move the clock to time ``t`` (s) and return the progress of every dimension.
 
         Times before the last one are refused: the clock never runs backwards. The returned
         list is the clock's own and changes with the next call.
@@ -203,7 +207,8 @@ class CanonicalClock:
 
     # --- changes -------------------------------------------------------------------------------
     def set_rate_factor(self, index: int, factor: float, t: float, ramp_s: float = 0.0) -> None:
-        """Set dimension ``index``'s rate factor to ``factor`` from time ``t`` on.
+        """
+        Set dimension ``index``'s rate factor to ``factor`` from time ``t`` on.
 
         With ``ramp_s > 0`` (s) the factor moves linearly from its current value to ``factor``
         over that time; the speeds stay continuous. Dimension 0's factor scales every dimension
@@ -224,8 +229,11 @@ class CanonicalClock:
         self._refresh_constants()
 
     def set_warp(self, index: int, warp: ProgressProfile | None) -> None:
-        """Drive follower dimension ``index`` (>= 1) with a tempo profile over the leader's
-        progress (:class:`ccdmp_ros.core.profiles.ProgressProfile`), or ``None`` for none."""
+        """
+        Drive follower dimension ``index`` (>= 1) with a tempo profile over the leader's progress.
+
+        The profile is a :class:`ccdmp_ros.core.profiles.ProgressProfile`, or ``None`` for none.
+        """
         if index < 1:
             raise CCDMPError("canonical clock: the leader's dimension takes no tempo profile")
         self._reanchor(self.time)
@@ -264,7 +272,8 @@ class CanonicalClock:
         return self.time - self._start_time
 
     def progress_grid(self, elapsed: ArrayLike) -> NDArray[np.float64]:
-        """Offline: the progress (n_dims, n) at elapsed times ``elapsed`` (n,) from a reset.
+        """
+        Offline: the progress (n_dims, n) at elapsed times ``elapsed`` (n,) from a reset.
 
         The clock must be as :meth:`reset` left it (no ramp, not paused); the same arithmetic as
         :meth:`advance` on the same times (Simpson steps where a tempo profile is set), so an

@@ -1,4 +1,5 @@
-"""Coordinate Change DMP: the follower's primitive runs in the leader's moving frame (Eq. 5-9).
+"""
+Coordinate Change DMP: the follower's primitive runs in the leader's moving frame (Eq. 5-9).
 
 Eq. 9 propagates the follower's state after expressing it in the leader's frame: with
 ``y^L = R^L_G y^G`` and ``v^L = R^L_G v^G``, one step of Eq. 9 is exactly one step of the plain
@@ -44,7 +45,8 @@ RATIO_RAMP_S = 0.5
 
 
 class Level:
-    """One link of the chain: a pose primitive (or ``None`` for an observed leader).
+    """
+    One link of the chain: a pose primitive (or ``None`` for an observed leader).
 
     ``demo_duration`` (s) is the demonstrated leader's duration when there is no primitive (the
     leader's clock dimension still runs, for the phase output and the amplitude profile);
@@ -67,13 +69,15 @@ class Level:
 
 
 class CCDMP:
-    """A leader and one or more followers, each in the frame of the one before.
+    """
+    A leader and one or more followers, each in the frame of the one before.
 
     Parameters
     ----------
     levels : list of Level
         ``levels[0]`` is the leader in the world frame; the last one is the follower whose pose
         :meth:`step` returns.
+
     """
 
     def __init__(self, levels: list[Level]) -> None:
@@ -117,14 +121,17 @@ class CCDMP:
 
     @property
     def leader_is_observed(self) -> bool:
-        """True when the demonstrated leader was an observed agent (a partner's hand): at run time
-        its pose should come from observation. Its primitive, if any, is still there for offline
-        rollouts; :meth:`step` without a leader pose needs one."""
+        """
+        Whether the demonstrated leader was an observed agent (a partner's hand).
+
+        At run time its pose should come from observation. Its primitive, if any, is still there for offline rollouts;
+        :meth:`step` without a leader pose needs one.
+        """
         return self.levels[0].observed
 
     @property
     def leader_pose(self) -> NDArray[np.float64]:
-        """The leader's pose (7,) used by the last step."""
+        """Leader's pose (7,) used by the last step."""
         return self._poses[0]
 
     @property
@@ -138,7 +145,8 @@ class CCDMP:
 
     # --- configuration -----------------------------------------------------------------------
     def set_temporal_factor_ratio(self, ratio: float, t: float | None = None, ramp_s: float = RATIO_RAMP_S) -> None:
-        """Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now).
+        """
+        Follower/leader temporal factor ratio (Fig. 6), from time ``t`` on (default: now).
 
         During a run the ratio moves linearly to its new value over ``ramp_s`` seconds
         (:data:`RATIO_RAMP_S`), so the follower's velocity stays continuous; before the first
@@ -152,8 +160,11 @@ class CCDMP:
                                        ramp_s=ramp_s)
 
     def set_amplitude_scale(self, scale: float, t: float | None = None) -> None:
-        """Scale the periodic follower's amplitude around its anchor (Fig. 6) from the next step
-        (``t`` is accepted for symmetry with :meth:`set_temporal_factor_ratio`)."""
+        """
+        Scale the periodic follower's amplitude around its anchor (Fig.
+
+        6) from the next step (``t`` is accepted for symmetry with :meth:`set_temporal_factor_ratio`).
+        """
         if not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
             raise CCDMPError(f"amplitude scale must be finite and positive, got {scale!r}")
         self.amplitude_scale = float(scale)
@@ -178,16 +189,20 @@ class CCDMP:
     # --- running -------------------------------------------------------------------------------
     def reset(self, t0: float, follower_start: ArrayLike | None = None,
               leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Start the canonical clock at ``t0`` (s).
+        """
+        Start the canonical clock at ``t0`` (s).
 
         Parameters
         ----------
+        t0 : float
+            Start time (s).
         follower_start : array (7,), optional
             The follower's global start pose; default: the demonstration's start in the leader's
             frame.
         leader_pose : array (7,), optional
             The leader's current pose; without it the leader primitive starts at its
             demonstrated start (required when there is no leader primitive).
+
         """
         if not math.isfinite(t0):
             raise CCDMPError(f"reset time must be finite, got {t0!r}")
@@ -220,7 +235,8 @@ class CCDMP:
         return self.pose, self.twist
 
     def _compose(self, i: int, local_pose: NDArray[np.float64], local_twist: NDArray[np.float64]) -> None:
-        """Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats.
+        """
+        Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats.
 
         The online step's innermost work, allocation-free. Its three rotations are
         :func:`ccdmp_ros.core.poses.rotate_scalar` written out: a call per rotation is extra work
@@ -250,7 +266,8 @@ class CCDMP:
                            vz + (wx * ry - wy * rx) + vlz, wx + wlx, wy + wly, wz + wlz)
 
     def step(self, t: float, leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Advance the canonical clock to time ``t`` (s) and return the follower's state.
+        """
+        Advance the canonical clock to time ``t`` (s) and return the follower's state.
 
         Parameters
         ----------
@@ -267,6 +284,7 @@ class CCDMP:
         twist : ndarray (6,)
             Its global linear and angular velocity (m/s, rad/s).
             Both are views of preallocated arrays, overwritten by the next step.
+
         """
         if not self._started:
             self.reset(t, leader_pose=leader_pose)
@@ -291,12 +309,14 @@ class CCDMP:
         return self.pose, self.twist
 
     def _observe_leader(self, t: float, leader_pose: ArrayLike) -> None:
-        """Take the observed leader's pose, and estimate its velocity from the last three
-        distinct poses: the derivative at ``t`` of the quadratic through them (exact for a constant
-        acceleration; a backward difference would lag half a sample). It amplifies white pose noise
-        about 2.5 times as much as a backward difference. A pose equal to the last one is the same
-        observation again (a tracker slower than the control loop) and keeps the estimate; no new
-        observation for 2.5 sample intervals means the leader is at rest."""
+        """
+        Take the observed leader's pose, and estimate its velocity from the last three distinct poses.
+
+        The derivative at ``t`` of the quadratic through them (exact for a constant acceleration; a backward difference
+        would lag half a sample). It amplifies white pose noise about 2.5 times as much as a backward difference. A pose
+        equal to the last one is the same observation again (a tracker slower than the control loop) and keeps the
+        estimate; no new observation for 2.5 sample intervals means the leader is at rest.
+        """
         pose = poses.normalized_scalar(leader_pose, "leader pose")
         self._poses[0] = pose
         (p1, p2), (t1, t2) = self._obs, self._obs_t
@@ -339,15 +359,18 @@ class CCDMP:
     # --- offline --------------------------------------------------------------------------------
     def rollout(self, t: ArrayLike, leader_poses: ArrayLike | None = None, follower_start: ArrayLike | None = None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
-        """Offline trajectory at an even time grid ``t`` (n,) starting with a reset at ``t[0]``.
+        """
+        Offline trajectory at an even time grid ``t`` (n,) starting with a reset at ``t[0]``.
 
         Parameters
         ----------
         t : ndarray (n,)
+            Times (s), evenly spaced.
         leader_poses : ndarray (n, 7), optional
             The leader's global poses at ``t`` (required for an observed leader); without, the
             leader primitive generates them.
         follower_start : ndarray (7,), optional
+            The follower's global start pose, as in :meth:`reset`.
 
         Returns
         -------
@@ -358,6 +381,7 @@ class CCDMP:
 
         Uses the linearity of every primitive (:meth:`Primitive.rollout_progress`); the
         composition is vectorised. The online state is left at the start.
+
         """
         t = np.asarray(t, dtype=float)
         if t.ndim != 1 or t.size < 2:

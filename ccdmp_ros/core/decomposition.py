@@ -1,4 +1,5 @@
-"""Decomposition of a discrete-periodic demonstration (Sec. III-E, IV-B, Fig. 3).
+"""
+Decomposition of a discrete-periodic demonstration (Sec. III-E, IV-B, Fig. 3).
 
 A wiping demonstration is one global trajectory: a discrete motion of the anchor (the arm) with a
 periodic pattern on top (the hand). Following the paper, the dominant frequency ``f`` of the
@@ -94,10 +95,13 @@ PATTERN_PEAK_RATIO = 0.01  # a pattern's peak above the discrete motion's holds 
 
 
 def _fundamental(power, freqs, k, fmin, bin_width):
-    """The fundamental of the strongest peak ``k``: a pattern such as a figure eight puts as much
-    power into its second harmonic as into its fundamental, and the pattern's period is the
-    fundamental's. The lowest ``f_k / m`` (m = 2..4) holding a spectral peak of at least
-    ``SUBHARMONIC_SHARE`` of the strongest is taken."""
+    """
+    Return the fundamental of the strongest peak ``k``.
+
+    A pattern such as a figure eight puts as much power into its second harmonic as into its fundamental, and the
+    pattern's period is the fundamental's. The lowest ``f_k / m`` (m = 2..4) holding a spectral peak of at least
+    ``SUBHARMONIC_SHARE`` of the strongest is taken.
+    """
     best = k
     for m in (2, 3, 4):
         fc = freqs[k] / m
@@ -115,8 +119,8 @@ def _fundamental(power, freqs, k, fmin, bin_width):
 
 def dominant_frequency(t: ArrayLike, y: ArrayLike, min_cycles: float = MIN_CYCLES,
                        max_frequency: float | None = None) -> float:
-    """Dominant (fundamental) frequency (Hz) of an evenly sampled signal ``y`` (n, d), the power
-    summed over dimensions.
+    """
+    Dominant (fundamental) frequency (Hz) of an evenly sampled signal ``y`` (n, d), the power summed over dimensions.
 
     The spectrum is searched from ``SEARCH_CYCLES / T`` (below the minimum, so that a peak at
     ``min_cycles / T`` is not on the band's edge and too few cycles are counted, not missed) and
@@ -181,11 +185,14 @@ def _peak_share(power, freqs, band, k, bin_width):
 
 
 def _above_the_discrete_motion(power, freqs, k, high, bin_width):
-    """The peak to take when the strongest, ``k``, repeats too few times: the strongest local
-    maximum of the band ``high`` (enough cycles, above ``k``'s main lobe) if it dominates that band,
-    holds at least ``PATTERN_PEAK_RATIO`` of ``k``'s power (not a sidelobe) and is not a harmonic
-    (2 to 4 times) of ``k``, for then ``k`` is the discrete motion's curvature; else ``k`` (a
-    pattern too short, or a reach), which is then refused."""
+    """
+    Return the peak to take when the strongest, ``k``, repeats too few times.
+
+    The strongest local maximum of the band ``high`` (enough cycles, above ``k``'s main lobe) if it dominates that band,
+    holds at least ``PATTERN_PEAK_RATIO`` of ``k``'s power (not a sidelobe) and is not a harmonic (2 to 4 times) of
+    ``k``, for then ``k`` is the discrete motion's curvature; else ``k`` (a pattern too short, or a reach), which is
+    then refused.
+    """
     j = np.flatnonzero(high[1:-1] & (power[1:-1] >= power[:-2]) & (power[1:-1] >= power[2:])) + 1
     if j.size == 0:
         return k
@@ -199,7 +206,8 @@ def _above_the_discrete_motion(power, freqs, k, high, bin_width):
 
 
 def _refine_on_residual(t, y, f, passes=2):
-    """The periodogram refined again on the moving average's residual (within half a bin).
+    """
+    Return the periodogram refined again on the moving average's residual (within half a bin).
 
     The cubic detrend leaves the discrete part's curvature in the signal, which pulls the peak of a
     few-cycle pattern towards low frequencies (by up to half a cycle in 3); one period's moving
@@ -217,8 +225,11 @@ def _refine_on_residual(t, y, f, passes=2):
 
 
 def _interpolant_integral(y, x):
-    """``int_0^x`` of the piecewise-linear interpolant of ``y`` (n, d) over the sample index, at the
-    (fractional) indices ``x`` (m,): (m, d)."""
+    """
+    Return ``int_0^x`` of the piecewise-linear interpolant of ``y`` (n, d) over the sample index.
+
+    Evaluated at the (fractional) indices ``x`` (m,): (m, d).
+    """
     n = y.shape[0]
     cum = np.concatenate([np.zeros((1, y.shape[1])), np.cumsum(0.5 * (y[1:] + y[:-1]), axis=0)])
     i = np.clip(np.floor(x).astype(np.intp), 0, n - 2)
@@ -233,8 +244,8 @@ def _box_mean(y, a, b):
 
 
 def moving_average(y: ArrayLike, window: float) -> NDArray[np.float64]:
-    """Centred moving average of ``y`` (n, d) over exactly one period of ``window`` samples (a real
-    number, Sec. III-E).
+    """
+    Centred moving average of ``y`` (n, d) over exactly one period of ``window`` samples (a real number, Sec. III-E).
 
     The average is the mean of the piecewise-linear interpolant over ``[k - P/2, k + P/2]``,
     ``P = window``, i.e. the convolution with the weights
@@ -275,7 +286,8 @@ def _interpolate(y, x):
 
 @dataclass(frozen=True)
 class Decomposition:
-    """Result of :func:`decompose`: the parts of a discrete-periodic demonstration.
+    """
+    Result of :func:`decompose`: the parts of a discrete-periodic demonstration.
 
     Attributes
     ----------
@@ -304,6 +316,7 @@ class Decomposition:
         The frequency of every full cycle of the measured phase (Hz).
     frequency_drift : float
         ``(max - min) / mean`` of ``cycle_frequencies``.
+
     """
 
     frequency: float
@@ -322,7 +335,8 @@ class Decomposition:
 
 def average_period(t: ArrayLike, y: ArrayLike, frequency: float, samples: int | None = None,
                    phase: ArrayLike | None = None) -> NDArray[np.float64]:
-    """The periods of ``y(t)`` (n, d) cut and averaged: one mean cycle (m, d).
+    """
+    Return the periods of ``y(t)`` (n, d) cut and averaged: one mean cycle (m, d).
 
     Period ``k`` covers the phases ``[k, k + 1)`` cycles: the phase is ``frequency (t - t0)``, or
     the measured ``phase`` (n,) in cycles (:attr:`Decomposition.phase`) when given, so that a
@@ -351,8 +365,12 @@ def average_period(t: ArrayLike, y: ArrayLike, frequency: float, samples: int | 
 # --- the pattern model y = D + g c(phi) ------------------------------------------------------------
 
 def _harmonics(phase, n_harmonics, derivative=False):
-    """Fourier design (n, 2H) of the mean cycle: ``c(phi) = sum_h a_h cos(2 pi h phi) + b_h sin(2 pi h phi)``
-    (no constant: the pattern's mean belongs to the discrete part), or its derivative ``dc/dphi``."""
+    """
+    Fourier design (n, 2H) of the mean cycle.
+
+    ``c(phi) = sum_h a_h cos(2 pi h phi) + b_h sin(2 pi h phi)`` (no constant: the pattern's mean belongs to the
+    discrete part), or its derivative ``dc/dphi``.
+    """
     w = 2.0 * np.pi * np.arange(1, n_harmonics + 1)
     arg = np.asarray(phase, dtype=float)[:, None] * w
     if derivative:
@@ -369,8 +387,11 @@ def _rotate(coef, shift):
 
 
 def _hat_basis(x, knots):
-    """Piecewise-linear interpolation through values at ``knots`` (K >= 2) as a matrix (n, K),
-    extrapolated linearly beyond the first and last knot."""
+    """
+    Return piecewise-linear interpolation through values at ``knots`` (K >= 2) as a matrix (n, K).
+
+    It extrapolates linearly beyond the first and last knot.
+    """
     K = knots.size
     B = np.stack([np.interp(x, knots, np.eye(K)[k]) for k in range(K)], axis=1)
     for end, inner, sel in ((0, 1, x < knots[0]), (K - 1, K - 2, x > knots[-1])):
@@ -381,16 +402,22 @@ def _hat_basis(x, knots):
 
 
 def _spline_basis(x, knots, derivative=False):
-    """Cubic (for few knots: lower degree) spline interpolation through values at ``knots`` as a
-    matrix (n, K), or its time derivative."""
+    """
+    Return cubic spline interpolation through values at ``knots`` as a matrix (n, K).
+
+    Or its time derivative; for few knots the degree is lower.
+    """
     spline = make_interp_spline(knots, np.eye(knots.size), k=min(3, knots.size - 1))
     return (spline.derivative() if derivative else spline)(x)
 
 
 def _smoother(samples_per_period):
-    """The discrete part's smoother ``S``: a local cubic (Savitzky-Golay) fit over about
-    ``SMOOTHING_PERIODS`` periods (unbiased for a cubic path, unlike a box), evaluated on the
-    fitted polynomial over the first and last window at the ends."""
+    """
+    Return the discrete part's smoother ``S``.
+
+    A local cubic (Savitzky-Golay) fit over about ``SMOOTHING_PERIODS`` periods (unbiased for a cubic path, unlike a
+    box), evaluated on the fitted polynomial over the first and last window at the ends.
+    """
     def smooth(x):
         n = x.shape[0]
         L = int(max(SMOOTHING_PERIODS * samples_per_period, SMOOTHING_MIN)) | 1
@@ -406,10 +433,13 @@ def _smoother(samples_per_period):
 
 
 class _Design:
-    """A pattern linear in its parameters: per-dimension columns ``A`` (n, m), with their own
-    coefficients in every dimension (the mean cycle's), and shared columns ``V`` (n, d, k), with one
-    coefficient for all dimensions (the gains' and phase offsets'). Parameters are ordered
-    ``theta`` (m, d) dimension by dimension, then the k shared ones."""
+    """
+    A pattern linear in its parameters.
+
+    Per-dimension columns ``A`` (n, m), with their own coefficients in every dimension (the mean cycle's), and shared
+    columns ``V`` (n, d, k), with one coefficient for all dimensions (the gains' and phase offsets'). Parameters are
+    ordered ``theta`` (m, d) dimension by dimension, then the k shared ones.
+    """
 
     def __init__(self, A, V=None):
         self.A = A
@@ -445,7 +475,8 @@ class _Design:
 
 
 def _profile_discrete(y, W, smooth):
-    """The discrete part and the pattern's parameters for a pattern linear in its parameters.
+    """
+    Return the discrete part and the pattern's parameters for a pattern linear in its parameters.
 
     With the pattern ``W p`` (a :class:`_Design`) and ``D = S(y - W p)``, ``p`` the least-squares
     fit of ``y - D``, ``D`` is the fixed point ``D = S(y - M(y - D))``, ``M`` the projection onto
@@ -475,7 +506,8 @@ class _Model:
 
 
 def _gauss_newton_step(tt, y, model, smooth, Lam, Mu):
-    """One Gauss-Newton step on gains, phase offsets and mean cycle, ``D`` profiled out.
+    """
+    One Gauss-Newton step on gains, phase offsets and mean cycle, ``D`` profiled out.
 
     Linearised: ``y - D = g c(phi) + sum_k dg_k Lambda_k c + g sum_k dphi_k Mu_k c'``, with
     ``Lambda`` (n, K) the gains' and ``Mu`` (n, K) the offsets' interpolation bases. The first
@@ -504,7 +536,8 @@ def _gauss_newton_step(tt, y, model, smooth, Lam, Mu):
 
 
 def _fit_pattern(tt, y, f0, n_harmonics):
-    """Fit the pattern model (module docstring) on ``GN_SAMPLES_PER_CYCLE`` samples per cycle.
+    """
+    Fit the pattern model (module docstring) on ``GN_SAMPLES_PER_CYCLE`` samples per cycle.
 
     One knot per cycle less one (so that 3 cycles keep a linear gain and a constant tempo),
     at least 2, spread evenly. It starts from the moving average's residual, with the phase of its
@@ -529,7 +562,8 @@ def _fit_pattern(tt, y, f0, n_harmonics):
 
 
 def _demodulated_offsets(tt, residual, f0, P, Mu):
-    """Phase offsets (cycles) at the knots (basis ``Mu``) from complex demodulation at ``f0``.
+    """
+    Phase offsets (cycles) at the knots (basis ``Mu``) from complex demodulation at ``f0``.
 
     ``z_j(t) = MA(r_j(t) e^{-2 pi i f0 t})`` over one period keeps the residual's fundamental,
     ``(A_j / 2) e^{i (alpha_j + 2 pi delta(t))}``, and cancels its harmonics; the dimensions are
@@ -559,9 +593,12 @@ def _tempo(tt, model, phase):
 
 
 def decompose(t: ArrayLike, y: ArrayLike) -> Decomposition:
-    """Split an evenly sampled discrete-periodic trajectory ``y(t)`` (n, d) into a discrete and a
-    periodic part, with the pattern's phase, amplitude and tempo profiles (module docstring,
-    Sec. III-E, IV-B): a :class:`Decomposition`."""
+    """
+    Split an evenly sampled discrete-periodic trajectory ``y(t)`` (n, d) into a discrete and a periodic part.
+
+    With the pattern's phase, amplitude and tempo profiles (module docstring, Sec. III-E, IV-B):
+    a :class:`Decomposition`.
+    """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     tt = t - t[0]

@@ -1,4 +1,5 @@
-"""Discrete DMP (Eq. 1-3) with the paper's scaling matrix.
+"""
+Discrete DMP (Eq. 1-3) with the paper's scaling matrix.
 
 Transformation system (Eq. 1), canonical system (Eq. 3), forcing term (Eq. 2)::
 
@@ -71,8 +72,11 @@ APPROACH_FADE = 0.3  # progress over which the "approach" scaling's rotation fad
 
 
 def approach_weight(s: ArrayLike) -> NDArray[np.float64]:
-    """Share of the rotation left in the ``"approach"`` scaling at progress ``s``: 1 at the start,
-    0 from :data:`APPROACH_FADE` on, a minimum-jerk profile between."""
+    """
+    Share of the rotation left in the ``"approach"`` scaling at progress ``s``.
+
+    1 at the start, 0 from :data:`APPROACH_FADE` on, a minimum-jerk profile between.
+    """
     x = np.clip(np.asarray(s, dtype=float) / APPROACH_FADE, 0.0, 1.0)
     return 1.0 - x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 
@@ -86,7 +90,8 @@ def check_scaling(mode: str) -> str:
 
 def block_scaling(mode: str, a: NDArray[np.float64], b: NDArray[np.float64], excursion: float | None = None,
                   floor: float = DEGENERATE) -> tuple[NDArray[np.float64], tuple | None]:
-    """The scaling of one block mapping the demonstrated start->goal vector ``a`` (k,) onto ``b``.
+    """
+    Return the scaling of one block mapping the demonstrated start->goal vector ``a`` (k,) onto ``b``.
 
     Returns ``(S, plane)``: ``S`` (k, k) at the end of the motion, and for ``"approach"`` the plane
     ``(u, w, theta)`` of the rotation that fades with the phase (see :func:`rotation_plane`),
@@ -113,7 +118,8 @@ def block_scaling(mode: str, a: NDArray[np.float64], b: NDArray[np.float64], exc
 
 
 class DiscreteDMP(Primitive):
-    """A discrete movement primitive of any dimension (Eq. 1-3).
+    """
+    A discrete movement primitive of any dimension (Eq. 1-3).
 
     Parameters
     ----------
@@ -138,6 +144,7 @@ class DiscreteDMP(Primitive):
         (a pose: 1 mm and 1 degree, so that tracking noise is not taken for a direction).
     excursions : sequence of float, optional
         The demonstration's largest distance from its goal in each block (loop detection).
+
     """
 
     kind = DISCRETE
@@ -178,7 +185,8 @@ class DiscreteDMP(Primitive):
         return blocks
 
     def excursions(self) -> list[float]:
-        """Largest distance from the goal of the demonstrated motion, per scaling block.
+        """
+        Largest distance from the goal of the demonstrated motion, per scaling block.
 
         Measured on the demonstration by :meth:`fit` (and kept in the model file); otherwise from
         the primitive itself (its unscaled response from the demonstrated start), once.
@@ -243,7 +251,7 @@ class DiscreteDMP(Primitive):
         self._apply_scaling()
 
     def _apply_scaling(self):
-        """The scaled forcing table; an ``"approach"`` block turns row by row with the progress."""
+        """Return the scaled forcing table; an ``"approach"`` block turns row by row with the progress."""
         super()._apply_scaling()
         if self._table is None or not self._planes:
             return
@@ -265,8 +273,11 @@ class DiscreteDMP(Primitive):
         self._refresh_force()
 
     def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
-        """Start at progress 0 from ``y0`` (default: the demonstrated start), the scaling following
-        the new start->goal."""
+        """
+        Start at progress 0 from ``y0`` (default: the demonstrated start).
+
+        The scaling follows the new start->goal.
+        """
         self.start = self.demo_start.copy() if y0 is None else check_vector("start", y0, self.dim)
         dy0 = np.zeros(self.dim) if dy0 is None else check_vector("start velocity", dy0, self.dim)
         self._update_scaling()
@@ -279,7 +290,8 @@ class DiscreteDMP(Primitive):
             scaled_rows: slice | None = None, other_scaling: str = "none",
             floors: tuple[float, float] = (DEGENERATE, DEGENERATE), regularization: float = 1e-9,
             rest_tail: float = REST_TAIL) -> DiscreteDMP:
-        """Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
+        """
+        Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,
         ``F = tau^2 ddy - K (g - y) + D tau dy``, and the weights solve the ridge problem of

@@ -9,7 +9,10 @@ class CCDMPError(ValueError):
 
 
 def first_line(exc: BaseException) -> str:
-    """The first line of ``exc``'s message (its type's name when the message is empty): what a
-    :class:`CCDMPError` wrapping an exception of another library quotes."""
+    """
+    Return the first line of ``exc``'s message (its type's name when the message is empty).
+
+    What a :class:`CCDMPError` wrapping an exception of another library quotes.
+    """
     text = str(exc).strip() or type(exc).__name__
     return text.splitlines()[0]

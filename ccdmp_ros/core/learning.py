@@ -1,4 +1,5 @@
-"""Learning a CCDMP from one demonstration (Sec. III-E).
+"""
+Learning a CCDMP from one demonstration (Sec. III-E).
 
 The leader's DMP is learned directly from the leader's trajectory; the follower's local DMP from
 the follower's states expressed in the leader's frame. A discrete-periodic demonstration given as
@@ -38,10 +39,13 @@ MAX_RMSE_DEG = 10.0
 
 
 def smoothing_window(n: int, dt: float | None = None, smoothing_s: float | None = None) -> int:
-    """Savitzky-Golay window (samples, odd, at least 5) for the derivatives of ``n`` samples ``dt``
-    apart: ``smoothing_s`` seconds, by default 2 % of the duration but at most
-    :data:`MAX_DEFAULT_SMOOTHING_S` (a 0.4 s window on a 20 s demonstration loses a fifth of a
-    0.4 s dip; 0.1 s keeps it while still averaging sub-millimetre tracking noise)."""
+    """
+    Savitzky-Golay window (samples, odd, at least 5) for the derivatives of ``n`` samples ``dt`` apart.
+
+    ``smoothing_s`` seconds, by default 2 % of the duration but at most :data:`MAX_DEFAULT_SMOOTHING_S` (a 0.4 s window
+    on a 20 s demonstration loses a fifth of a 0.4 s dip; 0.1 s keeps it while still averaging sub-millimetre tracking
+    noise).
+    """
     if smoothing_s is None:
         w = n // 50
         if dt is not None:
@@ -64,7 +68,8 @@ def _frequency_of(t: NDArray[np.float64], poses: NDArray[np.float64]) -> float:
 
 def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_basis: int, frequency: float,
                        phase: NDArray[np.float64] | None = None) -> PosePrimitive:
-    """A periodic pose primitive from a trajectory of several periods (Sec. III-E, IV-B).
+    """
+    Return a periodic pose primitive from a trajectory of several periods (Sec. III-E, IV-B).
 
     The periods are cut and averaged into one mean cycle (positions, and orientations as rotation
     vectors about their mean), which is differentiated as a periodic signal and fitted at
@@ -96,7 +101,8 @@ def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_bas
 def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = None, n_basis: int = 30,
                 samples: int | None = None, leader_scaling: str = "rotation", follower_scaling: str = "approach",
                 smoothing_s: float | None = None) -> tuple[CCDMP, dict]:
-    """Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
+    """
+    Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
     Parameters
     ----------
@@ -107,6 +113,7 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
         Timestamps (s) and global poses ``x y z qx qy qz qw``. Without a leader, only
         ``discrete-periodic`` is possible: the follower's trajectory is decomposed.
     n_basis : int
+        Number of basis functions of each primitive.
     samples : int, optional
         Size of the even grid (default: the follower's number of samples).
     leader_scaling, follower_scaling : {"approach", "uniform", "rotation", "per-axis", "none"}
@@ -137,6 +144,7 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     CCDMPError
         On bad input, and when a fitted primitive does not reproduce its demonstration (RMSE over
         :data:`MAX_RMSE_M` or :data:`MAX_RMSE_DEG`): never a silently wrong model.
+
     """
     _check_options(mode, n_basis, leader is not None)
     t, follower_poses, leader_poses = _on_even_grid(follower, leader, n_basis, samples)
@@ -157,8 +165,11 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
 
 
 def _check_options(mode: str, n_basis: int, has_leader: bool) -> None:
-    """Refuse an unknown mode, a bad number of basis functions, or a missing leader demonstration
-    (only ``discrete-periodic`` is decomposed from the follower's alone)."""
+    """
+    Refuse an unknown mode, a bad number of basis functions, or a missing leader demonstration.
+
+    Only ``discrete-periodic`` is decomposed from the follower's alone.
+    """
     if mode not in MODES:
         raise CCDMPError(f"unknown mode {mode!r}; expected one of {', '.join(MODES)}")
     if not isinstance(n_basis, (int, np.integer)) or n_basis < 2:
@@ -169,7 +180,8 @@ def _check_options(mode: str, n_basis: int, has_leader: bool) -> None:
 
 def _on_even_grid(follower: PoseSamples, leader: PoseSamples | None, n_basis: int, samples: int | None = None
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64] | None]:
-    """The demonstration checked and resampled onto one even grid over the time both cover.
+    """
+    Return the demonstration checked and resampled onto one even grid over the time both cover.
 
     Returns the grid ``t`` (n,) in seconds since its start (bag stamps are ~1.7e9 s, where float64
     resolves only ~2e-7 s and a grid in absolute time would not be even), the follower's poses
@@ -195,8 +207,11 @@ def _on_even_grid(follower: PoseSamples, leader: PoseSamples | None, n_basis: in
 
 @dataclass
 class _Parts:
-    """The leader's poses on the grid, and what a decomposition measured of the follower's
-    pattern: its amplitude and tempo over the leader's progress and the phase of every sample (cycles)."""
+    """
+    The leader's poses on the grid, and what a decomposition measured of the follower's pattern.
+
+    Its amplitude and tempo over the leader's progress and the phase of every sample (cycles).
+    """
 
     leader: NDArray[np.float64]
     amplitude: AmplitudeProfile | None = None
@@ -205,9 +220,12 @@ class _Parts:
 
 
 def _decomposed(t: NDArray[np.float64], follower: NDArray[np.float64], report: dict) -> _Parts:
-    """Split one discrete-periodic trajectory (n, 7) into a discrete leader and the measured
-    profiles of the periodic follower (:func:`ccdmp_ros.core.decomposition.decompose`); adds the
-    frequency, the window and the frequency drift to ``report``."""
+    """
+    Split one discrete-periodic trajectory (n, 7) into a discrete leader and a periodic follower's profiles.
+
+    The measured profiles come from :func:`ccdmp_ros.core.decomposition.decompose`; adds the
+    frequency, the window and the frequency drift to ``report``.
+    """
     dec = decompose(t, follower[:, :3])
     q_mean = mean_quaternion(follower[:, 3:])
     r = quat.log(quat.multiply(follower[:, 3:], quat.conjugate(q_mean)))
@@ -221,7 +239,7 @@ def _decomposed(t: NDArray[np.float64], follower: NDArray[np.float64], report: d
 
 def _fit_leader(kind: str, t: NDArray[np.float64], leader: NDArray[np.float64], n_basis: int, scaling: str,
                 window: int, report: dict) -> PosePrimitive:
-    """The leader's pose primitive; a periodic one adds ``leader_frequency_hz`` to ``report``."""
+    """Return the leader's pose primitive; a periodic one adds ``leader_frequency_hz`` to ``report``."""
     if kind == "discrete":
         return PosePrimitive.fit("discrete", t, leader, n_basis, scaling=scaling, smoothing_window=window)
     frequency = _frequency_of(t, leader)
@@ -231,9 +249,12 @@ def _fit_leader(kind: str, t: NDArray[np.float64], leader: NDArray[np.float64], 
 
 def _fit_follower(kind: str, t: NDArray[np.float64], local: NDArray[np.float64], n_basis: int, scaling: str,
                   window: int, parts: _Parts, report: dict) -> PosePrimitive:
-    """The follower's pose primitive from its poses in the leader's frame (n, 7); a periodic one
-    is learned at unit amplitude when a profile restores the amplitude over the leader's progress,
-    and adds ``frequency_hz`` to ``report`` (a decomposition's, else measured)."""
+    """
+    Return the follower's pose primitive from its poses in the leader's frame (n, 7).
+
+    A periodic one is learned at unit amplitude when a profile restores the amplitude over the leader's progress, and
+    adds ``frequency_hz`` to ``report`` (a decomposition's, else measured).
+    """
     if kind == "discrete":
         return PosePrimitive.fit("discrete", t, local, n_basis, scaling=scaling, smoothing_window=window)
     frequency = report.get("frequency_hz") or _frequency_of(t, local)
@@ -255,9 +276,12 @@ def pose_rmse(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[float, fl
 
 def reproduction_errors(model: CCDMP, t: NDArray[np.float64], leader: NDArray[np.float64],
                         follower: NDArray[np.float64]) -> dict[str, float]:
-    """Measured reproduction errors of a learned model on its demonstration (see
-    :func:`learn_ccdmp`): the leader primitive rolled out on its own, the follower with the
-    demonstrated leader where it is an observed agent (as at run time), else with the primitive."""
+    """
+    Measured reproduction errors of a learned model on its demonstration (see :func:`learn_ccdmp`).
+
+    The leader primitive rolled out on its own, the follower with the demonstrated leader where it is an observed agent
+    (as at run time), else with the primitive.
+    """
     lead0 = model.levels[0]
     out = {}
     observed = lead0.observed

@@ -1,4 +1,5 @@
-"""Periodic DMP: von Mises kernels, an anchor point, amplitude and frequency.
+"""
+Periodic DMP: von Mises kernels, an anchor point, amplitude and frequency.
 
 Transformation system of Eq. 1 with a periodic canonical system ``tau dphi/dt = 1``,
 ``tau = 1 / (2 pi f)``::
@@ -30,7 +31,8 @@ TWO_PI = 2.0 * math.pi
 
 
 class PeriodicDMP(Primitive):
-    """A periodic movement primitive of any dimension.
+    """
+    A periodic movement primitive of any dimension.
 
     Parameters
     ----------
@@ -44,6 +46,7 @@ class PeriodicDMP(Primitive):
     K : float
     amplitude_rows : slice, optional
         Dimensions the amplitude factor acts on (default all; a pose scales only its position).
+
     """
 
     kind = PERIODIC
@@ -98,8 +101,12 @@ class PeriodicDMP(Primitive):
         self._B[4] = anchor
 
     def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
-        """Start at phase 0 from ``y0`` (default: the learned limit cycle's state at phase 0, at the
-        current amplitude: no transient)."""
+        """
+        Start at phase 0 from ``y0``.
+
+        The default is the learned limit cycle's state at phase 0, at the current amplitude: no
+        transient.
+        """
         if y0 is None:
             # the limit-cycle state at phase 0, with the current amplitude
             rows = self._gain_rows()
@@ -118,7 +125,8 @@ class PeriodicDMP(Primitive):
             K: float = transformation.DEFAULT_K, phase0: float = 0.0, anchor: ArrayLike | None = None,
             amplitude_rows: slice | None = None, regularization: float = 1e-9,
             phase: ArrayLike | None = None) -> PeriodicDMP:
-        """Learn from an evenly sampled demonstration of several periods (Sec. III-E).
+        """
+        Learn from an evenly sampled demonstration of several periods (Sec. III-E).
 
         Every sample contributes at its phase ``phi``, so the weights are the least-squares average
         over all periods; the targets invert Eq. 1, ``F = tau^2 ddy - K (g - y) + D tau dy``; the

@@ -1,4 +1,5 @@
-"""A pose primitive: position and orientation in one linear DMP of six dimensions.
+"""
+A pose primitive: position and orientation in one linear DMP of six dimensions.
 
 The paper's leader DMP encodes six dimensions, three for the position and three for the
 orientation (Eq. 7). The orientation dimensions here are the rotation vector of the orientation
@@ -63,7 +64,8 @@ MAX_TURN_DEG = 330.0
 
 
 def unwrap_rotation_vectors(r: ArrayLike, anchor: int = 0) -> NDArray[np.float64]:
-    """Continuous rotation vectors (n, 3) of a trajectory given by principal ones ``r`` (n, 3).
+    """
+    Continuous rotation vectors (n, 3) of a trajectory given by principal ones ``r`` (n, 3).
 
     ``r`` and ``r + 2 pi k r/|r|`` are the same rotation. Going away from sample ``anchor`` (which
     keeps its principal value: the goal, or the sample nearest the mean) the axis is made
@@ -99,16 +101,19 @@ def _unwrap_signed(r: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def largest_turn_deg(r: NDArray[np.float64]) -> float:
-    """The largest rotation angle (degrees) of rotation vectors ``r`` (n, 3)."""
+    """Return the largest rotation angle (degrees) of rotation vectors ``r`` (n, 3)."""
     return float(np.degrees(np.linalg.norm(r, axis=1).max(initial=0.0)))
 
 
 def nearest_branch(r: ArrayLike, demo_start: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The rotation vector equivalent to ``r`` (3,) (``r + 2 pi k r/|r|``) closest to the
-    demonstrated turn, the segment from 0 (the goal) to ``demo_start`` (3,) in rotation-vector
-    space: a start on the demonstrated turn continues it (270 degrees stay 270), a start at the
-    goal is 0 (not a full turn), and where the demonstration turned little this is the shortest
-    rotation."""
+    """
+    Return the rotation vector equivalent to ``r`` (3,) (``r + 2 pi k r/|r|``) closest to the demonstrated turn.
+
+    The demonstrated turn is the segment from 0 (the goal) to ``demo_start`` (3,) in
+    rotation-vector space: a start on the demonstrated turn continues it (270 degrees stay 270), a
+    start at the goal is 0 (not a full turn), and where the demonstration turned little this is the
+    shortest rotation.
+    """
     r = np.asarray(r, dtype=float)
     a = float(np.linalg.norm(r))
     if a < 1e-12:
@@ -127,8 +132,11 @@ def nearest_branch(r: ArrayLike, demo_start: NDArray[np.float64]) -> NDArray[np.
 
 def poses_to_state(poses: NDArray[np.float64], q_ref: NDArray[np.float64],
                    anchor: int | None = None) -> NDArray[np.float64]:
-    """Six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7), the rotation
-    vectors unwrapped from sample ``anchor`` (default: the one closest to ``q_ref``)."""
+    """
+    Return the six-dimensional states ``[p, log(q q_ref^-1)]`` (n, 6) of poses (n, 7).
+
+    The rotation vectors are unwrapped from sample ``anchor`` (default: the one closest to ``q_ref``).
+    """
     r = quat.log(quat.multiply(poses[:, 3:], quat.conjugate(q_ref)))
     if anchor is None:
         anchor = int(np.argmin(np.linalg.norm(r, axis=1)))
@@ -146,7 +154,8 @@ def states_to_poses(y: NDArray[np.float64], q_ref: NDArray[np.float64]) -> NDArr
 
 
 def angular_velocity_of(r: Sequence[float], dr: Sequence[float]) -> tuple[float, float, float]:
-    """World angular velocity of ``q = exp(r) q_ref`` given ``dr/dt``: ``J_l(r) dr``, on floats.
+    """
+    World angular velocity of ``q = exp(r) q_ref`` given ``dr/dt``: ``J_l(r) dr``, on floats.
 
     ``J_l(r) = I + (1 - cos a)/a^2 [r]x + (a - sin a)/a^3 [r]x^2`` is the left Jacobian of SO(3).
     """
@@ -166,8 +175,11 @@ def angular_velocity_of(r: Sequence[float], dr: Sequence[float]) -> tuple[float,
 
 
 def check_closed_cycle(r: NDArray[np.float64]) -> None:
-    """Refuse one period of rotation vectors (m, 3) whose orientation does not come back: a
-    partner that keeps turning (a turntable) has no periodic orientation pattern to learn."""
+    """
+    Refuse one period of rotation vectors (m, 3) whose orientation does not come back.
+
+    A partner that keeps turning (a turntable) has no periodic orientation pattern to learn.
+    """
     gap = float(np.linalg.norm(r[-1] - r[0]))
     step = float(np.max(np.linalg.norm(np.diff(r, axis=0), axis=1), initial=0.0))
     if gap > max(0.5, 4.0 * step):
@@ -176,7 +188,8 @@ def check_closed_cycle(r: NDArray[np.float64]) -> None:
 
 
 class PosePrimitive:
-    """A discrete or periodic primitive over poses ``(x, y, z, qx, qy, qz, qw)``.
+    """
+    A discrete or periodic primitive over poses ``(x, y, z, qx, qy, qz, qw)``.
 
     Parameters
     ----------
@@ -184,6 +197,7 @@ class PosePrimitive:
         Of dimension 6: position, then the rotation vector relative to ``reference``.
     reference : ndarray (4,)
         ``q_ref``, unit quaternion (x, y, z, w).
+
     """
 
     def __init__(self, primitive: DiscreteDMP | PeriodicDMP, reference: ArrayLike) -> None:
@@ -204,7 +218,8 @@ class PosePrimitive:
     # --- conversions, on floats for the online path ---------------------------------------------
     def pose_from_state(self, y: NDArray[np.float64], dy: NDArray[np.float64],
                         rate_factor: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied).
+        """
+        Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied).
 
         Scalar math on Python floats, not numpy scalars: the online step's path, where no array
         is allocated.
@@ -221,8 +236,12 @@ class PosePrimitive:
         return self.pose, self.twist
 
     def state_from_pose(self, pose: ArrayLike) -> NDArray[np.float64]:
-        """The six-dimensional state of a pose (7,), its rotation vector on the branch nearest the
-        demonstrated start's (so a 270-degree turn started again turns 270 degrees)."""
+        """
+        Return the six-dimensional state of a pose (7,).
+
+        Its rotation vector is on the branch nearest the demonstrated start's (so a 270-degree turn
+        started again turns 270 degrees).
+        """
         pose = normalize_poses(pose, "start pose")
         r = quat.log(quat.multiply(pose[3:], quat.conjugate(self.reference)))
         return np.concatenate([pose[:3], nearest_branch(r, self.primitive.demo_start[3:])])
@@ -241,8 +260,11 @@ class PosePrimitive:
 
     def rollout_progress(self, s: ArrayLike, rate_factor: float = 1.0,
                          gain: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s`` (``gain``:
-        see :meth:`ccdmp_ros.core.primitive.Primitive.rollout_progress`)."""
+        """
+        Return offline poses (n, 7) and twists (n, 6) at an even grid of progress ``s``.
+
+        ``gain``: see :meth:`ccdmp_ros.core.primitive.Primitive.rollout_progress`.
+        """
         y, dy = self.primitive.rollout_progress(s, gain=gain)
         poses = states_to_poses(y, self.reference)
         twist = np.empty((len(s), 6))
@@ -266,7 +288,8 @@ class PosePrimitive:
     @classmethod
     def fit(cls, kind: str, t: NDArray[np.float64], poses: NDArray[np.float64], n_basis: int,
             frequency: float | None = None, smoothing_window: int | None = None, **kwargs) -> PosePrimitive:
-        """Learn from an evenly sampled pose trajectory (n, 7).
+        """
+        Learn from an evenly sampled pose trajectory (n, 7).
 
         ``kind`` is ``"discrete"`` (a movement from rest to rest) or ``"periodic"``: then the
         samples are exactly one period at ``frequency`` Hz (see

@@ -1,4 +1,5 @@
-"""Poses ``(x, y, z, qx, qy, qz, qw)``: validation, composition and change of frame.
+"""
+Poses ``(x, y, z, qx, qy, qz, qw)``: validation, composition and change of frame.
 
 The one pose toolkit of the package: the core, the file readers, the message adapters, the nodes,
 the demo and the tests use these functions, so that a pose is accepted or refused the same way,
@@ -45,12 +46,14 @@ normalize_quaternions = quat.normalize
 # ---- validation -------------------------------------------------------------------------------
 
 def pose_problem(values: Sequence[float]) -> str | None:
-    """Why 7 numbers are not a usable pose (the predicate of a one-line sentence), or None.
+    """
+    Why 7 numbers are not a usable pose (the predicate of a one-line sentence), or None.
 
     Parameters
     ----------
     values : sequence of 7 float
         ``x, y, z, qx, qy, qz, qw``. Allocation-free on floats.
+
     """
     x, y, z, qx, qy, qz, qw = values
     for name, v in zip(POSE_FIELDS, (x, y, z)):
@@ -60,7 +63,8 @@ def pose_problem(values: Sequence[float]) -> str | None:
 
 
 def first_pose_problem(poses: ArrayLike) -> tuple[int, str] | None:
-    """The first pose of ``poses`` (..., 7) that is not usable, as ``(flat index, reason)``, or None.
+    """
+    Return the first pose of ``poses`` (..., 7) that is not usable, as ``(flat index, reason)``, or None.
 
     Vectorised; the reason is :func:`pose_problem`'s for that pose, so that an array and a single
     pose are refused with the same words.
@@ -76,7 +80,8 @@ def first_pose_problem(poses: ArrayLike) -> tuple[int, str] | None:
 
 def normalized_scalar(values: Sequence[float] | NDArray[np.float64],
                       what: str = "pose") -> tuple[float, float, float, float, float, float, float]:
-    """The pose as 7 floats with a unit quaternion, or a :class:`CCDMPError` ``"<what> <reason>"``.
+    """
+    Return the pose as 7 floats with a unit quaternion, else raise ``CCDMPError("<what> <reason>")``.
 
     The scalar hot path (no arrays): used by the online step for an observed leader, so the
     rule of :func:`ccdmp_ros.core.quaternion.unit_scalar` is written out here (no call per step).
@@ -99,7 +104,8 @@ def normalized_scalar(values: Sequence[float] | NDArray[np.float64],
 
 
 def normalize_poses(poses: ArrayLike, what: str = "poses") -> NDArray[np.float64]:
-    """Poses (..., 7) with unit quaternions, or a :class:`CCDMPError` naming the first unusable one.
+    """
+    Poses (..., 7) with unit quaternions, or a :class:`CCDMPError` naming the first unusable one.
 
     The message is ``"<what> <reason>"`` for one pose (7,) and ``"<what>: pose <i> <reason>"`` for
     several (``i`` the flat index), the reason from :func:`pose_problem`.
@@ -117,22 +123,31 @@ def normalize_poses(poses: ArrayLike, what: str = "poses") -> NDArray[np.float64
 # ---- frames -----------------------------------------------------------------------------------
 
 def transform_points(frame: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
-    """Global positions (..., 3) of ``points`` given in the frame whose global pose is ``frame``
-    (..., 7): ``p = p_f + R_f p_l``."""
+    """
+    Global positions (..., 3) of ``points`` given in the frame whose global pose is ``frame`` (..., 7).
+
+    ``p = p_f + R_f p_l``.
+    """
     frame = np.asarray(frame, dtype=float)
     return frame[..., :3] + quat.rotate(frame[..., 3:], points)
 
 
 def points_to_frame(frame: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
-    """Global positions ``points`` (..., 3) in the frame whose global pose is ``frame`` (..., 7):
-    ``p_l = R_f^T (p - p_f)``, the inverse of :func:`transform_points`."""
+    """
+    Global positions ``points`` (..., 3) in the frame whose global pose is ``frame`` (..., 7).
+
+    ``p_l = R_f^T (p - p_f)``, the inverse of :func:`transform_points`.
+    """
     frame = np.asarray(frame, dtype=float)
     return quat.rotate(quat.conjugate(frame[..., 3:]), np.asarray(points, dtype=float) - frame[..., :3])
 
 
 def compose(frame: ArrayLike, local: ArrayLike) -> NDArray[np.float64]:
-    """Global poses (..., 7) of ``local`` poses given in the frame whose global pose is ``frame``:
-    ``p = p_f + R_f p_l``, ``q = q_f q_l`` (unit quaternions in, unit quaternions out)."""
+    """
+    Global poses (..., 7) of ``local`` poses given in the frame whose global pose is ``frame``.
+
+    ``p = p_f + R_f p_l``, ``q = q_f q_l`` (unit quaternions in, unit quaternions out).
+    """
     frame = np.asarray(frame, dtype=float)
     local = np.asarray(local, dtype=float)
     return np.concatenate([transform_points(frame, local[..., :3]),
@@ -140,8 +155,11 @@ def compose(frame: ArrayLike, local: ArrayLike) -> NDArray[np.float64]:
 
 
 def to_frame(frame: ArrayLike, pose: ArrayLike) -> NDArray[np.float64]:
-    """``pose`` (..., 7) expressed in the frame whose global pose is ``frame``: the inverse of
-    :func:`compose`, ``p_l = R_f^T (p - p_f)``, ``q_l = q_f^-1 q``."""
+    """
+    ``pose`` (..., 7) expressed in the frame whose global pose is ``frame``.
+
+    The inverse of :func:`compose`, ``p_l = R_f^T (p - p_f)``, ``q_l = q_f^-1 q``.
+    """
     frame = np.asarray(frame, dtype=float)
     pose = np.asarray(pose, dtype=float)
     return np.concatenate([points_to_frame(frame, pose[..., :3]),
@@ -156,8 +174,11 @@ def angle_between(qa: ArrayLike, qb: ArrayLike) -> NDArray[np.float64]:
 
 def rotate_scalar(qx: float, qy: float, qz: float, qw: float,
                   vx: float, vy: float, vz: float) -> tuple[float, float, float]:
-    """``R(q) v`` on floats: ``v + w t + u x t`` with ``t = 2 u x v`` (``u``, ``w``: the unit
-    quaternion's vector and scalar parts)."""
+    """
+    ``R(q) v`` on floats.
+
+    ``v + w t + u x t`` with ``t = 2 u x v`` (``u``, ``w``: the unit quaternion's vector and scalar parts).
+    """
     tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
     return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
             vz + qw * tz + (qx * ty - qy * tx))

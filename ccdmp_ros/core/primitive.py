@@ -1,4 +1,5 @@
-"""What the discrete and periodic DMPs share: an exactly integrated Eq. 1 with a tabulated force.
+"""
+What the discrete and periodic DMPs share: an exactly integrated Eq. 1 with a tabulated force.
 
 A primitive lives in its own *internal time* ``theta`` (demonstration durations for a discrete
 primitive, radians of phase for a periodic one); the canonical clock hands it progress ``s`` and
@@ -25,7 +26,7 @@ MAX_STEP_ROWS = 4  # longest integration step, in forcing-table rows (longer ste
 
 
 def check_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
-    """A finite float vector of length ``dim`` or a :class:`CCDMPError`."""
+    """Return a finite float vector of length ``dim``, else raise a :class:`CCDMPError`."""
     v = np.asarray(value, dtype=float)
     if v.shape != (dim,):
         raise CCDMPError(f"{name}: expected shape ({dim},), got {v.shape}")
@@ -35,8 +36,11 @@ def check_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
 
 
 def is_even_grid(x: NDArray[np.float64]) -> bool:
-    """True if ``x`` is strictly increasing and evenly spaced, within the float resolution of its
-    magnitude (stamps of ~1.7e9 s resolve only ~0.2 us)."""
+    """
+    Return True if ``x`` is strictly increasing and evenly spaced.
+
+    Evenly within the float resolution of its magnitude (stamps of ~1.7e9 s resolve only ~0.2 us).
+    """
     if x.size < 2:
         return True
     h = np.diff(x)
@@ -51,8 +55,10 @@ def check_even_grid(x: NDArray[np.float64], what: str) -> None:
 
 
 class Primitive:
-    """Base of :class:`~ccdmp_ros.core.discrete_dmp.DiscreteDMP` and
-    :class:`~ccdmp_ros.core.periodic_dmp.PeriodicDMP`; not used on its own.
+    """
+    Base of :class:`~ccdmp_ros.core.discrete_dmp.DiscreteDMP` and :class:`~ccdmp_ros.core.periodic_dmp.PeriodicDMP`.
+
+    Not used on its own.
 
     Subclasses set ``kind`` and ``time_scale`` and implement ``features``, ``_table_span``,
     ``_table_index``/``_table_indices`` (progress -> table row) and :meth:`start_from`.
@@ -104,12 +110,15 @@ class Primitive:
 
     # --- forcing term ------------------------------------------------------------------------
     def features(self, s: ArrayLike) -> NDArray[np.float64]:
-        """Kernel features (n, n_basis) at progress ``s`` (n,)."""
+        """Return the kernel features at progress ``s`` (n,): an array (n, n_basis)."""
         raise NotImplementedError
 
     def start_from(self, y0: ArrayLike | None = None, dy0: ArrayLike | None = None) -> None:
-        """Place the primitive at progress 0 with position ``y0`` and velocity ``dy0`` (dy/dt)
-        (defaults: the subclass's demonstrated start)."""
+        """
+        Place the primitive at progress 0 with position ``y0`` and velocity ``dy0`` (dy/dt).
+
+        The defaults are the subclass's demonstrated start.
+        """
         raise NotImplementedError
 
     def _table_index(self, s):
@@ -128,7 +137,8 @@ class Primitive:
         return self.features(s) @ self.weights
 
     def _rebuild_table(self):
-        """Forget the forcing table; it is rebuilt when the primitive is next started.
+        """
+        Forget the forcing table; it is rebuilt when the primitive is next started.
 
         Fitting computes only the weights; the table is a run-time structure, built once per
         set of weights by :meth:`_ensure_table` (``benchmarks/bench_core.py`` times both).
@@ -154,7 +164,7 @@ class Primitive:
         return self._table_values(np.arange(n) / self._res)
 
     def _scale_matrix(self):
-        """The matrix applied to the forcing term: the spatial scaling times the amplitude."""
+        """Return the matrix applied to the forcing term: the spatial scaling times the amplitude."""
         return self.amplitude * self.scaling
 
     def _apply_scaling(self):
@@ -165,8 +175,11 @@ class Primitive:
         self._last_index = self._scaled.shape[0] - 1.0
 
     def forcing(self, s: ArrayLike) -> NDArray[np.float64]:
-        """Scaled forcing term ``scale * f`` at progress values ``s`` (n,), as the steps read it
-        (the scaled table, interpolated)."""
+        """
+        Return the scaled forcing term ``scale * f`` at progress values ``s`` (n,), as the steps read it.
+
+        That is the scaled table, interpolated.
+        """
         return self._forcing_table_at(np.asarray(s, dtype=float))
 
     def _forcing_into(self, s, out):
@@ -202,20 +215,24 @@ class Primitive:
         self.y, self.dy = self._B[0], self._B[1]
 
     def _force_sample(self, s, out):
-        """The forcing sample at progress ``s`` into ``out``, with the gain if one is set."""
+        """Return the forcing sample at progress ``s`` into ``out``, with the gain if one is set."""
         self._forcing_into(s, out)
         if self._gain is not None:
             np.multiply(out, self._gain, out=out)
 
     def set_gain(self, gain: float | ArrayLike, rows: slice | None = None) -> None:
-        """Multiply the forcing samples from now on by ``gain`` on ``rows`` (default: the
-        primitive's amplitude rows, else all). Used for an amplitude that varies over time."""
+        """
+        Multiply the forcing samples from now on by ``gain`` on ``rows``.
+
+        ``rows`` defaults to the primitive's amplitude rows, else all. Used for an amplitude that
+        varies over time.
+        """
         if self._gain is None:
             self._gain = np.ones(self.dim)
         self._gain[self._gain_rows() if rows is None else rows] = gain
 
     def _gain_rows(self):
-        """The rows an amplitude or gain acts on: ``amplitude_rows`` where a subclass has them."""
+        """Return the rows an amplitude or gain acts on: ``amplitude_rows`` where a subclass has them."""
         rows = getattr(self, "amplitude_rows", None)
         return slice(0, self.dim) if rows is None else rows
 
@@ -226,7 +243,8 @@ class Primitive:
         self._force_sample(self._s, row)
 
     def advance_to(self, s: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Integrate exactly to progress ``s`` (>= the current one); return ``(y, dy/dt)``.
+        """
+        Integrate exactly to progress ``s`` (>= the current one); return ``(y, dy/dt)``.
 
         ``dy/dt`` is for the base rate (1 / duration); an owner that runs the clock at another
         rate multiplies it by its rate factor. The returned arrays are views of the primitive's
@@ -269,7 +287,8 @@ class Primitive:
 
     def rollout_progress(self, s: ArrayLike,
                          gain: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Offline: states at an even grid of progress values ``s`` (n,) from the current state.
+        """
+        Offline: states at an even grid of progress values ``s`` (n,) from the current state.
 
         Uses the linearity of Eq. 1 (an IIR filter, :func:`transformation.rollout`): the forcing
         samples are known in advance, so the whole trajectory is one filter pass. ``gain`` (n,)
@@ -304,8 +323,11 @@ class Primitive:
         return z[::n_sub] + self.attractor, dz[::n_sub] * k
 
     def _rollout_stepped(self, s, gain):
-        """Offline states on an uneven progress grid (a tempo profile warps the follower's clock):
-        the online steps themselves, from a copy of the online state that is then restored."""
+        """
+        Offline states on an uneven progress grid (a tempo profile warps the follower's clock).
+
+        The online steps themselves, from a copy of the online state that is then restored.
+        """
         saved = (self._B.copy(), self._parity, self._s, None if self._gain is None else self._gain.copy(),
                  self.y is self._B[0])
         y = np.empty((s.size, self.dim))
@@ -338,7 +360,8 @@ class Primitive:
         self.start_from(y0, dy0)
 
     def step(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Advance the canonical clock to time ``t`` (s) and return ``(y, dy/dt)``.
+        """
+        Advance the canonical clock to time ``t`` (s) and return ``(y, dy/dt)``.
 
         The same meaning as :meth:`ccdmp_ros.core.ccdmp.CCDMP.step`, with the world as the leader.
         """

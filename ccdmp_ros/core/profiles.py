@@ -1,4 +1,5 @@
-"""Gains over the leader's progress: the amplitude and tempo profiles of a periodic follower.
+"""
+Gains over the leader's progress: the amplitude and tempo profiles of a periodic follower.
 
 A human wiping demonstration is not strictly periodic (Sec. IV-B): its amplitude and its tempo
 change along the way. The decomposition measures both per cycle and keeps them as functions of the
@@ -22,7 +23,8 @@ __all__ = ["ProgressProfile", "AmplitudeProfile", "TempoProfile"]
 
 
 class ProgressProfile:
-    """A positive gain, linear between samples over the leader's progress, held beyond them.
+    """
+    A positive gain, linear between samples over the leader's progress, held beyond them.
 
     Parameters
     ----------
@@ -32,6 +34,7 @@ class ProgressProfile:
         Finite positive gains at those values.
     what : str
         The profile's name in error messages.
+
     """
 
     def __init__(self, progress: ArrayLike, gain: ArrayLike, what: str = "profile") -> None:
@@ -48,7 +51,7 @@ class ProgressProfile:
         self._y = self.gain.tolist()
 
     def __call__(self, s: float) -> float:
-        """The gain at progress ``s`` (a float); allocation-free."""
+        """Return the gain at progress ``s`` (a float); allocation-free."""
         x, y = self._x, self._y
         i = bisect.bisect_right(x, s)
         if i == 0:
@@ -59,7 +62,7 @@ class ProgressProfile:
         return y[i - 1] + (y[i] - y[i - 1]) * (s - x0) / (x[i] - x0)
 
     def at(self, s: ArrayLike) -> NDArray[np.float64]:
-        """The gains at progress values ``s`` (ndarray), vectorised."""
+        """Return the gains at progress values ``s`` (ndarray), vectorised."""
         return np.interp(s, self.progress, self.gain)
 
     @property
@@ -75,8 +78,11 @@ class AmplitudeProfile(ProgressProfile):
 
 
 class TempoProfile(ProgressProfile):
-    """Tempo of a periodic follower over its leader's progress: the demonstrated pattern's local
-    frequency over its mean frequency (1 for a strictly periodic demonstration)."""
+    """
+    Tempo of a periodic follower over its leader's progress.
+
+    The demonstrated pattern's local frequency over its mean frequency (1 for a strictly periodic demonstration).
+    """
 
     def __init__(self, progress: ArrayLike, gain: ArrayLike) -> None:
         super().__init__(progress, gain, "tempo profile")

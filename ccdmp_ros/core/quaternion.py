@@ -1,4 +1,5 @@
-"""Unit quaternions in ROS order ``(x, y, z, w)``, vectorised over leading axes.
+"""
+Unit quaternions in ROS order ``(x, y, z, w)``, vectorised over leading axes.
 
 Every function accepts arrays of shape ``(..., 4)`` (quaternions) or ``(..., 3)`` (rotation
 vectors, axis times angle in radians) and broadcasts. The ``*_scalar`` helpers at the end work on
@@ -37,8 +38,11 @@ QUATERNION_FIELDS = ("qx", "qy", "qz", "qw")
 # ---- the usability rule ---------------------------------------------------------------------
 
 def norm(q: ArrayLike) -> NDArray[np.float64]:
-    """Norms (...) of quaternions (..., 4), summed as ``((x² + y²) + z²) + w²`` like the scalar
-    helpers (overflow gives ``inf``, a NaN component ``nan``; no warnings)."""
+    """
+    Return the norms (...) of quaternions (..., 4), summed as ``((x² + y²) + z²) + w²``.
+
+    Summed like the scalar helpers (overflow gives ``inf``, a NaN component ``nan``; no warnings).
+    """
     q = np.asarray(q, dtype=float)
     x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     with np.errstate(over="ignore", invalid="ignore"):
@@ -47,7 +51,8 @@ def norm(q: ArrayLike) -> NDArray[np.float64]:
 
 def quaternion_problem(x: float, y: float, z: float, w: float,
                        names: tuple[str, ...] = QUATERNION_FIELDS) -> str | None:
-    """Why a quaternion is not usable, as the predicate of a one-line sentence, or None.
+    """
+    Why a quaternion is not usable, as the predicate of a one-line sentence, or None.
 
     ``"contains NaN (in qx)"``, ``"contains Inf (in qw)"``, ``"has a quaternion whose norm
     overflows"`` or ``"has a zero quaternion (norm 5e-07, below 1e-06)"``: the caller puts the
@@ -65,7 +70,7 @@ def quaternion_problem(x: float, y: float, z: float, w: float,
 
 
 def unit_scalar(x: float, y: float, z: float, w: float) -> tuple[float, float, float, float] | None:
-    """The quaternion divided by its norm, on floats, or None when it is not usable."""
+    """Return the quaternion divided by its norm, on floats, or None when it is not usable."""
     n = math.sqrt(x * x + y * y + z * z + w * w)
     if MIN_QUATERNION_NORM <= n < math.inf:  # False for NaN
         k = 1.0 / n
@@ -74,7 +79,8 @@ def unit_scalar(x: float, y: float, z: float, w: float) -> tuple[float, float, f
 
 
 def normalize(q: ArrayLike, what: str = "quaternion") -> NDArray[np.float64]:
-    """Unit quaternions (..., 4); a :class:`CCDMPError` naming the first one that is not usable.
+    """
+    Return the unit quaternions (..., 4); raise a :class:`CCDMPError` naming the first one not usable.
 
     The message is ``"<what> <reason>"`` for one quaternion and ``"<what>: quaternion <i>
     <reason>"`` for several (``i`` the flat index), the reason from :func:`quaternion_problem`.
@@ -135,7 +141,8 @@ def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def log(q: ArrayLike) -> NDArray[np.float64]:
-    """Rotation vector (axis * angle) of unit quaternions, angle in [0, pi].
+    """
+    Rotation vector (axis * angle) of unit quaternions, angle in [0, pi].
 
     The double cover is resolved by taking the shortest rotation (``w >= 0``).
     """
@@ -151,7 +158,7 @@ def log(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def exp(r: ArrayLike) -> NDArray[np.float64]:
-    """Unit quaternions of rotation vectors ``r`` (..., 3)."""
+    """Return the unit quaternions of rotation vectors ``r`` (..., 3)."""
     r = np.asarray(r, dtype=float)
     angle = np.linalg.norm(r, axis=-1, keepdims=True)
     half = 0.5 * angle
@@ -170,7 +177,8 @@ def make_continuous(q: ArrayLike) -> NDArray[np.float64]:
 
 
 def slerp(t_new: ArrayLike, t: NDArray[np.float64], q: ArrayLike) -> NDArray[np.float64]:
-    """Spherical linear interpolation of a quaternion trajectory ``q(t)`` at times ``t_new``.
+    """
+    Spherical linear interpolation of a quaternion trajectory ``q(t)`` at times ``t_new``.
 
     Times outside ``[t[0], t[-1]]`` are clamped to the end samples.
     """
@@ -199,7 +207,8 @@ def angular_velocity(t: NDArray[np.float64], q: ArrayLike) -> NDArray[np.float64
 
 
 def rotation_plane(a: ArrayLike, b: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], float]:
-    """The plane and angle of the minimal rotation turning direction ``a`` onto ``b`` (any d >= 2).
+    """
+    Return the plane and angle of the minimal rotation turning direction ``a`` onto ``b`` (any d >= 2).
 
     Returns unit vectors ``u`` (along ``a``) and ``w`` (orthogonal, in the plane of ``a`` and
     ``b``) and the angle ``theta`` in [0, pi], so that the rotation by ``phi`` in that plane is
@@ -225,14 +234,14 @@ def rotation_plane(a: ArrayLike, b: ArrayLike) -> tuple[NDArray[np.float64], NDA
 
 
 def rotation_in_plane(u: NDArray[np.float64], w: NDArray[np.float64], phi: float) -> NDArray[np.float64]:
-    """The rotation matrix by ``phi`` in the plane of unit vectors ``u``, ``w`` (see
-    :func:`rotation_plane`)."""
+    """Return the rotation matrix by ``phi`` in the plane of unit vectors ``u``, ``w`` (see :func:`rotation_plane`)."""
     return (np.eye(u.size) + math.sin(phi) * (np.outer(w, u) - np.outer(u, w))
             + (math.cos(phi) - 1.0) * (np.outer(u, u) + np.outer(w, w)))
 
 
 def rotation_between(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
-    """Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 1).
+    """
+    Minimal rotation matrix (d, d) that turns direction ``a`` onto direction ``b`` (any d >= 1).
 
     The rotation acts in the plane spanned by ``a`` and ``b`` and leaves its orthogonal
     complement fixed (:func:`rotation_plane`).

@@ -44,9 +44,12 @@ def check_values(y: ArrayLike, n: int, what: str = "positions") -> NDArray[np.fl
 
 def check_poses(t: ArrayLike, poses: ArrayLike,
                 what: str = "poses") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """A pose trajectory checked: times (n,) as :func:`check_times`, poses (n, 7) ``x y z qx qy qz
-    qw`` as :func:`ccdmp_ros.core.poses.normalize_poses`, with unit quaternions made continuous
-    (no sign flips between samples)."""
+    """
+    Return a pose trajectory checked.
+
+    Times (n,) as :func:`check_times`, poses (n, 7) ``x y z qx qy qz qw`` as
+    :func:`ccdmp_ros.core.poses.normalize_poses`, with unit quaternions made continuous (no sign flips between samples).
+    """
     t = check_times(t, f"{what} times")
     p = np.asarray(poses, dtype=float)
     if p.ndim != 2 or p.shape[0] != t.size:
@@ -65,7 +68,8 @@ def resample_poses(t: NDArray[np.float64], poses: NDArray[np.float64],
 
 def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None = None, hold_ends: bool = False,
                 periodic: bool = False) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """First and second time derivatives of evenly sampled ``y`` (n, d).
+    """
+    First and second time derivatives of evenly sampled ``y`` (n, d).
 
     With ``smoothing_window`` (odd number of samples) a cubic Savitzky-Golay filter smooths the
     noise and differentiates in one pass; without, second-order central differences are used.

@@ -1,4 +1,5 @@
-"""The critically damped transformation system of Eq. 1, integrated exactly.
+"""
+The critically damped transformation system of Eq. 1, integrated exactly.
 
 In normalised time ``s = t / tau`` Eq. 1 is the same linear system for every temporal factor::
 
@@ -32,7 +33,8 @@ DEFAULT_K = 156.25  # alpha_y = 25, beta_y = alpha_y / 4: the usual critically d
 
 
 def step_coefficients(K: float, h: float, out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-    """Exact first-order-hold coefficients ``C(h)`` (2, 4) of the system ``z'' + D z' + K z = F``.
+    """
+    Exact first-order-hold coefficients ``C(h)`` (2, 4) of the system ``z'' + D z' + K z = F``.
 
     Rows give ``z`` and ``z'`` after the step; columns weigh ``z, z', F_k, F_{k+1}``.
     """
@@ -72,7 +74,8 @@ def step_coefficients(K: float, h: float, out: NDArray[np.float64] | None = None
 
 def rollout(K: float, h: float, z0: ArrayLike, dz0: ArrayLike,
             forcing: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Exact response of the system to forcing samples on an even grid of step ``h``.
+    """
+    Exact response of the system to forcing samples on an even grid of step ``h``.
 
     Parameters
     ----------
@@ -88,6 +91,7 @@ def rollout(K: float, h: float, z0: ArrayLike, dz0: ArrayLike,
     Returns
     -------
     z, dz : ndarray (n, d)
+
     """
     forcing = np.asarray(forcing, dtype=float)
     n, d = forcing.shape

@@ -1,4 +1,5 @@
-"""``ccdmp demo``: a handover learned from one demonstration, run end to end over localhost DDS.
+"""
+``ccdmp demo``: a handover learned from one demonstration, run end to end over localhost DDS.
 
 What :func:`run_demo` does, in order (:mod:`ccdmp_ros.demo.run`, one function per step):
 

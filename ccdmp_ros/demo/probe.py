@@ -1,5 +1,5 @@
-"""The demo's streams on the shared session (:class:`Probe`) and the in-process recorder
-(:class:`Recorder`).
+"""
+The demo's streams on the shared session (:class:`Probe`) and the in-process recorder (:class:`Recorder`).
 
 The services, parameters and waits are those of :class:`ccdmp_ros.ros.session.RosSession`, the
 one harness of the command line, the demo and the tests; the probe only names the demo's topics:
@@ -19,12 +19,14 @@ from ccdmp_ros.demo.scenario import FRAME, GOAL_TOPIC, LEADER_TOPIC, PARTNER_TOP
 
 
 class Probe:
-    """The demo's topics on ``session``: the partner publisher, the leader and goal logs.
+    """
+    The demo's topics on ``session``: the partner publisher, the leader and goal logs.
 
     Attributes
     ----------
     leader, goals : ccdmp_ros.ros.streams.TopicLog
         Rows ``(arrival ns on the ROS clock, stamp s, pose (7,))``.
+
     """
 
     def __init__(self, session):
@@ -40,7 +42,7 @@ class Probe:
 
     @property
     def children(self):
-        """The node processes whose death is the reason for any failure (the session's)."""
+        """Node processes whose death is the reason for any failure (the session's)."""
         return self.session.children
 
     @children.setter
@@ -107,8 +109,12 @@ class Recorder:
 
 
 def close_all(recorder, session, children) -> dict:
-    """Stop ``recorder`` (if any; its errors are dropped: a failure is on its way already), close
-    ``session`` (if any), stop the children; returns their exit statuses ``{name: status}``."""
+    """
+    Stop ``recorder`` and ``session`` (each if any), stop the children; return their exit statuses.
+
+    The recorder's errors are dropped (a failure is on its way already); the statuses are
+    ``{name: status}``.
+    """
     if recorder is not None:
         with contextlib.suppress(Exception):
             recorder.stop()

@@ -1,4 +1,5 @@
-"""The node processes of the demo (and of the nodes experiment): environment, start, watch, stop.
+"""
+The node processes of the demo (and of the nodes experiment): environment, start, watch, stop.
 
 Each node runs as ``sys.executable -m ccdmp_ros.nodes.<module> --ros-args -p ...`` with its output
 in a log file; stopping sends SIGINT, then SIGTERM, then SIGKILL, with timeouts.
@@ -20,7 +21,8 @@ DEFAULT_DOMAIN_ID = 17
 
 
 def setup_env() -> dict:
-    """Set the ROS environment in ``os.environ`` (inherited by the children); return it.
+    """
+    Set the ROS environment in ``os.environ`` (inherited by the children); return it.
 
     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, the caller's ``ROS_DOMAIN_ID`` or
     :data:`DEFAULT_DOMAIN_ID`, ``ROS_LOG_DIR`` a temporary folder when unset.
@@ -56,7 +58,7 @@ def _param_text(v) -> str:
 
 
 def node_command(module: str, params: dict) -> list:
-    """The command line of node ``ccdmp_ros.nodes.<module>`` with parameters ``params``."""
+    """Return the command line of node ``ccdmp_ros.nodes.<module>`` with parameters ``params``."""
     cmd = [sys.executable, "-m", f"ccdmp_ros.nodes.{module}", "--ros-args"]
     for k, v in params.items():
         cmd += ["-p", _param_arg(k, v)]
@@ -96,7 +98,7 @@ class Child:
         return lines[-1] if lines else ""
 
     def check_alive(self) -> None:
-        """A :class:`CCDMPError` with the reason (status, signal, last log line) if it exited."""
+        """Raise a :class:`CCDMPError` with the reason (status, signal, last log line) if it exited."""
         rc = self.proc.poll()
         if rc is not None:
             if rc < 0:
@@ -119,8 +121,11 @@ class Child:
 
 
 def start_nodes(specs, env: dict, log_dir: Path) -> list:
-    """A :class:`Child` per ``(name, module, params)`` of ``specs``; if one cannot start, those
-    already started are stopped before the error propagates."""
+    """
+    Return a :class:`Child` per ``(name, module, params)`` of ``specs``.
+
+    If one cannot start, those already started are stopped before the error propagates.
+    """
     children = []
     try:
         for name, module, params in specs:
@@ -143,7 +148,7 @@ def stop_all(children) -> dict:
 
 
 def check_clean_exit(status: dict) -> None:
-    """A :class:`CCDMPError` naming the children whose exit status (``stop_all``) was not 0."""
+    """Raise a :class:`CCDMPError` naming the children whose exit status (``stop_all``) was not 0."""
     bad = {k: v for k, v in status.items() if v != 0}
     if bad:
         raise CCDMPError("nodes did not exit cleanly: " + ", ".join(f"{k} status {v}" for k, v in bad.items()))

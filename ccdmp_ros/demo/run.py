@@ -45,8 +45,11 @@ class Demonstration:
 
 @dataclass
 class Live:
-    """What the run through the nodes returned: the learner's and the nodes' replies, what the
-    demo's node sent and received."""
+    """
+    What the run through the nodes returned.
+
+    The learner's and the nodes' replies, what the demo's node sent and received.
+    """
 
     learn: dict
     reload: str
@@ -57,7 +60,8 @@ class Live:
 
 
 def run_demo(out_dir="ccdmp-demo") -> dict:
-    """Run the handover demo (see :mod:`ccdmp_ros.demo`) and return its summary.
+    """
+    Run the handover demo (see :mod:`ccdmp_ros.demo`) and return its summary.
 
     Parameters
     ----------
@@ -77,6 +81,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
     ------
     CCDMPError
         One-line reason when any step fails (all child processes are stopped first).
+
     """
     t_begin = time.monotonic()
     env = setup_env()
@@ -94,7 +99,7 @@ def run_demo(out_dir="ccdmp-demo") -> dict:
 
 
 def prepare(out_dir) -> Path:
-    """The output folder, resolved and created, an earlier run's :data:`OUTPUTS` removed."""
+    """Return the output folder, resolved and created, an earlier run's :data:`OUTPUTS` removed."""
     out = Path(out_dir).resolve()
     try:
         out.mkdir(parents=True, exist_ok=True)
@@ -141,8 +146,11 @@ def node_specs(out: Path) -> list:
 
 
 def run_nodes(out: Path, env: dict, demo_bag: Path) -> Live:
-    """Start the nodes, learn and load the model through them, stream the new partner motion while
-    recording it; every process is stopped at the end, also on failure."""
+    """
+    Start the nodes, learn and load the model through them, stream the new partner motion while recording it.
+
+    Every process is stopped at the end, also on failure.
+    """
     from ccdmp_ros.ros.session import RosSession
 
     children = start_nodes(node_specs(out), env, out / "logs")
@@ -174,8 +182,11 @@ def _services(node) -> set:
 
 
 def learn_and_load(probe, demo_bag: Path, model_path: Path):
-    """Learn from the demonstration bag through the learner node, load the model into ccdmp;
-    ``(the learner's JSON, ccdmp's reload message)``."""
+    """
+    Learn from the demonstration bag through the learner node, load the model into ccdmp.
+
+    ``(the learner's JSON, ccdmp's reload message)``.
+    """
     probe.set_params("ccdmp_learner", {"bag_path": str(demo_bag)})
     learn_msg = probe.trigger("/ccdmp_learner/learn", timeout=60.0)
     try:
@@ -189,8 +200,11 @@ def learn_and_load(probe, demo_bag: Path, model_path: Path):
 
 
 def wait_for_readers(probe, recorder) -> None:
-    """Wait for the recorder, then for every reader: ``/partner/pose`` tracker + recorder;
-    ``/ccdmp/leader_pose`` ccdmp + recorder + probe; ``/ccdmp/follower_goal`` recorder + probe."""
+    """
+    Wait for the recorder, then for every reader: ``/partner/pose`` tracker + recorder.
+
+    ``/ccdmp/leader_pose`` ccdmp + recorder + probe; ``/ccdmp/follower_goal`` recorder + probe.
+    """
     graph, children = probe.node, probe.children
     probe.wait(recorder.ready.is_set, 15.0, "the recorder to subscribe", children)
     probe.wait(lambda: (probe.partner_pub.get_subscription_count() >= 2
@@ -201,8 +215,11 @@ def wait_for_readers(probe, recorder) -> None:
 
 
 def hold_until_tracked(probe) -> None:
-    """Publish the partner's start pose at the rate for :data:`HOLD_S`, and on until the tracker's
-    output reaches the probe."""
+    """
+    Publish the partner's start pose at the rate for :data:`HOLD_S`.
+
+    And on until the tracker's output reaches the probe.
+    """
     first = partner_motion(0.0)[0]
     period = 1.0 / RATE_HZ
     t0 = time.monotonic()
@@ -244,7 +261,7 @@ def finish_run(probe, recorder, run_bag: Path) -> list:
 
 
 def outputs(out: Path, demo: Demonstration, live: Live) -> dict:
-    """The summary's entries about the files: paths, the run bag's message counts read back."""
+    """Return the summary's entries about the files: paths, the run bag's message counts read back."""
     from ccdmp_ros.io.bags import read_pose_topic
 
     run_bag = out / "run"

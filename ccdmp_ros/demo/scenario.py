@@ -1,4 +1,5 @@
-"""The demo's scenario: the handover demonstration, the new partner motion, names and timings.
+"""
+The demo's scenario: the handover demonstration, the new partner motion, names and timings.
 
 Everything here is generated in closed form (minimum-jerk profiles, constant drifts); nothing was
 recorded from a person.
@@ -43,7 +44,8 @@ def _min_jerk(s):
 
 
 def demonstration(duration: float = DEMO_DURATION_S, rate_hz: float = RATE_HZ):
-    """The handover demonstration.
+    """
+    Return the handover demonstration.
 
     Returns
     -------
@@ -57,6 +59,7 @@ def demonstration(duration: float = DEMO_DURATION_S, rate_hz: float = RATE_HZ):
         Robot hand: from (0.25, -0.15, 0.85), yaw 0 (in front of the partner's palm), along a
         minimum-jerk path (orientation by slerp) to the handover pose
         ``compose(partner[-1], HANDOVER_OFFSET)``.
+
     """
     n = int(round(duration * rate_hz)) + 1
     t = np.arange(n) / rate_hz
@@ -73,7 +76,8 @@ def demonstration(duration: float = DEMO_DURATION_S, rate_hz: float = RATE_HZ):
 
 
 def partner_motion(t) -> np.ndarray:
-    """The new partner motion (not in the demonstration) at times ``t`` (s from its start).
+    """
+    Return the new partner motion (not in the demonstration) at times ``t`` (s from its start).
 
     From (1.0, -0.30, 1.0), yaw 150 deg, a minimum-jerk move over :data:`RUN_MOVE_S` to
     (0.70, 0.20, 1.15), yaw 185 deg, plus a slow drift (2 cm/s sideways, 1 cm/s up,
@@ -89,5 +93,5 @@ def partner_motion(t) -> np.ndarray:
 
 
 def run_times(rate_hz: float = RATE_HZ) -> np.ndarray:
-    """Times (s from the run's start) of the partner stream's samples over :data:`RUN_DURATION_S`."""
+    """Return the times (s from the run's start) of the partner stream's samples over :data:`RUN_DURATION_S`."""
     return np.arange(int(round(RUN_DURATION_S * rate_hz)) + 1) * (1.0 / rate_hz)

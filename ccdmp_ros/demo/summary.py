@@ -1,4 +1,5 @@
-"""The demo's summary: distances to the handover pose, the goal stream's rate and the latencies.
+"""
+The demo's summary: distances to the handover pose, the goal stream's rate and the latencies.
 
 Everything is computed from what the demo's node sent (the partner stream: stamp, pose) and
 received (the tracker's output and the goals: arrival time in ns, header stamp in s, pose), all on
@@ -15,7 +16,7 @@ FOLLOW_WINDOW_S = 1.0
 
 
 def percentile_ms(x, q):
-    """The ``q``-th percentile of ``x`` (s) in ms, rounded to 1 us; None for no samples."""
+    """Return the ``q``-th percentile of ``x`` (s) in ms, rounded to 1 us; None for no samples."""
     return round(float(np.percentile(x, q)) * 1e3, 3) if len(x) else None
 
 
@@ -30,7 +31,8 @@ def goal_stream(goals):
 
 
 def latencies(sent, leader, goals):
-    """Latency, partner publish -> the goal that used it, and its parts.
+    """
+    Latency, partner publish -> the goal that used it, and its parts.
 
     The goal's header stamp is the ROS time of the ccdmp step that computed it; that step used the
     latest ``/ccdmp/leader_pose`` received before it, and each leader pose carries the stamp of the
@@ -50,6 +52,7 @@ def latencies(sent, leader, goals):
         ``latency``, ``transport`` (ccdmp publish -> demo receive), ``tracker_hop`` (partner
         publish -> tracker output received), all in s; ``used`` (index of the leader pose each
         goal used, -1 for none) and ``streaming`` (goals that count).
+
     """
     arrivals = np.array([g[0] for g in goals], dtype=np.int64) * 1e-9
     lead_arr = np.array([m[0] for m in leader], dtype=np.int64)
@@ -67,9 +70,12 @@ def latencies(sent, leader, goals):
 
 
 def follow_errors(leader, goals, lat, offset, last_s):
-    """Frame following while the partner still moves: each goal of the last
-    :data:`FOLLOW_WINDOW_S` against the leader pose it used composed with ``offset`` (m),
-    independent of lag."""
+    """
+    Frame following while the partner still moves.
+
+    Each goal of the last :data:`FOLLOW_WINDOW_S` against the leader pose it used composed with ``offset`` (m),
+    independent of lag.
+    """
     sel = np.flatnonzero(lat["streaming"] & (lat["goal_stamp_s"] > last_s - FOLLOW_WINDOW_S))
     idx = lat["used"]
     return [float(np.linalg.norm(goals[j][2][:3] - compose(leader[idx[j]][2], offset)[:3])) for j in sel]
@@ -80,7 +86,8 @@ def _floats(values):
 
 
 def summarise(sent, leader, goals, offset, learn) -> dict:
-    """Distances, rate and latency from what the demo's node sent and received.
+    """
+    Distances, rate and latency from what the demo's node sent and received.
 
     Parameters
     ----------
@@ -92,6 +99,7 @@ def summarise(sent, leader, goals, offset, learn) -> dict:
         The demonstrated handover pose in the partner's frame.
     learn : dict
         The learner's reply, copied in.
+
     """
     final_partner = sent[-1][1]
     handover = compose(final_partner, offset)

@@ -1,4 +1,5 @@
-"""The experiments of the paper's Section IV with this library (``ccdmp experiments``).
+"""
+The experiments of the paper's Section IV with this library (``ccdmp experiments``).
 
 :data:`EXPERIMENTS` is the registry, in the order of the results page. Each module has
 ``compute()`` (the numbers, and the series its figure needs), ``plot(result, path)`` and
@@ -17,7 +18,7 @@ EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposit
 
 
 def module(name):
-    """The module of experiment ``name`` (a CCDMPError naming the known ones otherwise)."""
+    """Return the module of experiment ``name`` (a CCDMPError naming the known ones otherwise)."""
     if name not in EXPERIMENTS:
         raise CCDMPError(f"unknown experiment {name!r}; expected one of {', '.join(EXPERIMENTS)}")
     return importlib.import_module(f"ccdmp_ros.experiments.{name}")
@@ -33,7 +34,8 @@ def _previous(out):
 
 
 def run_all(out_dir, only=None):
-    """Run the experiments (all, or those named in ``only``) and write the results.
+    """
+    Run the experiments (all, or those named in ``only``) and write the results.
 
     Parameters
     ----------
@@ -47,6 +49,7 @@ def run_all(out_dir, only=None):
     -------
     list of dict
         The rows written, in registry order.
+
     """
     names = list(EXPERIMENTS) if not only else list(dict.fromkeys(only))
     modules = [module(n) for n in names]  # refuse a bad name before any work

@@ -1,4 +1,5 @@
-"""Experiment 7, the paper's Figs. 1 and 9: one model wipes balls of three sizes.
+"""
+Experiment 7, the paper's Figs. 1 and 9: one model wipes balls of three sizes.
 
 Generated data, two pieces, as in the paper:
 
@@ -53,7 +54,7 @@ def ball_path(t, radius=RADIUS_M):
 
 
 def wash_demo(t, duration=8.0):
-    """The planar wiping movement (n, 7) the pattern is extracted from (level, z = 0.9)."""
+    """Return the planar wiping movement (n, 7) the pattern is extracted from (level, z = 0.9)."""
     s = demos.min_jerk(np.asarray(t) / duration)
     w = 2 * np.pi * PATTERN_HZ * np.asarray(t)
     p = np.stack([0.3 * s + PATTERN_M * np.cos(w), 0.05 * np.sin(np.pi * s) + PATTERN_M * np.sin(w),
@@ -62,7 +63,7 @@ def wash_demo(t, duration=8.0):
 
 
 def learn():
-    """The two-level model: the path on the ball (leader) and the extracted pattern (follower)."""
+    """Return the two-level model: the path on the ball (leader) and the extracted pattern (follower)."""
     t_raw, raw = demos.sampled(PATH_S, ball_path, 70)
     t = np.linspace(0.0, t_raw[-1], t_raw.size)
     path = PosePrimitive.fit("discrete", t, resample_poses(t_raw, raw, t), 30, smoothing_window=9)
@@ -124,8 +125,11 @@ def claims(r):
 
 
 def plot(r, path):
-    """3-D view of the three balls (a meridian and the equator) with the paths and patterns, and
-    the pattern's distance from each surface over time."""
+    """
+    Plot a 3-D view of the three balls (a meridian and the equator) with the paths and patterns.
+
+    And the pattern's distance from each surface over time.
+    """
     plt = pyplot()
     fig = plt.figure(figsize=(12, 5.4), dpi=90)
     ax = fig.add_subplot(1, 2, 1, projection="3d")

@@ -1,4 +1,5 @@
-"""Experiment 6, the paper's Figs. 3 and 8: splitting a wiping demonstration in two.
+"""
+Experiment 6, the paper's Figs. 3 and 8: splitting a wiping demonstration in two.
 
 Generated demonstrations of 10 s at 100 Hz nominal (1000 samples, as the paper's Fig. 3): a
 discrete part (a 30 cm minimum-jerk path with an arc) plus a periodic part (a 3 cm ellipse with
@@ -30,7 +31,7 @@ CASES = {"constant 1.0 Hz": (1.0, 1.0), "drifting 0.85-1.15 Hz": (0.85, 1.15)}
 
 
 def parts(t, f0, f1, duration=DEMO_S):
-    """The true discrete and periodic parts (n, 3) with the frequency going from f0 to f1 Hz."""
+    """Return the true discrete and periodic parts, each (n, 3), with the frequency going from f0 to f1 Hz."""
     t = np.asarray(t, dtype=float)
     s = demos.min_jerk(t / duration)
     discrete = np.stack([0.5 + 0.3 * s, 0.08 * np.sin(np.pi * s), 0.7 + 0 * s], axis=1)
@@ -41,12 +42,12 @@ def parts(t, f0, f1, duration=DEMO_S):
 
 
 def demonstration(f0, f1, offset):
-    """Generated ``(t, poses)`` of one case (uneven stamps, noise)."""
+    """Generate ``(t, poses)`` of one case (uneven stamps, noise)."""
     return demos.sampled(DEMO_S, lambda t: demos.poses(np.add(*parts(t, f0, f1))), offset)
 
 
 def run_case(f0, f1, offset):
-    """The decomposition and the learned model's reproduction for one case."""
+    """Return the decomposition and the learned model's reproduction for one case."""
     t_raw, raw = demonstration(f0, f1, offset)
     model, report = learn_ccdmp("discrete-periodic", (t_raw, raw), n_basis=30)
     t = model.demonstration["t"]
@@ -115,7 +116,7 @@ _FIELDS = ("frequency_hz", "frequency_error_pct", "window", "samples", "discrete
 
 
 def _measured(x):
-    """A row with every field; a refused case has NaN numbers (every claim on it fails)."""
+    """Return a row with every field; a refused case has NaN numbers (every claim on it fails)."""
     return {k: x.get(k, float("nan")) for k in _FIELDS} | x
 
 

@@ -1,4 +1,5 @@
-"""Generated demonstrations for the experiments: nothing here was recorded from a person.
+"""
+Generated demonstrations for the experiments: nothing here was recorded from a person.
 
 Every demonstration is built from closed-form motions (minimum-jerk profiles, circles,
 figure-eights, arcs on a sphere), then sampled the way a tracker delivers data: at uneven
@@ -32,7 +33,7 @@ def describe():
 
 
 def rng(offset=0):
-    """The experiments' random generator (seed :data:`SEED` + ``offset``)."""
+    """Return the experiments' random generator (seed :data:`SEED` + ``offset``)."""
     return np.random.default_rng(SEED + offset)
 
 

@@ -1,4 +1,5 @@
-"""Experiment 2, the paper's Fig. 5: docking at a hand turned by 0-180 degrees.
+"""
+Experiment 2, the paper's Fig. 5: docking at a hand turned by 0-180 degrees.
 
 The demonstration (generated): the partner's hand is still; the robot's hand comes from the
 side and below and makes its final approach along the palm's normal to the handover pose
@@ -41,20 +42,23 @@ ANGLES_DEG = (0, 30, 60, 90, 120, 150, 180)
 
 
 def local_demo_path(s):
-    """The demonstrated path (n, 3) in the hand's frame: the sideways and vertical offsets die
-    out as ``e^3`` (``e = 1 - min_jerk``), the offset along the palm's normal as ``e``, so the
-    last part comes in along the normal."""
+    """
+    Return the demonstrated path (n, 3) in the hand's frame.
+
+    The sideways and vertical offsets die out as ``e^3`` (``e = 1 - min_jerk``), the offset along the palm's normal as
+    ``e``, so the last part comes in along the normal.
+    """
     e = 1.0 - demos.min_jerk(s)
     return HANDOVER_OFFSET[:3] + np.stack([APPROACH[0] * e, APPROACH[1] * e**3, APPROACH[2] * e**3], axis=1)
 
 
 def hand_pose(angle_deg=0.0):
-    """The hand's pose (7,) turned by ``angle_deg`` about the vertical from the demonstrated one."""
+    """Return the hand's pose (7,) turned by ``angle_deg`` about the vertical from the demonstrated one."""
     return np.r_[HAND, demos.yaw_quat(HAND_YAW + np.radians(angle_deg))]
 
 
 def demonstration():
-    """Generated demonstration: ``(t, hand poses)``, ``(t, robot poses)`` (uneven, noisy)."""
+    """Generate the demonstration: ``(t, hand poses)``, ``(t, robot poses)`` (uneven, noisy)."""
     hand = hand_pose()
 
     def robot(t):
@@ -112,7 +116,7 @@ ORIENTATION_DEG = 1.0
 
 
 def _angle_or(x, m, missing):
-    """Method ``m``'s approach angle in row ``x``; ``missing`` where it never came close."""
+    """Return method ``m``'s approach angle in row ``x``; ``missing`` where it never came close."""
     a = x[m]["approach_angle_deg"]
     return missing if a is None else a
 
@@ -147,15 +151,18 @@ def claims(r):
 
 
 def _hand_glyph(ax, hand, colour):
-    """The hand as an open bracket: its mouth (the palm's normal, local x) drawn open."""
+    """Return the hand as an open bracket: its mouth (the palm's normal, local x) drawn open."""
     c = np.array([[0.05, 0.05, 0.0], [-0.03, 0.05, 0.0], [-0.03, -0.05, 0.0], [0.05, -0.05, 0.0]])
     p = hand[:3] + quat.rotate(np.tile(hand[3:], (4, 1)), c)
     ax.plot(p[:, 0], p[:, 1], color=colour, lw=2)
 
 
 def plot(r, path):
-    """Top views per method (paths for every turn, the hand drawn open towards its palm side) and
-    the approach angle against the turn."""
+    """
+    Plot top views per method and the approach angle against the turn.
+
+    The top views show the paths for every turn, the hand drawn open towards its palm side.
+    """
     import matplotlib.cm as cm
 
     fig, axes = figure(2, 3, (15, 9.5))

@@ -1,4 +1,5 @@
-"""Experiment 3, the paper's Fig. 2: a goal changed in 3-D.
+"""
+Experiment 3, the paper's Fig. 2: a goal changed in 3-D.
 
 The demonstration (generated) is a point-to-point motion (mostly along x, a little along y and
 z, so that every axis has a scale) with a bump of 8 cm perpendicular to it, upwards. New goals
@@ -46,7 +47,7 @@ LABELS = {"per_axis": "per-axis DMP", "rotation": "frame-independent DMP",
 
 
 def demonstration():
-    """Generated demonstration ``(t, poses)``: a bump upwards, perpendicular to the chord."""
+    """Generate the demonstration ``(t, poses)``: a bump upwards, perpendicular to the chord."""
     u = (DEMO_GOAL - START) / np.linalg.norm(DEMO_GOAL - START)
     up = np.array([0.0, 0.0, 1.0]) - u[2] * u
     up /= np.linalg.norm(up)
@@ -64,7 +65,7 @@ def _dmp(t, y, scaling):
 
 
 def start_leader_rollout(model, t, start, goal):
-    """The paper's construction: the leader at ``start``, turned onto the new direction."""
+    """Return the paper's construction: the leader at ``start``, turned onto the new direction."""
     fol = model.levels[-1].primitive
     a = fol.primitive.demo_goal[:3] - fol.primitive.demo_start[:3]
     b = goal - start
@@ -81,7 +82,7 @@ def start_leader_rollout(model, t, start, goal):
 
 
 def quat_from_matrix(R):
-    """Unit quaternion (x, y, z, w) of a rotation matrix (3, 3) (the rotation vector's exp)."""
+    """Return the unit quaternion (x, y, z, w) of a rotation matrix (3, 3) (the rotation vector's exp)."""
     angle = np.arccos(np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0))
     if angle < 1e-12:
         return np.array([0.0, 0.0, 0.0, 1.0])

@@ -1,4 +1,5 @@
-"""Experiment 1, the paper's Fig. 4: a handover in five situations, CCDMP against two DMPs.
+"""
+Experiment 1, the paper's Fig. 4: a handover in five situations, CCDMP against two DMPs.
 
 One generated demonstration (the partner's hand still, the robot's hand on a minimum-jerk path
 to the handover pose in front of the palm, :data:`ccdmp_ros.demo.HANDOVER_OFFSET`) teaches
@@ -78,7 +79,7 @@ LABELS = {"ccdmp": "CCDMP", "ccdmp_rotation": "CCDMP, rotation scaling", "eq10":
 
 
 def demonstration():
-    """Generated demonstration: ``(t, hand poses)``, ``(t, robot poses)`` (uneven, noisy)."""
+    """Generate the demonstration: ``(t, hand poses)``, ``(t, robot poses)`` (uneven, noisy)."""
     hand_q = demos.yaw_quat(HAND_YAW)
     goal = compose(np.r_[HAND, hand_q], HANDOVER_OFFSET)
 
@@ -96,7 +97,7 @@ def demonstration():
 
 
 def fit_baselines(model, n_basis=30):
-    """The Eq. 10 and original DMPs from the CCDMP's resampled demonstration (see the docstring)."""
+    """Return the Eq. 10 and original DMPs from the CCDMP's resampled demonstration (see the docstring)."""
     d = model.demonstration
     t, y, lead = d["t"], d["follower"][:, :3], d["leader"]
     return {"eq10": MovingGoalDMP.fit(t, y, lead, n_basis=n_basis),
@@ -104,16 +105,22 @@ def fit_baselines(model, n_basis=30):
 
 
 def learn(**options):
-    """The CCDMP and both DMPs from one demonstration: ``(ccdmp, report, baselines)``;
-    ``options`` go to ``learn_ccdmp`` (e.g. ``follower_scaling="rotation"``)."""
+    """
+    Return the CCDMP and both DMPs from one demonstration: ``(ccdmp, report, baselines)``.
+
+    ``options`` go to ``learn_ccdmp`` (e.g. ``follower_scaling="rotation"``).
+    """
     hand, robot = demonstration()
     model, report = learn_ccdmp("discrete-discrete", robot, leader=hand, n_basis=30, **options)
     return model, report, fit_baselines(model)
 
 
 def learn_variants(demo=None, n_basis=30):
-    """Both CCDMPs of :data:`CCDMPS` from one demonstration (``(leader, follower)``, default
-    :func:`demonstration`): ``({key: model}, report of the default one)``."""
+    """
+    Both CCDMPs of :data:`CCDMPS` from one demonstration (``(leader, follower)``, default :func:`demonstration`).
+
+    ``({key: model}, report of the default one)``.
+    """
     hand, robot = demonstration() if demo is None else demo
     models, report = {}, None
     for key, scaling in CCDMPS.items():
@@ -124,12 +131,12 @@ def learn_variants(demo=None, n_basis=30):
 
 
 def _hand_path(t, a, b, t0=0.3, duration=1.5, yaw=HAND_YAW):
-    """The partner's hand moving from ``a`` to ``b`` on its own minimum-jerk timing."""
+    """Return the partner's hand moving from ``a`` to ``b`` on its own minimum-jerk timing."""
     return demos.poses(demos.min_jerk_path(t, a, b, duration, t0), demos.yaw_quat(yaw))
 
 
 def cases(t):
-    """The paper's five situations (and a sixth, see the text): (key, label, robot start, hand)."""
+    """Return the paper's five situations (and a sixth, see the text): (key, label, robot start, hand)."""
     new = np.array([0.70, 0.30, 1.12])
     q = demos.yaw_quat(HAND_YAW)
     fast = HAND + np.outer(t, [0.0, 0.4, 0.0])
@@ -147,8 +154,7 @@ def cases(t):
 
 
 def run_case(models, baselines, t, start, hand):
-    """Follower positions of the four methods (``models``: the CCDMPs by key), the goals and the
-    desired path."""
+    """Follower positions of the four methods (``models``: the CCDMPs by key), the goals and the desired path."""
     paths = {}
     for key, model in models.items():
         q0 = model.demonstration["follower"][0, 3:]
@@ -172,8 +178,11 @@ def demonstrated_approach(model):
 
 
 def measure(t, path, goals, desired, hand=None, approach=None):
-    """The paper's two criteria for one run: RMSE to the desired path, reaching the goal; with
-    ``hand`` and ``approach`` (:func:`demonstrated_approach`) also the approach angle."""
+    """
+    Return the paper's two criteria for one run: RMSE to the desired path, reaching the goal.
+
+    With ``hand`` and ``approach`` (:func:`demonstrated_approach`) also the approach angle.
+    """
     d = metrics.distances(path, goals)
     out = {"rmse_m": metrics.rmse(path, desired), "final_distance_m": float(d[-1]),
            "time_within_1cm_s": metrics.time_within(t, d)}
@@ -216,8 +225,12 @@ OTHER_DIRECTION = ("static", "new_start")  # new starts in another direction fro
 
 
 def verdict(a, b):
-    """RMSE ``a`` against ``b``: ``"closer"`` (at most :data:`BETTER` of ``b``), ``"loses"``
-    (``b`` at most :data:`BETTER` of ``a``), else (or within :data:`TIE_M`) ``"tie"``."""
+    """
+    RMSE ``a`` against ``b``.
+
+    ``"closer"`` (at most :data:`BETTER` of ``b``), ``"loses"`` (``b`` at most :data:`BETTER` of ``a``), else (or within
+    :data:`TIE_M`) ``"tie"``.
+    """
     if abs(a - b) < TIE_M:
         return "tie"
     if a <= BETTER * b:
@@ -275,7 +288,7 @@ def _reach_claim(c, late):
 
 
 def _fast_claims(c, late):
-    """The fast partner: the CCDMPs follow it, the DMPs do not (Eq. 10 does at constant velocity)."""
+    """Return the claims on the fast partner: the CCDMPs follow it, the DMPs do not (Eq. 10 at constant speed)."""
     fast, steady = c["fast"], c["fast_steady"]
     return [
         claim(f"Fig. 4, last case: both CCDMPs reach the fast partner early (within 1 cm from t <= {late:g} s of "
@@ -292,7 +305,7 @@ def _fast_claims(c, late):
 
 
 def _side_claim(c):
-    """The trade-off between the two follower scalings: the side the robot arrives from."""
+    """Return the claim on the trade-off between the two follower scalings: the side the robot arrives from."""
     side = {m: {k: c[k][m]["approach_angle_deg"] for k in c} for m in CCDMPS}
     keeps = all(x is not None and x <= SIDE_DEG for x in side["ccdmp"].values())
     loses = all((side["ccdmp_rotation"][k] or 0.0) > OFF_DEG for k in OTHER_DIRECTION)
@@ -302,8 +315,11 @@ def _side_claim(c):
 
 
 def claims(r):
-    """The paper's statements about Fig. 4, judged on the numbers (criteria in the text), for
-    both CCDMPs, and the trade-off between them."""
+    """
+    Return the paper's statements about Fig.
+
+    4, judged on the numbers (criteria in the text), for both CCDMPs, and the trade-off between them.
+    """
     c = r["cases"]
     late = r["demo_duration_s"]
     return [*_path_claims(c, verdicts(c)), _reach_claim(c, late), *_fast_claims(c, late), _side_claim(c)]
@@ -364,7 +380,7 @@ def _table(c):
 
 
 def headline(c, v):
-    """The one-paragraph result of the results page."""
+    """Return the one-paragraph result of the results page."""
     def quad(key):
         return " / ".join(mm(c[key][m]["rmse_m"], 1) for m in METHODS)
 

@@ -1,4 +1,5 @@
-"""What the experiments measure, each defined once (positions in m, times in s, angles in deg).
+"""
+What the experiments measure, each defined once (positions in m, times in s, angles in deg).
 
 Definitions
 -----------
@@ -29,6 +30,7 @@ Shape error (Fig. 2)
 Distance to a sphere's surface, normal error (Fig. 9)
     ``| |p - c| - R |``, and the angle between a frame's axis and the sphere's outward normal
     ``(p - c) / |p - c|`` at the frame's origin.
+
 """
 import numpy as np
 
@@ -51,7 +53,7 @@ def distances(a, b):
 
 
 def desired_handover_path(t, start, goals, duration):
-    """The desired path (n, 3) of the definitions above: min-jerk to ``goals`` at ``duration``."""
+    """Return the desired path (n, 3) of the definitions above: min-jerk to ``goals`` at ``duration``."""
     t = np.asarray(t, dtype=float)
     k = min(int(np.searchsorted(t, t[0] + duration)), t.size - 1)
     s = min_jerk((t - t[0]) / duration)[:, None]
@@ -71,7 +73,7 @@ def time_within(t, dist, tol=WITHIN_M):
 
 
 def approach_direction(local_path, local_goal, demo_distance, fraction=APPROACH_FRACTION):
-    """Unit approach direction (3,) of a local path (n, 3), or None if it never comes close."""
+    """Return the unit approach direction (3,) of a local path (n, 3), or None if it never comes close."""
     p = np.asarray(local_path, dtype=float)[:, :3]
     g = np.asarray(local_goal, dtype=float)[:3]
     near = np.flatnonzero(np.linalg.norm(p - g, axis=1) <= fraction * demo_distance)
@@ -129,8 +131,10 @@ def normal_error_deg(poses, center, axis=(0.0, 0.0, 1.0)):
 
 
 def chord_profile(path):
-    """Each point of a path (n, 3) in chord coordinates (n, 2): progress along its start-end
-    chord and distance from it, both over the chord's length.
+    """
+    Each point of a path (n, 3) in chord coordinates (n, 2).
+
+    Progress along its start-end chord and distance from it, both over the chord's length.
 
     Invariant to rotating, translating and uniformly scaling the path: the shape of a
     point-to-point motion as the paper's Fig. 2 compares it.

@@ -1,4 +1,5 @@
-"""Experiment 8: the handover of experiment 1 (case 2, the moving goal) through the real nodes.
+"""
+Experiment 8: the handover of experiment 1 (case 2, the moving goal) through the real nodes.
 
 The partner's hand motion is written to a rosbag2 bag (100 Hz, held still for :data:`HOLD_S`
 first) and replayed with ``ccdmp play`` into ``leader_tracker`` -> ``ccdmp_node`` (separate
@@ -112,8 +113,11 @@ def _wait_for_readers(probe, recorder):
 
 
 def _play(probe, player, bag, first_pose, first_stamp):
-    """Hold the first pose until the bag's own samples come through the tracker, then let the
-    bag play to its end and collect :data:`TAIL_S` more."""
+    """
+    Hold the first pose until the bag's own samples come through the tracker.
+
+    Then let the bag play to its end and collect :data:`TAIL_S` more.
+    """
     children = probe.children
     _hold(probe, first_pose, first_stamp, lambda: any(m[1] > first_stamp for m in probe.leader[-5:]),
           [*children, player], "the bag's poses through leader_tracker", timeout=30.0)
@@ -126,7 +130,8 @@ def _play(probe, player, bag, first_pose, first_stamp):
 
 
 def replay(work, model_path, bag, first_pose, first_stamp):
-    """Run the nodes on the bag; return the probe's leader and goal messages.
+    """
+    Run the nodes on the bag; return the probe's leader and goal messages.
 
     The probe holds the partner at the bag's first pose (same stamp: the tracker accepts equal
     stamps) until the node's goals flow, then the bag is played, and the hold goes on until the
@@ -166,10 +171,13 @@ def replay(work, model_path, bag, first_pose, first_stamp):
 
 
 def _identify(goals, stamps, arrival, lead_pose, local_off):
-    """Per goal: the tracked pose the node used (the one, among all the probe received, in whose
-    frame the goal is closest to the offline local path: exact for the right one, off by the
-    partner's motion for any other), that distance, and the pose's age at the goal (s; NaN while
-    the partner is still and several poses explain the goal alike)."""
+    """
+    Per goal.
+
+    The tracked pose the node used (the one, among all the probe received, in whose frame the goal is closest to the
+    offline local path: exact for the right one, off by the partner's motion for any other), that distance, and the
+    pose's age at the goal (s; NaN while the partner is still and several poses explain the goal alike).
+    """
     err = np.empty(len(goals))
     age = np.full(len(goals), np.nan)
     for k in range(len(goals)):
@@ -184,7 +192,7 @@ def _identify(goals, stamps, arrival, lead_pose, local_off):
 
 
 def compare(model, bag_t, bag_poses, leader, goals):
-    """The goals against the offline rollout (see the module docstring); measures and series."""
+    """Return the goals against the offline rollout (see the module docstring); measures and series."""
     from ccdmp_ros.core.trajectory import resample_poses
 
     stamp = np.array([g[1] for g in goals])
@@ -233,8 +241,11 @@ def compare(model, bag_t, bag_poses, leader, goals):
 
 
 def compute(work_dir=None):
-    """Learn, write the bag, replay it through the nodes, compare. ``work_dir``: where the bags,
-    the model and the node logs go (default: a new temporary folder)."""
+    """
+    Learn, write the bag, replay it through the nodes, compare.
+
+    ``work_dir``: where the bags, the model and the node logs go (default: a new temporary folder).
+    """
     from ccdmp_ros.io.bags import write_pose_bag
     from ccdmp_ros.io.model_file import save_model
 
@@ -262,7 +273,7 @@ RATE_TOL = 0.1
 
 
 def claims(r):
-    """The nodes compute what the offline model computes, judged on the numbers."""
+    """Return the claims that the nodes compute what the offline model computes, judged on the numbers."""
     x = r["row"]
     return [
         claim(f"each goal, seen from the leader pose the node used, is the offline rollout's (within "

@@ -1,9 +1,11 @@
-"""Results of the experiments: ``results.json``, ``results.md`` and the page ``docs/experiments.md``.
+"""
+Results of the experiments: ``results.json``, ``results.md`` and the page ``docs/experiments.md``.
 
 Every experiment's ``run`` returns one *row* (:func:`row`): its name, title, figure, a one-line
 headline, its claims (each computed from the numbers, with the criterion in its text) and a
 detail table. The numbers in all three files come from those rows; nothing is typed in.
 """
+import inspect
 import json
 import os
 from pathlib import Path
@@ -25,13 +27,16 @@ def pyplot():
 
 
 def figure(nrows, ncols, size):
-    """A figure and its grid of axes (``plt.subplots``) on the Agg backend."""
+    """Return a figure and its grid of axes (``plt.subplots``) on the Agg backend."""
     return pyplot().subplots(nrows, ncols, figsize=size, dpi=DPI)
 
 
 def save(fig, path, layout=True):
-    """Write ``fig`` as a small PNG (256 colours: line plots lose nothing visible) and close it;
-    ``layout=False`` keeps a layout the caller made."""
+    """
+    Write ``fig`` as a small PNG (256 colours: line plots lose nothing visible) and close it.
+
+    ``layout=False`` keeps a layout the caller made.
+    """
     import io
 
     import matplotlib.pyplot as plt
@@ -54,8 +59,8 @@ def claim(text, holds, **values):
 
 
 def row(module, headline, claims, columns, rows, numbers=None):
-    """The result row of one experiment module (JSON-able); its setup is the module's docstring."""
-    setup = markdown((module.__doc__ or "").split("\n", 1)[-1].strip())
+    """Return the result row of one experiment module (JSON-able); its setup is the module's docstring."""
+    setup = markdown(inspect.cleandoc(module.__doc__ or "").split("\n", 1)[-1].strip())
     return {"name": module.NAME, "title": module.TITLE, "paper": module.PAPER, "figure": module.FIGURE,
             "setup": setup, "headline": headline, "claims": claims, "columns": list(columns),
             "rows": [[_plain(v) for v in r] for r in rows], "numbers": _plain(numbers or {})}
@@ -73,13 +78,13 @@ def _plain(v):
 
 
 def markdown(text):
-    """A docstring's reStructuredText roles and literals as Markdown."""
+    """Return a docstring's reStructuredText roles and literals as Markdown."""
     text = re.sub(r":(?:func|class|data|meth|mod):`~?([\w.]+)`", lambda m: f"`{m.group(1).split('.')[-1]}`", text)
     return re.sub(r"``([^`]+)``", r"`\1`", text).replace("::\n", ":\n")
 
 
 def definitions(doc):
-    """The "Definitions" section of a numpydoc docstring as a Markdown list."""
+    """Return the "Definitions" section of a numpydoc docstring as a Markdown list."""
     part = doc.split("Definitions\n-----------\n", 1)[-1]
     items, term = [], None
     for line in part.splitlines():
@@ -101,12 +106,12 @@ def mm(x, digits=2):
 
 
 def num(x, digits=2):
-    """A number as text ("-" for None or NaN)."""
+    """Return a number as text ("-" for None or NaN)."""
     return "-" if _missing(x) else f"{x:.{digits}f}"
 
 
 def failed(module, reason):
-    """The row of an experiment that could not run: its reason, one claim that does not hold."""
+    """Return the row of an experiment that could not run: its reason, one claim that does not hold."""
     return row(module, f"**failed**: {reason}", [claim("the experiment runs", False, reason=reason)], [], [])
 
 
@@ -128,7 +133,7 @@ def summary_table(results):
 
 
 def section(r, figure_prefix):
-    """The markdown section of one experiment: figure, claims, detail table."""
+    """Return the markdown section of one experiment: figure, claims, detail table."""
     out = [f"## {r['title']} ({r['paper']})", "", r.get("setup", ""), "",
            f"![{r['name']}]({figure_prefix}{r['figure']})", "", f"**Result.** {r['headline']}", ""]
     out += [f"- {'holds' if c['holds'] else '**does not hold**'}: {c['claim']}" for c in r["claims"]]
@@ -137,8 +142,11 @@ def section(r, figure_prefix):
 
 
 def write(results, out_dir, page=None, wall_time_s=None):
-    """Write ``results.json`` and ``results.md`` into ``out_dir`` and the page (default: the
-    folder's name plus ``.md`` beside it, with links relative to it). Returns the page's path."""
+    """
+    Write ``results.json`` and ``results.md`` into ``out_dir`` and the page; return the page's path.
+
+    The page defaults to the folder's name plus ``.md`` beside it, with links relative to it.
+    """
     out = Path(out_dir)
     page = Path(page) if page is not None else out.with_suffix(".md")
     meta = {"generated_by": "ccdmp experiments", "demonstrations": demos.describe(),
@@ -182,7 +190,7 @@ def update_readme(readme, results, page):
 
 
 def _anchor(r):
-    """GitHub's anchor of an experiment's section heading."""
+    """Return GitHub's anchor of an experiment's section heading."""
     head = f"{r['title']} ({r['paper']})".lower()
     return "".join(c for c in head.replace(" ", "-") if c.isalnum() or c in "-_")
 

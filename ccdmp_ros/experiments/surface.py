@@ -1,4 +1,5 @@
-"""Experiment 5, the paper's Fig. 7 and the chain surface -> path -> pattern (Sec. IV-B).
+"""
+Experiment 5, the paper's Fig. 7 and the chain surface -> path -> pattern (Sec. IV-B).
 
 Generated demonstration: a 40 x 30 cm rectangle (the surface, the leader) moves 30 cm and turns
 (60 degrees about its normal, 30 degrees of tilt) while a circle of 4 cm at 0.8 Hz is wiped on
@@ -39,8 +40,11 @@ HALF_SIZE = np.array([0.20, 0.15])
 
 
 def surface_motion(t, p0, p1, yaw, tilt, duration=DEMO_S):
-    """Surface poses (n, 7): min-jerk from ``p0`` to ``p1``, turning by ``yaw`` about its normal
-    and tilting by ``tilt`` about its x axis (rad)."""
+    """
+    Surface poses (n, 7).
+
+    Min-jerk from ``p0`` to ``p1``, turning by ``yaw`` about its normal and tilting by ``tilt`` about its x axis (rad).
+    """
     s = demos.min_jerk(np.asarray(t) / duration)
     q = quat.multiply(demos.yaw_quat(yaw * s), quat.exp(np.outer(tilt * s, [1.0, 0.0, 0.0])))
     return np.hstack([demos.min_jerk_path(t, p0, p1, duration), q])
@@ -52,27 +56,27 @@ def demo_surface(t):
 
 
 def new_surface(t):
-    """The run's surface motion, not in the demonstration."""
+    """Return the run's surface motion, not in the demonstration."""
     return surface_motion(t, np.array([0.60, 0.25, 0.85]), np.array([0.45, -0.10, 1.00]),
                           np.radians(-45.0), np.radians(-40.0))
 
 
 def pattern(t):
-    """The demonstrated circle (n, 7) in the surface's frame (z = 0: on the surface)."""
+    """Return the demonstrated circle (n, 7) in the surface's frame (z = 0: on the surface)."""
     w = 2 * np.pi * FREQUENCY_HZ * np.asarray(t)
     p = CENTRE + RADIUS_M * np.stack([np.cos(w), np.sin(w), 0 * w], axis=1)
     return demos.poses(p)
 
 
 def path_on_surface(t):
-    """A path across the rectangle (n, 7) in the surface's frame, with a slight S."""
+    """Return a path across the rectangle (n, 7) in the surface's frame, with a slight S."""
     s = demos.min_jerk(np.asarray(t) / DEMO_S)
     p = np.stack([-0.12 + 0.24 * s, -0.08 + 0.16 * s + 0.03 * np.sin(2 * np.pi * s), 0 * s], axis=1)
     return demos.poses(p)
 
 
 def demonstration():
-    """Generated ``(t, surface poses)``, ``(t, hand poses)`` (uneven stamps, noise)."""
+    """Generate ``(t, surface poses)``, ``(t, hand poses)`` (uneven stamps, noise)."""
     g = demos.rng(5)
     t = demos.uneven_times(DEMO_S, g)
     surface = demo_surface(t)
@@ -80,7 +84,7 @@ def demonstration():
 
 
 def pattern_measures(t, frame, follower):
-    """The pattern seen from ``frame`` (n, 7) against the demonstrated circle."""
+    """Return the pattern seen from ``frame`` (n, 7) against the demonstrated circle."""
     local = to_frame(frame, follower)[:, :3]
     ref = pattern(t)[:, :3]
     radius = np.linalg.norm(local[:, :2] - local[:, :2].mean(axis=0), axis=1)
@@ -90,7 +94,7 @@ def pattern_measures(t, frame, follower):
 
 
 def chain(model, t):
-    """The three-level chain and its measures (see the module docstring)."""
+    """Return the three-level chain and its measures (see the module docstring)."""
     tp, pp = demos.sampled(DEMO_S, path_on_surface, 50)
     learned = learn_ccdmp("discrete-discrete", (tp, pp), leader=(tp, demos.poses(np.zeros((tp.size, 3)))))[0]
     path = learned.levels[-1].primitive

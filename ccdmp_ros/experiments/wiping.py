@@ -1,4 +1,5 @@
-"""Experiment 4, the paper's Fig. 6: one wiping CCDMP under five settings.
+"""
+Experiment 4, the paper's Fig. 6: one wiping CCDMP under five settings.
 
 One generated wiping demonstration (a figure-eight of 3 cm at 1.1 Hz drawn along a 40 cm
 minimum-jerk path with a sideways arc, 12 s) is decomposed and learned as a discrete-periodic
@@ -32,7 +33,7 @@ SETTINGS = (("reproduction", {}), ("new goal", {"goal": NEW_GOAL}), ("amplitude 
 
 
 def wiping_path(t, duration=DEMO_S, frequency=FREQUENCY_HZ):
-    """The generated wiping motion (n, 7): figure-eight on a minimum-jerk path, level at z = 0.5."""
+    """Return the generated wiping motion (n, 7): figure-eight on a minimum-jerk path, level at z = 0.5."""
     s = demos.min_jerk(t / duration)
     w = 2 * np.pi * frequency * t
     p = np.stack([0.4 * s + RADIUS_M * np.cos(w), 0.1 * np.sin(np.pi * s) + RADIUS_M * np.sin(2 * w),
@@ -41,7 +42,7 @@ def wiping_path(t, duration=DEMO_S, frequency=FREQUENCY_HZ):
 
 
 def demonstration():
-    """Generated demonstration ``(t, poses)`` (uneven stamps, noise)."""
+    """Generate the demonstration ``(t, poses)`` (uneven stamps, noise)."""
     return demos.sampled(DEMO_S, wiping_path, 4)
 
 
@@ -121,7 +122,7 @@ def claims(r):
 
 
 def plot(r, path):
-    """The paper's six panels (x-y): demonstration with the decomposed leader, five settings."""
+    """Return the paper's six panels (x-y): demonstration with the decomposed leader, five settings."""
     fig, axes = figure(2, 3, (12, 6.5))
     d = r["demo"]
     axes[0, 0].plot(d["follower"][:, 0], d["follower"][:, 1], color="0.2", lw=1)

@@ -1,4 +1,5 @@
-"""rosbag2 input and output without rclpy, with the ``rosbags`` library.
+"""
+rosbag2 input and output without rclpy, with the ``rosbags`` library.
 
 Bags are read from a rosbag2 folder (with ``metadata.yaml``), or from a single
 ``.db3`` (sqlite3) or ``.mcap`` storage file, and written as rosbag2 folders
@@ -31,6 +32,7 @@ serialized CDR messages with their type names; ``ccdmp play`` and
 
 Every problem is raised as :class:`ccdmp_ros.core.errors.CCDMPError` with a one-line
 message that names the bag and the problem.
+
 """
 
 from __future__ import annotations
@@ -79,7 +81,8 @@ _TYPESTORE = None
 
 
 class TopicInfo(NamedTuple):
-    """What a bag holds on one topic.
+    """
+    What a bag holds on one topic.
 
     Attributes
     ----------
@@ -89,6 +92,7 @@ class TopicInfo(NamedTuple):
         Number of messages.
     qos : list
         Offered QoS profiles recorded for it (``rosbags.interfaces.Qos``).
+
     """
 
     msgtype: str
@@ -97,7 +101,8 @@ class TopicInfo(NamedTuple):
 
 
 def get_typestore() -> Typestore:
-    """Return the shared ``rosbags`` type store for ROS 2 Jazzy.
+    """
+    Return the shared ``rosbags`` type store for ROS 2 Jazzy.
 
     Returns
     -------
@@ -105,6 +110,7 @@ def get_typestore() -> Typestore:
         The ROS 2 Jazzy store (ROS 2 Humble when the installed ``rosbags`` has
         no Jazzy store). Types found later (see :class:`RawBagWriter`) are
         registered into it.
+
     """
     global _TYPESTORE
     if _TYPESTORE is None:
@@ -117,7 +123,8 @@ def get_typestore() -> Typestore:
 
 
 def default_qos(depth: int = 10, transient_local: bool = False, best_effort: bool = False) -> Qos:
-    """Make a rosbags QoS profile to store as a topic's offered profile.
+    """
+    Make a rosbags QoS profile to store as a topic's offered profile.
 
     Parameters
     ----------
@@ -132,6 +139,7 @@ def default_qos(depth: int = 10, transient_local: bool = False, best_effort: boo
     -------
     rosbags.interfaces.Qos
         The profile, with infinite deadline, lifespan and lease duration.
+
     """
     from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
@@ -205,7 +213,8 @@ class _OpenBag:
 
 
 def bag_topics(bag_path: str | os.PathLike) -> dict[str, TopicInfo]:
-    """List the topics of a bag.
+    """
+    List the topics of a bag.
 
     Parameters
     ----------
@@ -222,6 +231,7 @@ def bag_topics(bag_path: str | os.PathLike) -> dict[str, TopicInfo]:
     ------
     CCDMPError
         If the path is missing or not a readable bag.
+
     """
     bag = _OpenBag(bag_path)
     with bag as reader:
@@ -242,7 +252,8 @@ def _topics_of(reader) -> dict[str, TopicInfo]:
 
 def iter_raw_messages(bag_path: str | os.PathLike,
                       topics: Iterable[str] | None = None) -> Iterator[tuple[str, str, int, bytes]]:
-    """Iterate over the serialized messages of a bag in log-time order.
+    """
+    Iterate over the serialized messages of a bag in log-time order.
 
     The messages are read and sorted when iteration starts (bags of a
     demonstration fit in memory); equal log times keep the bag's order.
@@ -267,6 +278,7 @@ def iter_raw_messages(bag_path: str | os.PathLike,
     ------
     CCDMPError
         If the path is missing or not a readable bag, or a topic is missing.
+
     """
     bag = _OpenBag(bag_path)
     with bag as reader:
@@ -302,7 +314,8 @@ def iter_raw_messages(bag_path: str | os.PathLike,
 
 def read_pose_topic(bag_path: str | os.PathLike,
                     topic: str) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
-    """Read a ``geometry_msgs/msg/PoseStamped`` topic from a bag.
+    """
+    Read a ``geometry_msgs/msg/PoseStamped`` topic from a bag.
 
     Parameters
     ----------
@@ -329,6 +342,7 @@ def read_pose_topic(bag_path: str | os.PathLike,
         lists the topics there are), has another type, has no messages, or a
         message has NaN/Inf, a zero quaternion or another frame id (the
         message names its index).
+
     """
     bag = _OpenBag(bag_path)
     where = f"bag {bag.display!r}: topic {topic!r}"
@@ -350,7 +364,7 @@ class _PoseMessages(NamedTuple):
 
 
 def _pose_connections(bag: _OpenBag, reader, topic: str) -> list:
-    """The reader's connections of ``topic``, refused unless they exist and are all PoseStamped."""
+    """Return the reader's connections of ``topic``, refused unless they exist and are all PoseStamped."""
     infos = _topics_of(reader)
     if topic not in infos:
         listing = ", ".join(f"{k} ({v.msgtype})" for k, v in infos.items()) or "none"
@@ -384,8 +398,12 @@ def _read_pose_messages(where: str, reader, conns: list) -> _PoseMessages:
 
 
 def _pose_series(where: str, m: _PoseMessages) -> tuple[NDArray[np.float64], NDArray[np.float64], str]:
-    """Times (s), unit-quaternion poses and the frame id of a topic's messages (module docstring:
-    bag order, one frame, usable poses, header stamps or log times, sorted, no duplicates)."""
+    """
+    Return the times (s), unit-quaternion poses and the frame id of a topic's messages.
+
+    See the module docstring: bag order, one frame, usable poses, header stamps or log times,
+    sorted, no duplicates.
+    """
     # Bag order is log-time order (several storage files are merged here).
     logtimes = np.asarray(m.logtimes, dtype=np.int64)
     order = np.argsort(logtimes, kind="stable")
@@ -406,7 +424,7 @@ def _pose_series(where: str, m: _PoseMessages) -> tuple[NDArray[np.float64], NDA
 
 
 def _one_frame(where: str, frames: list[str]) -> str:
-    """The frame id of every message, refused when one differs from message 0's."""
+    """Return the frame id of every message, refused when one differs from message 0's."""
     for i, f in enumerate(frames):
         if f != frames[0]:
             raise CCDMPError(f"{where} message {i} has frame_id {f!r}, message 0 has {frames[0]!r}")
@@ -482,7 +500,8 @@ def _check_write_times(topic: str, t: np.ndarray) -> None:
 
 
 def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sqlite3") -> Path:
-    """Write ``geometry_msgs/msg/PoseStamped`` topics into a new rosbag2 bag.
+    """
+    Write ``geometry_msgs/msg/PoseStamped`` topics into a new rosbag2 bag.
 
     Parameters
     ----------
@@ -506,6 +525,7 @@ def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sq
     CCDMPError
         On bad input (checked before anything is written) or a write failure
         (the partial bag is removed).
+
     """
     plugin = _check_storage(storage)
     path = _check_new_bag_path(bag_path)
@@ -608,7 +628,8 @@ def _ensure_type(store, msgtype: str, _seen=None) -> None:
 
 
 class RawBagWriter:
-    """Write serialized (CDR) messages of any type into a new rosbag2 bag.
+    """
+    Write serialized (CDR) messages of any type into a new rosbag2 bag.
 
     Parameters
     ----------
@@ -622,6 +643,7 @@ class RawBagWriter:
     Use as a context manager, or call :meth:`close` (which writes
     ``metadata.yaml``) when done. Topics are added with :meth:`add_topic`
     before their first :meth:`write`.
+
     """
 
     def __init__(self, bag_path: str | os.PathLike, storage: str = "sqlite3") -> None:
@@ -641,7 +663,8 @@ class RawBagWriter:
         self._closed = False
 
     def add_topic(self, topic: str, msgtype: str, qos: Iterable | None = None) -> None:
-        """Declare a topic and its message type.
+        """
+        Declare a topic and its message type.
 
         Parameters
         ----------
@@ -658,6 +681,7 @@ class RawBagWriter:
         ------
         CCDMPError
             If the topic was added already or the type is unknown.
+
         """
         if topic in self._conns:
             raise CCDMPError(f"topic {topic!r} was added to bag {str(self.path)!r} already")
@@ -675,7 +699,8 @@ class RawBagWriter:
         self.counts[topic] = 0
 
     def write(self, topic: str, timestamp_ns: int, rawdata: bytes) -> None:
-        """Write one serialized message.
+        """
+        Write one serialized message.
 
         Parameters
         ----------
@@ -685,6 +710,7 @@ class RawBagWriter:
             Log time in nanoseconds.
         rawdata : bytes
             CDR-serialized message.
+
         """
         conn = self._conns.get(topic)
         if conn is None:

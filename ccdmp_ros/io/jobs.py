@@ -27,7 +27,8 @@ LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg
 def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_basis: int = 30,
                   output: str = "model.yaml", leader_scaling: str = "rotation", follower_scaling: str = "approach",
                   smoothing_s: float | None = None) -> dict:
-    """Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
+    """
+    Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
     The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`; ``follower`` and
     ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically) only
@@ -49,7 +50,8 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
 def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,
                     duration: float | None = None, follower_start: ArrayLike | None = None,
                     leader_goal: ArrayLike | None = None, tfr: float = 1.0, amplitude: float = 1.0) -> dict:
-    """Roll a model out and write the follower's and the leader's poses to a pose CSV.
+    """
+    Roll a model out and write the follower's and the leader's poses to a pose CSV.
 
     With ``leader`` (a source), the leader is that observed trajectory, held at its last sample;
     otherwise the model's leader primitive generates it. ``duration`` defaults to the observed
@@ -84,17 +86,24 @@ def check_rollout_options(dt: float, tfr: float, amplitude: float, duration: flo
 
 
 def natural_duration(model: CCDMP) -> float:
-    """How long a model's motion lasts: its longest discrete level's duration, or three periods of
-    its follower when every level is periodic."""
+    """
+    How long a model's motion lasts.
+
+    Its longest discrete level's duration, or three periods of its follower when every level is periodic.
+    """
     discrete = [lv.duration for lv in model.levels if lv.kind == "discrete"]
     return max(discrete) if discrete else model.levels[-1].duration * 3
 
 
 def rollout_grid(model: CCDMP, observed: tuple[ArrayLike, ArrayLike] | None, dt: float,
                  duration: float | None) -> tuple[NDArray[np.float64], NDArray[np.float64] | None]:
-    """The rollout's times ``t`` (n,) every ``dt`` seconds, and the ``observed`` leader ``(t,
-    poses)`` resampled at them (None without one): from the observed leader's first stamp over
-    its duration, else from 0 over ``duration`` (default: :func:`natural_duration` plus a fifth)."""
+    """
+    Return the rollout's times ``t`` (n,) every ``dt`` seconds, and the ``observed`` leader resampled at them.
+
+    The leader is ``(t, poses)`` (None without one). The times run from the observed leader's first
+    stamp over its duration, else from 0 over ``duration`` (default: :func:`natural_duration` plus a
+    fifth).
+    """
     if duration is None:
         duration = (observed[0][-1] - observed[0][0]) if observed is not None else natural_duration(model) * 1.2
     t = np.arange(int(round(duration / dt)) + 1) * dt
@@ -106,8 +115,11 @@ def rollout_grid(model: CCDMP, observed: tuple[ArrayLike, ArrayLike] | None, dt:
 
 def follower_start_pose(model: CCDMP, t0: float, position: ArrayLike,
                         leader_poses: NDArray[np.float64] | None) -> NDArray[np.float64]:
-    """The follower's global start pose for a start ``position`` (3,): the position with the
-    orientation the follower has at its demonstrated start relative to the leader at ``t0``."""
+    """
+    Return the follower's global start pose for a start ``position`` (3,).
+
+    The position with the orientation the follower has at its demonstrated start relative to the leader at ``t0``.
+    """
     fs = np.asarray(position, dtype=float)
     if fs.shape != (3,) or not np.all(np.isfinite(fs)):
         raise CCDMPError("--follower-start: expected 3 finite numbers X Y Z")

@@ -1,4 +1,5 @@
-"""Model files: one versioned YAML schema for every CCDMP type.
+"""
+Model files: one versioned YAML schema for every CCDMP type.
 
 Schema ``ccdmp_ros/model`` version 1::
 
@@ -70,7 +71,8 @@ UNITS = {
 
 @dataclass(frozen=True)
 class ModelInfo:
-    """What a model file holds besides the model, attached to a loaded one as ``model.info``.
+    """
+    What a model file holds besides the model, attached to a loaded one as ``model.info``.
 
     Attributes
     ----------
@@ -82,6 +84,7 @@ class ModelInfo:
         The learn report measured at fit time (``rmse_m``, ``frequency_hz``, ...).
     world_frame : str
         The frame of the leader's and the follower's global poses (``frames.world``).
+
     """
 
     path: str | None = None
@@ -97,12 +100,12 @@ def _floats(v: ArrayLike) -> list[float]:
 
 
 def _plain(v: object) -> float | str:
-    """A fit value as YAML keeps it: a number as a float, anything else as its text."""
+    """Return a fit value as YAML keeps it: a number as a float, anything else as its text."""
     return float(v) if isinstance(v, (int, float, np.floating, np.integer)) and not isinstance(v, bool) else str(v)
 
 
 def primitive_to_dict(pp: PosePrimitive) -> dict:
-    """The ``primitive`` mapping of a pose primitive (module docstring)."""
+    """Return the ``primitive`` mapping of a pose primitive (module docstring)."""
     p = pp.primitive
     d = {"kind": p.kind, "K": float(p.K), "duration": float(p.duration),
          "reference_orientation": _floats(pp.reference)}
@@ -118,8 +121,11 @@ def primitive_to_dict(pp: PosePrimitive) -> dict:
 
 
 def level_to_dict(lv: Level) -> dict:
-    """One entry of ``levels``: name, observed, primitive (or the duration of an observed leader
-    without one) and the optional profiles."""
+    """
+    One entry of ``levels``.
+
+    Name, observed, primitive (or the duration of an observed leader without one) and the optional profiles.
+    """
     entry = {"name": lv.name or "", "observed": bool(lv.observed),
              "primitive": None if lv.primitive is None else primitive_to_dict(lv.primitive)}
     if lv.primitive is None:
@@ -133,7 +139,7 @@ def level_to_dict(lv: Level) -> dict:
 
 def model_to_dict(model: CCDMP, source: dict | None = None, fit: dict | None = None,
                   world_frame: str = "world") -> dict:
-    """The YAML document (a dict of plain Python types) of a :class:`CCDMP`."""
+    """Return the YAML document (a dict of plain Python types) of a :class:`CCDMP`."""
     return {
         "format": FORMAT, "version": VERSION, "mode": model.mode, "units": dict(UNITS),
         "frames": {"world": world_frame, "levels": [lv.name or f"level{i}" for i, lv in enumerate(model.levels)]},
@@ -231,7 +237,7 @@ def _discrete_from(f: _Field, W: np.ndarray, K: float, duration: float) -> Discr
 
 
 def primitive_from_dict(path: str, d: object) -> PosePrimitive:
-    """A pose primitive from its ``primitive`` mapping, every field checked (``path`` names it)."""
+    """Return a pose primitive from its ``primitive`` mapping, every field checked (``path`` names it)."""
     f = _Field(path, d)
     kind = f.get("kind")
     ref = quat.normalize(f.vector("reference_orientation", 4), f"{path}.reference_orientation")
@@ -249,7 +255,7 @@ def primitive_from_dict(path: str, d: object) -> PosePrimitive:
 
 
 def _profile(level_field: _Field, key: str, cls: type) -> AmplitudeProfile | TempoProfile | None:
-    """An optional ``{progress: [...], gain: [...]}`` profile of a level, or None."""
+    """Return an optional ``{progress: [...], gain: [...]}`` profile of a level, or None."""
     prof = level_field.get(key, required=False)
     if prof is None:
         return None
@@ -285,15 +291,18 @@ def _check_format(top: _Field) -> None:
 
 
 def model_info(doc: dict, path: str | None = None) -> ModelInfo:
-    """The :class:`ModelInfo` of a model document (missing or malformed parts: their defaults)."""
+    """Return the :class:`ModelInfo` of a model document (missing or malformed parts: their defaults)."""
     frames = doc.get("frames") or {}
     return ModelInfo(path=path, source=doc.get("source") or {}, fit=doc.get("fit") or {},
                      world_frame=frames.get("world", "world") if isinstance(frames, dict) else "world")
 
 
 def model_from_dict(doc: object, where: str = "model", path: str | None = None) -> CCDMP:
-    """Build a :class:`CCDMP` from a YAML document, validating every field; ``where`` names the
-    document in messages, ``path`` is the file recorded in ``model.info``."""
+    """
+    Build a :class:`CCDMP` from a YAML document, validating every field.
+
+    ``where`` names the document in messages, ``path`` is the file recorded in ``model.info``.
+    """
     top = _Field(where, doc)
     _check_format(top)
     raw_levels = top.get("levels")
@@ -308,7 +317,8 @@ def model_from_dict(doc: object, where: str = "model", path: str | None = None) 
 
 
 def load_model(path: str | os.PathLike) -> CCDMP:
-    """Read and validate a model file; every problem is a one-line :class:`CCDMPError`.
+    """
+    Read and validate a model file; every problem is a one-line :class:`CCDMPError`.
 
     The model's ``info`` is the file's :class:`ModelInfo`.
     """

@@ -1,4 +1,5 @@
-"""Pose CSV files: a header ``t,x,y,z,qx,qy,qz,qw`` (more columns may follow), one row per sample.
+"""
+Pose CSV files: a header ``t,x,y,z,qx,qy,qz,qw`` (more columns may follow), one row per sample.
 
 ``t`` in seconds, strictly increasing; positions in metres in the world frame; quaternions in ROS
 order, refused and normalised as everywhere else (:mod:`ccdmp_ros.core.poses`). Every refusal is a
@@ -41,7 +42,7 @@ def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray
 
 
 def _pose_columns(path, reader: Iterator[list[str]]) -> tuple[list[int], int]:
-    """The indices of the :data:`POSE_COLUMNS` in the header (row 1), and the header's width."""
+    """Return the indices of the :data:`POSE_COLUMNS` in the header (row 1), and the header's width."""
     try:
         header = [h.strip() for h in next(reader)]
     except StopIteration as exc:
@@ -54,7 +55,7 @@ def _pose_columns(path, reader: Iterator[list[str]]) -> tuple[list[int], int]:
 
 def _read_rows(path, reader: Iterator[list[str]], columns: list[int],
                width: int) -> tuple[list[list[float]], list[int]]:
-    """The numbers of the pose columns of every non-blank row, and the rows' numbers in the file."""
+    """Return the numbers of the pose columns of every non-blank row, and the rows' numbers in the file."""
     rows, numbers = [], []
     for r, row in enumerate(reader, start=2):
         if not row or all(not c.strip() for c in row):
@@ -71,8 +72,11 @@ def _read_rows(path, reader: Iterator[list[str]], columns: list[int],
 
 def _checked_samples(path, rows: list[list[float]],
                      numbers: list[int]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``t`` and the normalised poses of the rows, or the first row's problem: ``t`` not a finite
-    number or not after the row before, or a pose that is not usable."""
+    """
+    ``t`` and the normalised poses of the rows, or the first row's problem.
+
+    ``t`` not a finite number or not after the row before, or a pose that is not usable.
+    """
     a = np.array(rows, dtype=float).reshape(-1, 8)
     t, poses = a[:, 0], a[:, 1:]
     bad_t = ~np.isfinite(t)

@@ -1,4 +1,5 @@
-"""Sources of pose trajectories: what ``--leader`` / ``--follower`` and the learner's topics name.
+"""
+Sources of pose trajectories: what ``--leader`` / ``--follower`` and the learner's topics name.
 
 A source is a pose CSV path (:mod:`ccdmp_ros.io.pose_csv`), a ``BAG:TOPIC`` string (a rosbag2
 folder or ``.db3``/``.mcap`` file, a colon, a ``geometry_msgs/msg/PoseStamped`` topic;
@@ -22,8 +23,12 @@ Source = Union[str, tuple[ArrayLike, ArrayLike]]
 
 
 def valid_topic_name(topic: str) -> bool:
-    """True for an absolute ROS 2 topic name: ``/`` then tokens of letters, digits and ``_``, not
-    starting with a digit, separated by single ``/``, no trailing ``/``."""
+    """
+    Return True for an absolute ROS 2 topic name.
+
+    ``/`` then tokens of letters, digits and ``_``, not starting with a digit, separated by single ``/``, no trailing
+    ``/``.
+    """
     if not topic.startswith("/") or topic.endswith("/") or "//" in topic:
         return False
     for token in topic[1:].split("/"):
@@ -35,7 +40,8 @@ def valid_topic_name(topic: str) -> bool:
 
 
 def parse_source(spec: str) -> tuple[str, str] | tuple[str, str, str]:
-    """Tell a pose CSV path from a ``BAG:TOPIC`` source.
+    """
+    Tell a pose CSV path from a ``BAG:TOPIC`` source.
 
     Parameters
     ----------
@@ -55,6 +61,7 @@ def parse_source(spec: str) -> tuple[str, str] | tuple[str, str, str]:
     CCDMPError
         If the spec is empty, names a bag without a topic, has an invalid topic
         name, or is neither form.
+
     """
     if not isinstance(spec, str) or not spec.strip():
         raise CCDMPError("empty source: expected a pose CSV file or BAG:/TOPIC")
@@ -75,7 +82,8 @@ def parse_source(spec: str) -> tuple[str, str] | tuple[str, str, str]:
 
 
 def read_source(source: Source) -> tuple[ArrayLike, ArrayLike]:
-    """The poses of a source: ``t`` (n,) and ``poses`` (n, 7).
+    """
+    Return the poses of a source: ``t`` (n,) and ``poses`` (n, 7).
 
     A ``(t, poses)`` tuple is returned as it is (the learner checks it); a CSV file is read with
     :func:`ccdmp_ros.io.pose_csv.read_pose_csv` (unit quaternions), a bag topic with

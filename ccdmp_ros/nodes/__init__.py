@@ -1,4 +1,5 @@
-"""Thin rclpy nodes of ccdmp_ros.
+"""
+Thin rclpy nodes of ccdmp_ros.
 
 * :mod:`ccdmp_ros.nodes.leader_tracker` -- node ``leader_tracker``: one tracked leader pose
   from prioritised partner pose topics.

@@ -1,4 +1,5 @@
-"""Node ``ccdmp_learner``: fits CCDMP models from recorded demonstrations, records new ones.
+"""
+Node ``ccdmp_learner``: fits CCDMP models from recorded demonstrations, records new ones.
 
 Parameters
 ----------
@@ -52,6 +53,7 @@ own process, and the recording subscriptions live on a second node (``ccdmp_lear
 the node's ``background_nodes``) spun by a second executor in its own thread, so a recording
 keeps every message while a fit runs. ``MultiThreadedExecutor`` is avoided on purpose (it loses
 messages of high-rate streams; see :mod:`ccdmp_ros.ros.executor`).
+
 """
 
 from __future__ import annotations
@@ -105,7 +107,7 @@ PARAMS = (
 
 
 def _new_path(folder: str, stem: str, suffix: str = "") -> str:
-    """A path ``folder/stem-<date>-<time>[-n]suffix`` that does not exist yet."""
+    """Return a path ``folder/stem-<date>-<time>[-n]suffix`` that does not exist yet."""
     base = os.path.join(folder, f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}")
     path, n = base + suffix, 1
     while os.path.exists(path):
@@ -127,7 +129,8 @@ class _Recording:
 
 
 def _write_bag(rec: _Recording, messages) -> None:
-    """Write the recorded messages (in arrival order) into the new bag ``rec.path``.
+    """
+    Write the recorded messages (in arrival order) into the new bag ``rec.path``.
 
     Messages are buffered in memory and written here, in the thread that closes the bag:
     sqlite3 objects may only be used in the thread that created them.
@@ -143,7 +146,8 @@ def _write_bag(rec: _Recording, messages) -> None:
 
 
 class LearnerNode(Node):
-    """The ``ccdmp_learner`` node (see the module docstring).
+    """
+    The ``ccdmp_learner`` node (see the module docstring).
 
     Parameters
     ----------
@@ -155,6 +159,7 @@ class LearnerNode(Node):
     recorder : rclpy.node.Node
         Node ``ccdmp_learner_recorder`` holding the recording subscriptions; spin it in a
         separate executor (as :func:`main` does) so that recording goes on during fits.
+
     """
 
     def __init__(self, **kwargs):
@@ -319,7 +324,8 @@ def _json_default(obj):
 
 
 def main(args=None) -> None:
-    """Run ``ccdmp_learner`` until SIGINT/SIGTERM (exit 2 on a bad parameter).
+    """
+    Run ``ccdmp_learner`` until SIGINT/SIGTERM (exit 2 on a bad parameter).
 
     Two executors: the learner node (services, parameters; fits block it) in the main thread,
     the recorder node (its ``background_nodes``) in a second thread.

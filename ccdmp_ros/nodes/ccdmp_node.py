@@ -1,4 +1,5 @@
-"""Node ``ccdmp``: steps a CCDMP follower on the node's ROS clock and publishes its goal pose.
+"""
+Node ``ccdmp``: steps a CCDMP follower on the node's ROS clock and publishes its goal pose.
 
 A fixed-rate control loop at ``rate_hz`` on the node's ROS clock (:class:`ControlLoop`:
 phase-locked deadlines fired by the spin loop; an rclpy timer under ``use_sim_time``) calls
@@ -55,6 +56,7 @@ The control-loop callback does no logging and allocates only what rclpy's ``cloc
 ``publish`` do: it packs the goal and phase into preallocated serialized messages. It counts overruns
 (callback longer than the period) and late ticks (gap between ticks over 1.5 periods, in ROS
 time); a 1 Hz wall-clock timer reports them with a throttled warning.
+
 """
 
 from __future__ import annotations
@@ -119,7 +121,8 @@ PARAMS = (
 
 
 class CCDMPNode(Node):
-    """The ``ccdmp`` node (see the module docstring).
+    """
+    The ``ccdmp`` node (see the module docstring).
 
     Parameters
     ----------
@@ -134,6 +137,7 @@ class CCDMPNode(Node):
         The loaded model.
     stats : RunStats
         The counters.
+
     """
 
     def __init__(self, **kwargs):
@@ -220,7 +224,7 @@ class CCDMPNode(Node):
         self._last_tick_ns = None
 
     def _waiting_for(self, now_ns: int) -> str | None:
-        """What a waiting run still needs, or None when it can begin."""
+        """Return what a waiting run still needs, or None when it can begin."""
         if self.model is None:
             return "a model"
         if self._use_topic and (self._leader_arrival_ns is None

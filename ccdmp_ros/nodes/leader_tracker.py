@@ -1,4 +1,5 @@
-"""Node ``leader_tracker``: one tracked leader pose from prioritised partner pose topics.
+"""
+Node ``leader_tracker``: one tracked leader pose from prioritised partner pose topics.
 
 The partner (a human hand seen by motion capture, another robot, ...) may be observed by
 several sources. This node subscribes to all of them and, at a fixed rate, republishes the
@@ -30,6 +31,7 @@ Behaviour
 * While every source is stale nothing is published. Switching source is logged.
 * A backward jump of the ROS clock (a bag replayed with ``--clock`` restarting) forgets all
   samples, so the replay is tracked again instead of being dropped as "older".
+
 """
 
 from __future__ import annotations
@@ -92,7 +94,8 @@ class _Source:
 
 
 class LeaderTracker(Node):
-    """The ``leader_tracker`` node (see the module docstring).
+    """
+    The ``leader_tracker`` node (see the module docstring).
 
     Parameters
     ----------
@@ -106,6 +109,7 @@ class LeaderTracker(Node):
         ``frame``, ``old_stamp``).
     active_topic : str or None
         The source currently published, None while all are stale.
+
     """
 
     def __init__(self, **kwargs):

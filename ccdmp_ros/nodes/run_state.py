@@ -1,4 +1,5 @@
-"""The ``ccdmp`` node's runs, without rclpy: run states, counters, and loading a model for a run.
+"""
+The ``ccdmp`` node's runs, without rclpy: run states, counters, and loading a model for a run.
 
 :class:`RunState` are the states of :mod:`ccdmp_ros.nodes.ccdmp_node` (``idle`` -> ``waiting`` ->
 ``running`` <-> ``paused``; ``stopped``); :class:`RunStats` its counters, which the node reports
@@ -45,11 +46,11 @@ class RunStats:
     runs: int = 0  #: runs begun
 
     def copy(self) -> RunStats:
-        """A copy (the counters at the last report)."""
+        """Return a copy: the counters at the last report."""
         return dataclasses.replace(self)
 
     def overrun_report(self, before: RunStats, rate_hz: float) -> str | None:
-        """The warning about overruns and late ticks since ``before``, or None if there were none."""
+        """Return the warning about overruns and late ticks since ``before``, or None if there were none."""
         if self.overruns <= before.overruns and self.late_ticks <= before.late_ticks:
             return None
         return (f"control loop at {rate_hz:g} Hz: {self.overruns - before.overruns} overruns "
@@ -59,12 +60,14 @@ class RunStats:
 
 
 def leader_from_topic(model, leader_source: str) -> bool:
-    """True if the leader of ``model`` comes from the topic under ``leader_source``.
+    """
+    Return True if the leader of ``model`` comes from the topic under ``leader_source``.
 
     Raises
     ------
     CCDMPError
         ``model`` asked for while the model's leader is an observed agent (it has no primitive).
+
     """
     if leader_source == "topic":
         return True
@@ -77,12 +80,14 @@ def leader_from_topic(model, leader_source: str) -> bool:
 
 
 def load_run_model(path: str, leader_source: str):
-    """Load the model file ``path`` for a run: ``(model, leader from the topic?)``.
+    """
+    Load the model file ``path`` for a run: ``(model, leader from the topic?)``.
 
     Raises
     ------
     CCDMPError
         One line: a bad file or a leader source the model cannot have.
+
     """
     from ccdmp_ros.io.model_file import load_model
 

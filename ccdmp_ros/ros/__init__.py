@@ -1,4 +1,5 @@
-"""The ROS 2 plumbing shared by the nodes, the command line, the demo and the tests (rclpy).
+"""
+The ROS 2 plumbing shared by the nodes, the command line, the demo and the tests (rclpy).
 
 For the nodes:
 

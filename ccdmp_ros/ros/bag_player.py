@@ -1,4 +1,5 @@
-"""Publishing a bag's messages with their recorded timing: what ``ccdmp play`` runs.
+"""
+Publishing a bag's messages with their recorded timing: what ``ccdmp play`` runs.
 
 :func:`load_playlist` reads the messages to play (serialized, in log-time order);
 :class:`BagPlayer` publishes them on a :class:`~ccdmp_ros.ros.session.RosSession` at their
@@ -24,7 +25,8 @@ __all__ = ["Playlist", "PlayResult", "load_playlist", "BagPlayer"]
 
 @dataclass
 class Playlist:
-    """What to play from a bag.
+    """
+    What to play from a bag.
 
     Attributes
     ----------
@@ -35,6 +37,7 @@ class Playlist:
         The topics to play.
     items : list of (topic, msgtype, log time ns, raw bytes)
         Their messages in log-time order.
+
     """
 
     bag: str
@@ -54,13 +57,13 @@ class PlayResult:
     interrupted: bool
 
     def summary(self) -> dict:
-        """The JSON object ``ccdmp play`` prints."""
+        """Return the JSON object ``ccdmp play`` prints."""
         return {"bag": self.bag, "messages": self.sent, "topics": sorted(self.topics),
                 "duration_s": round(self.duration_s, 3), "interrupted": self.interrupted}
 
 
 def _select(bag, infos: dict, wanted) -> list:
-    """The bag's topics among ``wanted`` (all if None), in the bag's order."""
+    """Return the bag's topics among ``wanted`` (all if None), in the bag's order."""
     if wanted is None:
         return list(infos)
     missing = [t for t in wanted if t not in infos]
@@ -70,7 +73,8 @@ def _select(bag, infos: dict, wanted) -> list:
 
 
 def load_playlist(bag, topics=None, without_clock: bool = False, note=info) -> Playlist:
-    """The messages of ``bag`` to play.
+    """
+    Return the messages of ``bag`` to play.
 
     Parameters
     ----------
@@ -87,6 +91,7 @@ def load_playlist(bag, topics=None, without_clock: bool = False, note=info) -> P
     ------
     CCDMPError
         A missing bag, an unknown topic, or nothing to play.
+
     """
     wanted = [normalise_name(t, "topic") for t in topics] if topics else None
     infos = bags.bag_topics(bag)
@@ -125,14 +130,15 @@ class _BagClock:
         self.pub.publish(self.msg)
 
     def tick(self, limit_ns: int) -> None:
-        """Publish the bag time of the next due tick (at most ``limit_ns``); schedule the next."""
+        """Publish the bag time of the next due tick, at most ``limit_ns``; schedule the next."""
         bag_now = self.bag_t0 + int(round((self.next - self.wall_t0) * self.rate * 1e9))
         self.publish(min(bag_now, limit_ns))
         self.next += self.period
 
 
 class BagPlayer:
-    """Plays a :class:`Playlist` on a session's node.
+    """
+    Plays a :class:`Playlist` on a session's node.
 
     Parameters
     ----------
@@ -149,6 +155,7 @@ class BagPlayer:
     ------
     CCDMPError
         If no topic of the playlist has an installed message type.
+
     """
 
     def __init__(self, session, playlist: Playlist, rate: float = 1.0,
@@ -179,9 +186,12 @@ class BagPlayer:
                 and all(p.get_subscription_count() >= count(t) for t, p in pubs.items()))
 
     def wait_for_subscribers(self, timeout: float) -> bool:
-        """Wait up to ``timeout`` s for every topic to have a subscriber and for every reader
-        the graph knows (of ``/clock`` too) to be matched: Fast DDS can block ``publish``
-        while a reader is still being matched, which would stall the start of the stream."""
+        """
+        Wait up to ``timeout`` s for every topic's subscribers and for every known reader to be matched.
+
+        Every reader the graph knows (of ``/clock`` too): Fast DDS can block ``publish`` while a
+        reader is still being matched, which would stall the start of the stream.
+        """
         return self.session.spin_until(self._ready, timeout)
 
     def play(self, stop) -> PlayResult:
@@ -209,8 +219,7 @@ class BagPlayer:
                           interrupted)
 
     def _wait_until(self, target: float, ts: int, stop) -> bool:
-        """Sleep until ``target`` (monotonic s), publishing the clock ticks due meanwhile;
-        False if ``stop`` was set."""
+        """Sleep until ``target`` (monotonic s), publishing the clock ticks due meanwhile; False if ``stop`` was set."""
         clock = self._clock
         while True:
             now = time.monotonic()

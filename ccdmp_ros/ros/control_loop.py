@@ -6,7 +6,8 @@ __all__ = ["ControlLoop"]
 
 
 class ControlLoop:
-    """A fixed-rate callback on a node's ROS clock.
+    """
+    A fixed-rate callback on a node's ROS clock.
 
     Until :meth:`take_over` it is an ordinary rclpy timer, so a node spun by any executor (the
     in-process tests, a user's own executor) ticks as usual. :func:`ccdmp_ros.ros.executor.run_node`
@@ -32,6 +33,7 @@ class ControlLoop:
     period_ns : int
     next_ns : int or None
         The next deadline (ROS time, ns); None until the first :meth:`poll`.
+
     """
 
     def __init__(self, node, rate_hz: float, callback):

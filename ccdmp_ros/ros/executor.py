@@ -1,4 +1,5 @@
-"""How the node processes spin: the executor, the spin loop, start-up and shutdown.
+"""
+How the node processes spin: the executor, the spin loop, start-up and shutdown.
 
 :func:`run_node` spins with ``rclpy.experimental.EventsExecutor`` (falls back to
 ``SingleThreadedExecutor``) in a ``while context.ok(): executor.spin_once(timeout_sec=...)``
@@ -33,12 +34,13 @@ __all__ = ["make_executor", "spin_loop", "run_node", "node_main", "init_node", "
 
 
 def ros_now_s(node) -> float:
-    """The node's ROS time (simulated when ``use_sim_time`` is true) in seconds."""
+    """Return the node's ROS time (simulated when ``use_sim_time`` is true) in seconds."""
     return node.get_clock().now().nanoseconds * 1e-9
 
 
 def make_executor(kind: str = "events", context=None):
-    """Create an executor.
+    """
+    Create an executor.
 
     Parameters
     ----------
@@ -49,6 +51,7 @@ def make_executor(kind: str = "events", context=None):
         ``single``: ``SingleThreadedExecutor``.
     context : rclpy.context.Context, optional
         Context (default: the global one).
+
     """
     if kind == "events":
         try:
@@ -61,7 +64,8 @@ def make_executor(kind: str = "events", context=None):
 
 
 def spin_loop(executor, context=None, timeout_sec: float = 0.1, stop=None, loops=()) -> None:
-    """Spin ``executor`` with ``spin_once`` until the context shuts down.
+    """
+    Spin ``executor`` with ``spin_once`` until the context shuts down.
 
     Parameters
     ----------
@@ -75,6 +79,7 @@ def spin_loop(executor, context=None, timeout_sec: float = 0.1, stop=None, loops
         Also ends the loop when set.
     loops : iterable of ControlLoop
         Control loops taken over by this loop; the executor's waits end at their deadlines.
+
     """
     context = context or rclpy.get_default_context()
     loops = [lp for lp in loops if lp.take_over()]
@@ -114,7 +119,8 @@ def _shutdown(executor) -> None:
 
 
 def run_node(node, executor: str = "events", extra_nodes: Iterable = ()) -> None:
-    """Spin ``node`` until SIGINT/SIGTERM (or context shutdown), then clean up.
+    """
+    Spin ``node`` until SIGINT/SIGTERM (or context shutdown), then clean up.
 
     Parameters
     ----------
@@ -124,6 +130,7 @@ def run_node(node, executor: str = "events", extra_nodes: Iterable = ()) -> None
         See :func:`make_executor`.
     extra_nodes : iterable of Node
         More nodes spun by the same executor (destroyed on return too).
+
     """
     ex = make_executor(executor, context=node.context)
     nodes = [node, *extra_nodes]
@@ -147,7 +154,8 @@ def run_node(node, executor: str = "events", extra_nodes: Iterable = ()) -> None
 
 def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
               name: str = "node") -> int:
-    """Entry point body of a node executable.
+    """
+    Entry point body of a node executable.
 
     Parameters
     ----------
@@ -165,6 +173,7 @@ def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
     int
         0 after a clean shutdown, 2 when the node could not start (bad parameter, bad model);
         the reason is printed as one line on stderr.
+
     """
     node = init_node(factory, args, name)
     if node is None:
@@ -174,8 +183,12 @@ def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
 
 
 def init_node(factory: Callable[[], Any], args=None, name: str = "node"):
-    """``rclpy.init`` and create the node; on a bad parameter or model print one line on stderr,
-    shut rclpy down and return None (the caller exits with status 2)."""
+    """
+    ``rclpy.init`` and create the node.
+
+    On a bad parameter or model print one line on stderr, shut rclpy down and return None (the caller exits with status
+    2).
+    """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
     rclpy.init(args=args)

@@ -14,7 +14,7 @@ _COUNTER = itertools.count()
 
 
 def unique_name(base: str) -> str:
-    """A node name no other process or session of this process uses: ``base_<pid>_<n>``."""
+    """Return a node name no other process or session of this process uses: ``base_<pid>_<n>``."""
     return f"{base}_{os.getpid()}_{next(_COUNTER)}"
 
 
@@ -30,7 +30,8 @@ def _valid(name: str) -> bool:
 
 
 def normalise_name(name: str, what: str) -> str:
-    """``name`` made absolute (a leading ``/``) after checking it is a valid ROS name.
+    """
+    ``name`` made absolute (a leading ``/``) after checking it is a valid ROS name.
 
     Parameters
     ----------
@@ -43,6 +44,7 @@ def normalise_name(name: str, what: str) -> str:
     ------
     CCDMPError
         If the name is empty or not a valid ROS name.
+
     """
     name = name.strip()
     if not name:
@@ -55,7 +57,8 @@ def normalise_name(name: str, what: str) -> str:
 
 
 def get_message_class(msgtype: str):
-    """Import the Python class of a ROS interface type.
+    """
+    Import the Python class of a ROS interface type.
 
     Parameters
     ----------
@@ -76,6 +79,7 @@ def get_message_class(msgtype: str):
     -----
     Uses ``rosidl_runtime_py.utilities.get_message`` where installed; the PyPI wheels do not
     ship it, so the same import is done here otherwise.
+
     """
     parts = msgtype.split("/")
     if len(parts) != 3 or not all(parts):

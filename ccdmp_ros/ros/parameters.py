@@ -1,4 +1,5 @@
-"""Described and validated node parameters: :class:`ParamSpec`, :class:`DescribedParameters`, checks.
+"""
+Described and validated node parameters: :class:`ParamSpec`, :class:`DescribedParameters`, checks.
 
 Every node parameter is declared from a :class:`ParamSpec` with a
 ``rcl_interfaces/msg/ParameterDescriptor`` (description, constraints, read-only flag) and is
@@ -132,7 +133,8 @@ def check_topic_list(v) -> str | None:
 
 @dataclass(frozen=True)
 class ParamSpec:
-    """Declaration of one node parameter.
+    """
+    Declaration of one node parameter.
 
     Attributes
     ----------
@@ -149,6 +151,7 @@ class ParamSpec:
         Settable only at start-up (``--ros-args -p`` or a parameter file).
     constraints : str
         Human-readable constraints for the descriptor.
+
     """
 
     name: str
@@ -160,11 +163,11 @@ class ParamSpec:
 
     @property
     def is_number(self) -> bool:
-        """True for floating-point parameters (which accept integers)."""
+        """Whether this is a floating-point parameter (which accepts integers)."""
         return isinstance(self.default, float)
 
     def descriptor(self) -> ParameterDescriptor:
-        """The ``ParameterDescriptor`` declared for this parameter."""
+        """Return the ``ParameterDescriptor`` declared for this parameter."""
         d = ParameterDescriptor(
             name=self.name,
             description=self.description,
@@ -188,7 +191,7 @@ class ParamSpec:
         return None
 
     def coerce(self, value):
-        """The value as the node uses it (float for number parameters, list for arrays)."""
+        """Return the value as the node uses it (float for number parameters, list for arrays)."""
         if self.is_number:
             return float(value)
         if isinstance(self.default, list):
@@ -197,7 +200,8 @@ class ParamSpec:
 
 
 class DescribedParameters:
-    """Declares, validates and tracks a node's parameters.
+    """
+    Declares, validates and tracks a node's parameters.
 
     Parameters
     ----------
@@ -213,6 +217,7 @@ class DescribedParameters:
     ------
     rclpy.exceptions.InvalidParameterValueException
         At construction, if a start-up override is refused (the reason is in the message).
+
     """
 
     def __init__(self, node, specs: Iterable[ParamSpec], on_change=None):
@@ -253,12 +258,14 @@ class DescribedParameters:
             self._on_change(changed)
 
     def set_parameter(self, name: str, value) -> None:
-        """Set a parameter from inside the node (validated like any other change).
+        """
+        Set a parameter from inside the node (validated like any other change).
 
         Raises
         ------
         CCDMPError
             If the value is refused.
+
         """
         from rclpy.parameter import Parameter
 

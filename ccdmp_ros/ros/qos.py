@@ -1,4 +1,5 @@
-"""QoS profiles of the pose streams, of recording and of playing bags back.
+"""
+QoS profiles of the pose streams, of recording and of playing bags back.
 
 The pose streams (partner poses, tracked leader, follower goals) run at 100 Hz to 1 kHz. Only
 the newest sample matters to a control loop, and a retransmitted old pose is worth nothing:
@@ -51,7 +52,8 @@ STREAM_SUB_QOS = _profile(reliable=False, transient=False, depth=10)
 
 
 def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
-    """QoS for recording ``topic``, adapted to its current publishers.
+    """
+    Return the QoS for recording ``topic``, adapted to its current publishers.
 
     Parameters
     ----------
@@ -67,6 +69,7 @@ def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
     rclpy.qos.QoSProfile
         RELIABLE when there are publishers and all of them are reliable, else BEST_EFFORT
         (which matches every publisher, including ones that appear later).
+
     """
     infos = node.get_publishers_info_by_topic(topic)
     reliable = bool(infos) and all(
@@ -76,8 +79,11 @@ def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
 
 
 def matching_qos(publisher_infos, depth: int = 1000) -> QoSProfile:
-    """A subscription QoS that matches every publisher (as ``ros2 bag record`` does): best
-    effort if any publisher is, transient local only if all of them are."""
+    """
+    Return a subscription QoS that matches every publisher (as ``ros2 bag record`` does).
+
+    Best effort if any publisher is, transient local only if all of them are.
+    """
     profiles = [i.qos_profile for i in publisher_infos]
     best_effort = any(p.reliability == ReliabilityPolicy.BEST_EFFORT for p in profiles)
     transient = bool(profiles) and all(
@@ -87,7 +93,7 @@ def matching_qos(publisher_infos, depth: int = 1000) -> QoSProfile:
 
 
 def bag_qos_of_publishers(publisher_infos) -> list:
-    """rosbags QoS profiles describing the publishers (stored in a bag as offered profiles)."""
+    """Return rosbags QoS profiles describing the publishers (stored in a bag as offered profiles)."""
     from ccdmp_ros.io.bags import default_qos
 
     out = []
@@ -102,9 +108,11 @@ def bag_qos_of_publishers(publisher_infos) -> list:
 
 
 def playback_qos(profiles, default_depth: int = 10) -> QoSProfile:
-    """An rclpy QoS for publishing what was recorded with ``profiles`` (rosbags profiles of a
-    bag's topic): best effort only if every recorded publisher was, transient local if any
-    was, the deepest KEEP_LAST depth."""
+    """
+    Return an rclpy QoS for publishing what was recorded with ``profiles`` (rosbags profiles of a bag's topic).
+
+    Best effort only if every recorded publisher was, transient local if any was, the deepest KEEP_LAST depth.
+    """
     depth = default_depth
     best_effort = bool(profiles)
     transient = False

@@ -1,4 +1,5 @@
-"""Recording live topics into a rosbag2 bag: what ``ccdmp record`` runs (:class:`TopicRecorder`).
+"""
+Recording live topics into a rosbag2 bag: what ``ccdmp record`` runs (:class:`TopicRecorder`).
 
 A topic is subscribed (serialized messages) as soon as the graph knows its type, with a QoS
 that matches its publishers, whose profiles are stored in the bag. Each message is stored with
@@ -23,7 +24,8 @@ GRAPH_CHECK_S = 0.1
 
 
 class TopicRecorder:
-    """Records ``topics`` through ``session`` into ``writer``.
+    """
+    Records ``topics`` through ``session`` into ``writer``.
 
     Parameters
     ----------
@@ -42,6 +44,7 @@ class TopicRecorder:
         Topics not subscribed yet (not seen in the graph).
     skipped : dict[str, str]
         Topics that cannot be recorded (type not installed, ...), with the reason.
+
     """
 
     def __init__(self, session, writer, topics, note=info):
@@ -88,7 +91,8 @@ class TopicRecorder:
                 self._subscribe(topic, types)
 
     def run(self, stop, duration: float | None = None, ready=None) -> None:
-        """Record until ``stop`` is set or ``duration`` s have passed.
+        """
+        Record until ``stop`` is set or ``duration`` s have passed.
 
         ``ready`` (threading.Event) is set once every topic is subscribed (or skipped).
         """

@@ -1,4 +1,5 @@
-"""Parameter messages for another node's parameters: values in, ``rcl_interfaces`` messages out.
+"""
+Parameter messages for another node's parameters: values in, ``rcl_interfaces`` messages out.
 
 A value typed on a command line (YAML: ``2``, ``true``, ``[a, b]``) does not always have the
 type the node declared; :func:`parameter_msg` converts where the intent is clear: an integer
@@ -63,7 +64,8 @@ def _as_declared(name: str, value, text: str, current_type: int):
 
 def parameter_msg(name: str, value, text: str | None = None,
                   current_type: int = T.PARAMETER_NOT_SET) -> ParameterMsg:
-    """An ``rcl_interfaces/msg/Parameter`` for ``value``, matching the declared type where it helps.
+    """
+    Return an ``rcl_interfaces/msg/Parameter`` for ``value``, matching the declared type where it helps.
 
     Parameters
     ----------
@@ -80,6 +82,7 @@ def parameter_msg(name: str, value, text: str | None = None,
     ------
     CCDMPError
         If the value cannot be a parameter value (a mapping, nested lists, mixed types, ...).
+
     """
     value = _as_declared(name, value, str(value) if text is None else text, current_type)
     if isinstance(value, list) and not value:
@@ -92,5 +95,5 @@ def parameter_msg(name: str, value, text: str | None = None,
 
 
 def parameter_value(name: str, value_msg):
-    """The Python value of an ``rcl_interfaces/msg/ParameterValue`` (None when not set)."""
+    """Return the Python value of an ``rcl_interfaces/msg/ParameterValue`` (None when not set)."""
     return Parameter.from_parameter_msg(ParameterMsg(name=name, value=value_msg)).value

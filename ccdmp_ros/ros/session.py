@@ -1,4 +1,5 @@
-"""One helper node for everything that talks to the nodes from outside: :class:`RosSession`.
+"""
+One helper node for everything that talks to the nodes from outside: :class:`RosSession`.
 
 The command-line tools (``ccdmp play``, ``record``, ``call``), the demo, the experiments and
 the tests all use it: a node on a private rclpy context with its own executor, spun either by
@@ -60,7 +61,8 @@ def _new_context(domain_id):
 
 
 class RosSession:
-    """A helper node on a private context, with its executor, for talking to nodes from outside.
+    """
+    A helper node on a private context, with its executor, for talking to nodes from outside.
 
     Parameters
     ----------
@@ -87,6 +89,7 @@ class RosSession:
         What ended the spin thread (a callback raised), reported by the waits and :meth:`close`.
 
     Use as a context manager, or call :meth:`close`.
+
     """
 
     #: The exception raised for failures (timeouts, unavailable services, refusals).
@@ -118,8 +121,11 @@ class RosSession:
 
     # ------------------------------------------------------------------ life cycle
     def add_node(self, node):
-        """Spin ``node`` too (it must use this session's context); it is closed and destroyed
-        by :meth:`close`. Returns ``node``."""
+        """
+        Spin ``node`` too (it must use this session's context); it is closed and destroyed by :meth:`close`.
+
+        Returns ``node``.
+        """
         self.executor.add_node(node)
         self._nodes.append(node)
         return node
@@ -143,8 +149,11 @@ class RosSession:
                 traceback.print_exc()
 
     def close(self) -> None:
-        """Shut the executor down, join the spin thread, close and destroy the nodes, shut the
-        context down. Raises :attr:`error_type` if a callback ended the spin thread."""
+        """
+        Shut the executor down, join the spin thread, close and destroy the nodes, shut the context down.
+
+        Raises :attr:`error_type` if a callback ended the spin thread.
+        """
         self._running.clear()
         with contextlib.suppress(Exception):
             self.executor.shutdown(timeout_sec=1.0)
@@ -190,16 +199,18 @@ class RosSession:
             c.check_alive()
 
     def now_s(self) -> float:
-        """The session node's ROS time in seconds."""
+        """Return the session node's ROS time in seconds."""
         return self.clock.now().nanoseconds * 1e-9
 
     def wait_for(self, predicate, timeout: float = 10.0, what: str | None = None,
                  period: float = 0.01, stop=None, children=()) -> bool:
-        """Spin (or, with a spin thread, sleep) until ``predicate()`` is true.
+        """
+        Spin (or, with a spin thread, sleep) until ``predicate()`` is true.
 
         Parameters
         ----------
         predicate : callable
+            Called without arguments; a true result ends the wait.
         timeout : float
             Seconds.
         what : str, optional
@@ -215,6 +226,7 @@ class RosSession:
         -------
         bool
             Whether the predicate became true (without ``what``).
+
         """
         stops = [s for s in (stop, self.stop) if s is not None]
         end = time.monotonic() + timeout
@@ -247,12 +259,13 @@ class RosSession:
 
     # ------------------------------------------------------------------ services
     def service_types(self, name: str) -> list[str]:
-        """The types the graph knows for service ``name`` (empty: not there)."""
+        """Return the types the graph knows for service ``name`` (empty: not there)."""
         return dict(self.node.get_service_names_and_types()).get(name, [])
 
     def wait_for_service(self, name: str, srv_type=None, timeout: float = 15.0,
                          missing: str | None = None):
-        """A client of service ``name`` once the service is available.
+        """
+        Return a client of service ``name`` once the service is available.
 
         Clients are kept and reused: each new client is a new discovery; a new one also waits
         :data:`SETTLE_S` after the service appears. ``missing`` replaces the message of the
@@ -276,7 +289,8 @@ class RosSession:
 
     def call(self, client, request, timeout: float, what: str, stop=None,
              resend_s: float | None = None):
-        """Send ``request`` and wait up to ``timeout`` s for the answer; return the response.
+        """
+        Send ``request`` and wait up to ``timeout`` s for the answer; return the response.
 
         ``resend_s``: for idempotent services (parameters), send the request again when it has
         not been answered after that many seconds. A stop event set raises KeyboardInterrupt; no
@@ -303,7 +317,8 @@ class RosSession:
 
     def trigger(self, service: str, timeout: float = 60.0, check: bool = False,
                 what: str | None = None):
-        """Call the ``std_srvs/srv/Trigger`` service ``service``; return the response.
+        """
+        Call the ``std_srvs/srv/Trigger`` service ``service``; return the response.
 
         ``timeout`` bounds the wait for the service and the wait for the answer. ``check``: a
         ``success: false`` answer raises :attr:`error_type` ``"<service> failed: <message>"``.
@@ -342,8 +357,11 @@ class RosSession:
 
     def set_parameter_msgs(self, node_name: str, msgs, timeout: float = 15.0,
                            what: str | None = None) -> list:
-        """Set ``rcl_interfaces/msg/Parameter`` messages on node ``node_name``; return the
-        ``SetParametersResult`` of each."""
+        """
+        Set ``rcl_interfaces/msg/Parameter`` messages on node ``node_name``.
+
+        Return the ``SetParametersResult`` of each.
+        """
         from rcl_interfaces.srv import SetParameters
 
         return list(self._parameter_call(node_name, SetParameters, "set_parameters",
@@ -352,7 +370,8 @@ class RosSession:
 
     def set_params(self, node_name: str, values: dict, timeout: float = 15.0,
                    check: bool = False) -> list:
-        """Set parameters of node ``node_name`` (``{name: value}``); return the results.
+        """
+        Set parameters of node ``node_name`` (``{name: value}``); return the results.
 
         ``check``: a refused value raises :attr:`error_type` ``"<node> refused <name>=<value>: <reason>"``.
         """
@@ -366,9 +385,12 @@ class RosSession:
 
     def set_param(self, node_name: str, name: str, value, text: str | None = None,
                   timeout: float = 15.0, what: str | None = None):
-        """Set one parameter, converted to the type the node declared for it
-        (:func:`~ccdmp_ros.ros.remote_parameters.parameter_msg`); return its result (None if
-        the node gave none). ``text``: the value as typed, for string parameters."""
+        """
+        Set one parameter, converted to the type the node declared for it; return its result.
+
+        The conversion is :func:`~ccdmp_ros.ros.remote_parameters.parameter_msg`; the result is None
+        if the node gave none. ``text``: the value as typed, for string parameters.
+        """
         current = self.get_parameter_values(node_name, [name], timeout, what)
         current_type = current[0].type if current else 0
         results = self.set_parameter_msgs(node_name, [parameter_msg(name, value, text, current_type)],
@@ -377,18 +399,21 @@ class RosSession:
 
     # ------------------------------------------------------------------ topics
     def log(self, topic: str, msg_type, fields=None, qos=STREAM_SUB_QOS, clock=time.monotonic) -> TopicLog:
-        """A :class:`~ccdmp_ros.ros.streams.TopicLog` of ``topic`` on this node."""
+        """Return a :class:`~ccdmp_ros.ros.streams.TopicLog` of ``topic`` on this node."""
         return TopicLog(self.node, topic, msg_type, fields, qos, clock)
 
     def poses(self, topic: str, qos=STREAM_SUB_QOS, clock=time.monotonic,
               frame: bool = False) -> TopicLog:
-        """A log of PoseStamped ``topic``: rows ``(arrival, stamp s, pose (7,))``, with
-        ``frame_id`` last when ``frame``."""
+        """
+        Return a log of PoseStamped ``topic``.
+
+        Rows ``(arrival, stamp s, pose (7,))``, with ``frame_id`` last when ``frame``.
+        """
         from geometry_msgs.msg import PoseStamped
 
         return self.log(topic, PoseStamped, pose_fields_with_frame if frame else pose_fields,
                         qos, clock)
 
     def pose_publisher(self, topic: str, frame: str = "world", qos=STREAM_PUB_QOS) -> PosePublisher:
-        """A :class:`~ccdmp_ros.ros.streams.PosePublisher` on this node."""
+        """Return a :class:`~ccdmp_ros.ros.streams.PosePublisher` on this node."""
         return PosePublisher(self.node, topic, frame, qos)

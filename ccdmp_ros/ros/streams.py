@@ -1,4 +1,5 @@
-"""Listening to and feeding topics from a helper node: :class:`TopicLog`, :class:`PosePublisher`.
+"""
+Listening to and feeding topics from a helper node: :class:`TopicLog`, :class:`PosePublisher`.
 
 Both are made by :class:`ccdmp_ros.ros.session.RosSession` (``session.log``, ``session.poses``,
 ``session.pose_publisher``) for the tests, the demo and the experiments: a log keeps every
@@ -32,7 +33,8 @@ def pose_fields_with_frame(msg) -> tuple:
 
 
 class TopicLog:
-    """Every message received on a topic, as ``(arrival, *fields(msg))`` rows.
+    """
+    Every message received on a topic, as ``(arrival, *fields(msg))`` rows.
 
     Parameters
     ----------
@@ -53,6 +55,7 @@ class TopicLog:
     -----
     Rows are appended in the executor's thread and read in any thread: the methods below take a
     lock; ``len(log)``, ``log[i]``, slices and iteration work on a consistent copy.
+
     """
 
     def __init__(self, node, topic: str, msg_type, fields: Callable | None = None,
@@ -70,17 +73,17 @@ class TopicLog:
             self.items.append(row)
 
     def snapshot(self) -> list[tuple]:
-        """A copy of the rows so far."""
+        """Return a copy of the rows so far."""
         with self.lock:
             return list(self.items)
 
     def since(self, t0) -> list[tuple]:
-        """The rows that arrived at ``t0`` or later (same clock as ``clock``)."""
+        """Return the rows that arrived at ``t0`` or later (same clock as ``clock``)."""
         with self.lock:
             return [row for row in self.items if row[0] >= t0]
 
     def last(self):
-        """The newest row, or None."""
+        """Return the newest row, or None."""
         with self.lock:
             return self.items[-1] if self.items else None
 
@@ -105,7 +108,8 @@ class TopicLog:
 
 
 class PosePublisher:
-    """Publishes poses as PoseStamped in one frame, stamped with the node's ROS time by default.
+    """
+    Publishes poses as PoseStamped in one frame, stamped with the node's ROS time by default.
 
     Parameters
     ----------
@@ -121,6 +125,7 @@ class PosePublisher:
     publisher : rclpy.publisher.Publisher
     msg : PoseStamped
         The message reused by :meth:`publish` (so publish from one thread at a time).
+
     """
 
     def __init__(self, node, topic: str, frame: str = "world", qos=STREAM_PUB_QOS):

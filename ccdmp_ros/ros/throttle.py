@@ -8,7 +8,8 @@ __all__ = ["Throttle"]
 
 
 class Throttle:
-    """Rate-limited warnings that report how many were suppressed.
+    """
+    Rate-limited warnings that report how many were suppressed.
 
     Parameters
     ----------
@@ -22,6 +23,7 @@ class Throttle:
     ----------
     counts : dict[str, int]
         Events seen per key, logged or not.
+
     """
 
     def __init__(self, logger, period_s: float = 2.0):

@@ -1,5 +1,8 @@
-"""What the command-line tools (``ccdmp play``, ``record``, ``call``) share: one-line messages on
-stderr, checked option values, and SIGINT/SIGTERM turned into a stop event."""
+"""
+What the command-line tools (``ccdmp play``, ``record``, ``call``) share.
+
+One-line messages on stderr, checked option values, and SIGINT/SIGTERM turned into a stop event.
+"""
 
 from __future__ import annotations
 
@@ -15,12 +18,12 @@ __all__ = ["info", "error", "positive_option", "stop_on_signals"]
 
 
 def info(msg) -> None:
-    """A line for the user on stderr (progress, warnings)."""
+    """Print a line for the user on stderr (progress, warnings)."""
     print(msg, file=sys.stderr, flush=True)
 
 
 def error(exc: BaseException | str) -> None:
-    """The one line ``error: <first line>`` on stderr (a chained error may carry more lines)."""
+    """Print the one line ``error: <first line>`` on stderr (a chained error may carry more lines)."""
     text = first_line(exc) if isinstance(exc, BaseException) else str(exc)
     print(f"error: {text}", file=sys.stderr, flush=True)
 
