@@ -422,9 +422,9 @@ def test_cli_rollout_bad_options_exit_2(hand_model, tmp_path, capsys):
 
 def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
     """
-    ``ccdmp_ros.cli.<verb>``.
+    Every verb has its module ``ccdmp_ros.cli.<verb>`` with a keyword job.
 
-    ``add_arguments``, ``main`` and a job taking keyword arguments that returns what the command prints.
+    Each has ``add_arguments``, ``main`` and a job taking keyword arguments that returns what the command prints.
     """
     from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, VERBS
 

@@ -172,7 +172,7 @@ def test_docking_ccdmp_approaches_from_the_palm_side_for_turns_up_to_90_degrees(
 
 def test_docking_rotation_scaling_comes_from_where_the_robot_started(dock):
     """
-    The contrast.
+    The contrast: the rotation scaling docks off the palm's side, as the DMPs do.
 
     The rotation scaling keeps the start's direction, so it docks off the palm's side by about the turn (more than 20
     deg from 60 deg on), as the DMPs do.

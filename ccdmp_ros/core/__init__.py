@@ -1,5 +1,5 @@
 """
-The numerical core.
+The numerical core: the equations of the paper, learning and decomposition.
 
-The equations of the paper, learning and decomposition (numpy and scipy only; never rclpy, never file formats).
+numpy and scipy only; never rclpy, never file formats.
 """

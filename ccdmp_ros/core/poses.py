@@ -175,7 +175,7 @@ def angle_between(qa: ArrayLike, qb: ArrayLike) -> NDArray[np.float64]:
 def rotate_scalar(qx: float, qy: float, qz: float, qw: float,
                   vx: float, vy: float, vz: float) -> tuple[float, float, float]:
     """
-    ``R(q) v`` on floats.
+    Return ``R(q) v``, the vector ``v`` rotated by the unit quaternion ``q``, on floats.
 
     ``v + w t + u x t`` with ``t = 2 u x v`` (``u``, ``w``: the unit quaternion's vector and scalar parts).
     """

@@ -45,10 +45,11 @@ def check_values(y: ArrayLike, n: int, what: str = "positions") -> NDArray[np.fl
 def check_poses(t: ArrayLike, poses: ArrayLike,
                 what: str = "poses") -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """
-    Return a pose trajectory checked.
+    Return a pose trajectory checked: times (n,) and poses (n, 7) with continuous unit quaternions.
 
-    Times (n,) as :func:`check_times`, poses (n, 7) ``x y z qx qy qz qw`` as
-    :func:`ccdmp_ros.core.poses.normalize_poses`, with unit quaternions made continuous (no sign flips between samples).
+    Times as :func:`check_times`, poses ``x y z qx qy qz qw`` as
+    :func:`ccdmp_ros.core.poses.normalize_poses`, with unit quaternions made continuous (no sign
+    flips between samples).
     """
     t = check_times(t, f"{what} times")
     p = np.asarray(poses, dtype=float)

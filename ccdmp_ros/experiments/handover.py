@@ -226,10 +226,10 @@ OTHER_DIRECTION = ("static", "new_start")  # new starts in another direction fro
 
 def verdict(a, b):
     """
-    RMSE ``a`` against ``b``.
+    Return the verdict on RMSE ``a`` against ``b``: ``"closer"``, ``"loses"`` or ``"tie"``.
 
-    ``"closer"`` (at most :data:`BETTER` of ``b``), ``"loses"`` (``b`` at most :data:`BETTER` of ``a``), else (or within
-    :data:`TIE_M`) ``"tie"``.
+    ``"closer"``: at most :data:`BETTER` of ``b``; ``"loses"``: ``b`` at most :data:`BETTER` of
+    ``a``; else (or within :data:`TIE_M`) ``"tie"``.
     """
     if abs(a - b) < TIE_M:
         return "tie"

@@ -172,7 +172,7 @@ def replay(work, model_path, bag, first_pose, first_stamp):
 
 def _identify(goals, stamps, arrival, lead_pose, local_off):
     """
-    Per goal.
+    Return, per goal, the tracked pose the node used, its distance and its age.
 
     The tracked pose the node used (the one, among all the probe received, in whose frame the goal is closest to the
     offline local path: exact for the right one, off by the partner's motion for any other), that distance, and the

@@ -41,7 +41,7 @@ HALF_SIZE = np.array([0.20, 0.15])
 
 def surface_motion(t, p0, p1, yaw, tilt, duration=DEMO_S):
     """
-    Surface poses (n, 7).
+    Return surface poses (n, 7) moving, turning and tilting on a minimum-jerk profile.
 
     Min-jerk from ``p0`` to ``p1``, turning by ``yaw`` about its normal and tilting by ``tilt`` about its x axis (rad).
     """

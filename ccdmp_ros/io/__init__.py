@@ -1,6 +1,6 @@
 """
-Files.
+Files: the model file, pose CSV files, rosbag2 bags, the sources that name them, the jobs.
 
-The model file, pose CSV files, rosbag2 bags (with `rosbags`, no rclpy), the sources that name them, and the jobs behind
-`ccdmp learn` and `ccdmp rollout`.
+Bags are read and written with `rosbags`, no rclpy; the jobs are those behind `ccdmp learn` and
+`ccdmp rollout`.
 """

@@ -122,7 +122,7 @@ def primitive_to_dict(pp: PosePrimitive) -> dict:
 
 def level_to_dict(lv: Level) -> dict:
     """
-    One entry of ``levels``.
+    Return one entry of ``levels`` for level ``lv``.
 
     Name, observed, primitive (or the duration of an observed leader without one) and the optional profiles.
     """

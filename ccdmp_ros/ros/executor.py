@@ -184,10 +184,10 @@ def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
 
 def init_node(factory: Callable[[], Any], args=None, name: str = "node"):
     """
-    ``rclpy.init`` and create the node.
+    Call ``rclpy.init`` and create the node with ``factory``.
 
-    On a bad parameter or model print one line on stderr, shut rclpy down and return None (the caller exits with status
-    2).
+    On a bad parameter or model print one line on stderr, shut rclpy down and return None (the
+    caller exits with status 2).
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
