@@ -28,6 +28,9 @@ setup(
         ("share/" + package_name + "/config", glob("config/*.yaml")),
     ],
     install_requires=["setuptools"],
+    # what makes `colcon test` run the suite with pytest (without it colcon falls back to unittest);
+    # no tests_require: current setuptools rejects it as an unknown option
+    extras_require={"test": ["pytest", "hypothesis"]},
     zip_safe=True,
     maintainer="ccdmp_ros maintainers",
     maintainer_email="ccdmp-ros@example.com",

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Build the package with colcon in a throw-away workspace, as a Jazzy user would, and check that
 # every executable is where `ros2 run ccdmp_ros <exe>` looks: install/ccdmp_ros/lib/ccdmp_ros/<exe>.
+# Then `colcon test` runs the whole suite there (pytest, as setup.py declares) and
+# `colcon test-result` must show every test of the suite run and none failed.
 set -euo pipefail
 venv=$(cd "${1:-.venv}" && pwd)
 src=$(cd "$(dirname "$0")/.." && pwd)
@@ -11,7 +13,9 @@ mkdir -p "$ws/src"
 git -C "$src" ls-files -z | (cd "$src" && xargs -0 cp --parents -t "$ws/src/" 2>/dev/null) || \
   (cd "$src" && git ls-files | while read -r f; do mkdir -p "$ws/src/$(dirname "$f")"; cp "$f" "$ws/src/$f"; done)
 cd "$ws"
-PATH="$venv/bin:$PATH" "$venv/bin/colcon" build --packages-select ccdmp_ros > "$ws/colcon.log" 2>&1 || { cat "$ws/colcon.log"; exit 1; }
+export PATH="$venv/bin:$PATH"
+colcon=("$venv/bin/colcon")
+"${colcon[@]}" build --packages-select ccdmp_ros > "$ws/colcon.log" 2>&1 || { cat "$ws/colcon.log"; exit 1; }
 prefix="$ws/install/ccdmp_ros"
 status=0
 for exe in ccdmp leader_tracker ccdmp_node ccdmp_learner; do
@@ -24,4 +28,29 @@ done
 # the installed command line runs from the install space
 site=$(ls -d "$prefix"/lib/python3*/site-packages)
 if PYTHONPATH="$site" "$prefix/lib/ccdmp_ros/ccdmp" --help > /dev/null; then echo "ok: installed ccdmp --help"; else echo "FAILED: installed ccdmp --help"; status=1; fi
+
+# colcon test: pytest in the package's folder of the workspace, with the venv's python (colcon's own).
+# Nothing may leave this machine: localhost-only discovery, a domain of our own, logs in the workspace.
+export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
+export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
+export ROS_LOG_DIR="$ws/ros-log"
+export PYTHONDONTWRITEBYTECODE=1
+expected=$(cd "$ws/src" && "$venv/bin/python" -m pytest --collect-only -q -p no:cacheprovider | tail -n 1 |
+           sed -n 's/^\([0-9][0-9]*\) tests\{0,1\} collected.*/\1/p')
+echo "the suite has ${expected:-no} tests"
+if ! "${colcon[@]}" test --packages-select ccdmp_ros --return-code-on-test-failure \
+       --event-handlers console_cohesion+ > "$ws/colcon-test.log" 2>&1; then
+  cat "$ws/colcon-test.log"
+  echo "FAILED: colcon test"
+  status=1
+fi
+result=$("${colcon[@]}" test-result --verbose --test-result-base build/ccdmp_ros 2>&1) || status=1
+echo "$result"
+summary=$(echo "$result" | sed -n 's/^Summary: \([0-9]*\) tests, \([0-9]*\) errors, \([0-9]*\) failures, \([0-9]*\) skipped$/\1 \2 \3 \4/p')
+read -r tests errors failures skipped <<< "${summary:-0 0 0 0}"
+if [ -z "$expected" ] || [ "$tests" -eq 0 ] || [ "$tests" -ne "$expected" ]; then
+  echo "FAILED: colcon test ran $tests tests, the suite has ${expected:-no} tests"
+  status=1
+fi
+echo "colcon: $((tests - errors - failures - skipped)) passed, $((errors + failures)) failed, $skipped skipped"
 exit $status
