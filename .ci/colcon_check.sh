@@ -46,7 +46,8 @@ if ! "${colcon[@]}" test --packages-select ccdmp_ros --return-code-on-test-failu
 fi
 result=$("${colcon[@]}" test-result --verbose --test-result-base build/ccdmp_ros 2>&1) || status=1
 echo "$result"
-summary=$(echo "$result" | sed -n 's/^Summary: \([0-9]*\) tests, \([0-9]*\) errors, \([0-9]*\) failures, \([0-9]*\) skipped$/\1 \2 \3 \4/p')
+summary=$(echo "$result" | sed -n \
+  's/^Summary: \([0-9]*\) tests\{0,1\}, \([0-9]*\) errors\{0,1\}, \([0-9]*\) failures\{0,1\}, \([0-9]*\) skipped$/\1 \2 \3 \4/p')
 read -r tests errors failures skipped <<< "${summary:-0 0 0 0}"
 if [ -z "$expected" ] || [ "$tests" -eq 0 ] || [ "$tests" -ne "$expected" ]; then
   echo "FAILED: colcon test ran $tests tests, the suite has ${expected:-no} tests"
