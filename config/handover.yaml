@@ -10,23 +10,23 @@
 # Learn: record a demonstration (/ccdmp_learner/record_start, hand the object over, record_stop),
 # then /ccdmp_learner/learn writes ccdmp_models/handover.yaml; /ccdmp/reload loads it.
 
-leader_tracker:
+/**/leader_tracker:
   ros__parameters:
     # Motion capture first; the vision estimate takes over when the markers are occluded.
     partner_topics: ["/mocap/partner_hand/pose", "/partner/pose"]
-    output_topic: /ccdmp/leader_pose
+    output_topic: ccdmp/leader_pose
     world_frame: world
     rate_hz: 200.0
     stale_timeout_s: 0.3
 
-ccdmp:
+/**/ccdmp:
   ros__parameters:
     model_path: ccdmp_models/handover.yaml
     rate_hz: 200.0
-    leader_topic: /ccdmp/leader_pose
+    leader_topic: ccdmp/leader_pose
     leader_source: topic          # the partner is an observed agent
-    goal_topic: /ccdmp/follower_goal
-    follower_state_topic: /robot/pose   # start each run from where the robot hand is
+    goal_topic: ~/follower_goal
+    follower_state_topic: robot/pose   # start each run from where the robot hand is
     world_frame: world
     temporal_factor_ratio: 1.0
     amplitude_scale: 1.0
@@ -34,11 +34,11 @@ ccdmp:
     stale_timeout_s: 0.3          # lose the partner's hand for 0.3 s: the robot pauses
     wait_for_subscriber: true
 
-ccdmp_learner:
+/**/ccdmp_learner:
   ros__parameters:
     bag_path: ""                  # set by record_stop
     leader_topic: /partner/pose
-    follower_topic: /robot/pose
+    follower_topic: robot/pose
     mode: discrete-discrete
     n_basis: 30
     output_path: ccdmp_models/handover.yaml

@@ -9,21 +9,21 @@
 #   python -m ccdmp_ros.nodes.ccdmp_node     --ros-args --params-file config/wiping.yaml
 #   python -m ccdmp_ros.nodes.leader_tracker --ros-args --params-file config/wiping.yaml  (moving surface only)
 
-leader_tracker:
+/**/leader_tracker:
   ros__parameters:
     partner_topics: ["/surface/pose"]
-    output_topic: /ccdmp/leader_pose
+    output_topic: ccdmp/leader_pose
     world_frame: world
     rate_hz: 100.0
     stale_timeout_s: 0.5
 
-ccdmp:
+/**/ccdmp:
   ros__parameters:
     model_path: ccdmp_models/wiping.yaml
     rate_hz: 100.0
-    leader_topic: /ccdmp/leader_pose
+    leader_topic: ccdmp/leader_pose
     leader_source: auto           # the decomposed leader is a primitive: the model drives it
-    goal_topic: /ccdmp/follower_goal
+    goal_topic: ~/follower_goal
     follower_state_topic: ""
     world_frame: world
     temporal_factor_ratio: 2.0    # twice the demonstrated wiping cycles over the same arm motion (Fig. 6)
@@ -32,11 +32,11 @@ ccdmp:
     stale_timeout_s: 0.5
     wait_for_subscriber: true
 
-ccdmp_learner:
+/**/ccdmp_learner:
   ros__parameters:
     bag_path: ""
     leader_topic: ""              # empty: decompose the hand's trajectory
-    follower_topic: /robot/pose
+    follower_topic: robot/pose
     mode: discrete-periodic
     n_basis: 30
     output_path: ccdmp_models/wiping.yaml

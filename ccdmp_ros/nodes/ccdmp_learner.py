@@ -101,7 +101,7 @@ PARAMS = (
     ParamSpec("leader_topic", "/partner/pose",
               "Leader PoseStamped topic (empty: decompose the follower, discrete-periodic).",
               check_topic(allow_empty=True), constraints="topic name or empty"),
-    ParamSpec("follower_topic", "/robot/pose", "Follower PoseStamped topic.", check_topic(),
+    ParamSpec("follower_topic", "robot/pose", "Follower PoseStamped topic.", check_topic(),
               constraints="topic name"),
     ParamSpec("mode", "discrete-discrete", "Leader-follower primitive kinds.",
               check_one_of(*MODES), constraints=", ".join(MODES)),
@@ -187,10 +187,17 @@ class LearnerNode(Node):
         self.background_nodes = (self.recorder,)
         self._recording: _Recording | None = None
         self._fitting = False
-        self.create_service(Trigger, f"/{NODE_NAME}/learn", self._srv_learn)
-        self.create_service(Trigger, f"/{NODE_NAME}/record_start", self._srv_record_start)
-        self.create_service(Trigger, f"/{NODE_NAME}/record_stop", self._srv_record_stop)
+        self.create_service(Trigger, "~/learn", self._srv_learn)
+        self.create_service(Trigger, "~/record_start", self._srv_record_start)
+        self.create_service(Trigger, "~/record_stop", self._srv_record_stop)
         self.get_logger().info(f"ready; models and recordings go to {self.params['model_dir']}")
+
+    def topics(self) -> tuple[str, str]:
+        """The leader and follower topics as full names (a relative ``robot/pose`` is the robot's
+        own stream in this node's namespace); an empty leader topic stays empty."""
+        p = self.params
+        return (self.resolve_topic_name(p["leader_topic"]) if p["leader_topic"] else "",
+                self.resolve_topic_name(p["follower_topic"]))
 
     # ------------------------------------------------------------------ learn
     def learn(self) -> tuple[bool, str]:
@@ -206,7 +213,8 @@ class LearnerNode(Node):
         if not os.path.exists(bag):
             return False, f"bag {bag!r} does not exist"
         mode = p["mode"]
-        leader = f"{bag}:{p['leader_topic']}" if p["leader_topic"] else None
+        leader_topic, follower_topic = self.topics()
+        leader = f"{bag}:{leader_topic}" if leader_topic else None
         if leader is None and mode != "discrete-periodic":
             return False, (f"leader_topic is empty, which only mode discrete-periodic supports "
                            f"(decomposition), not {mode}")
@@ -215,7 +223,7 @@ class LearnerNode(Node):
             if not output:
                 os.makedirs(p["model_dir"], exist_ok=True)
                 output = _new_path(p["model_dir"], f"model-{mode}", ".yaml")
-            result = jobs.learn_to_file(mode, follower=f"{bag}:{p['follower_topic']}",
+            result = jobs.learn_to_file(mode, follower=f"{bag}:{follower_topic}",
                                         leader=leader, n_basis=p["n_basis"], output=output,
                                         leader_scaling=p["leader_scaling"],
                                         follower_scaling=p["follower_scaling"],
@@ -251,7 +259,7 @@ class LearnerNode(Node):
             response.message = f"already recording into {self._recording.path}"
             return response
         p = self.params
-        topics = [t for t in (p["leader_topic"], p["follower_topic"]) if t]
+        topics = [t for t in self.topics() if t]
         try:
             os.makedirs(p["model_dir"], exist_ok=True)
         except OSError as exc:

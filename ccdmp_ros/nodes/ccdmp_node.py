@@ -97,7 +97,7 @@ from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import accept_pose_stamped, fill_float64_multi_array, Float64ArrayEncoder, PoseStampedEncoder
 
 NODE_NAME = "ccdmp"
-PHASE_TOPIC = "/ccdmp/phase"
+PHASE_TOPIC = "~/phase"  # private: /ccdmp/phase, /left/ccdmp/phase under a namespace
 PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start"
 
 IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
@@ -109,12 +109,12 @@ PARAMS = (
               constraints="path of a model YAML file, or empty"),
     ParamSpec("rate_hz", 100.0, "Goal rate in Hz.", check_positive(10000.0),
               constraints="0 < rate_hz <= 10000"),
-    ParamSpec("leader_topic", "/ccdmp/leader_pose", "Leader PoseStamped topic.",
+    ParamSpec("leader_topic", "ccdmp/leader_pose", "Leader PoseStamped topic.",
               check_topic(), read_only=True, constraints="topic name"),
     ParamSpec("leader_source", "auto",
               "Leader from the model's primitive (model), the topic (topic), or auto.",
               check_one_of("auto", "topic", "model"), constraints="auto, topic or model"),
-    ParamSpec("goal_topic", "/ccdmp/follower_goal", "Follower goal PoseStamped topic.",
+    ParamSpec("goal_topic", "~/follower_goal", "Follower goal PoseStamped topic.",
               check_topic(), read_only=True, constraints="topic name"),
     ParamSpec("follower_state_topic", "",
               "Follower pose topic giving the start pose of each run (empty: the "
@@ -195,7 +195,7 @@ class CCDMPNode(Node):
 
         for name, cb in (("start", self._srv_start), ("stop", self._srv_stop),
                          ("reset", self._srv_reset), ("reload", self._srv_reload)):
-            self.create_service(Trigger, f"/ccdmp/{name}", cb)
+            self.create_service(Trigger, f"~/{name}", cb)
 
         self._set_period(p["rate_hz"])
         self._loop = ControlLoop(self, p["rate_hz"], self._tick)

@@ -74,7 +74,7 @@ PARAMS = (
               "Partner PoseStamped topics in priority order; the first fresh one is used.",
               check_topic_list, read_only=True,
               constraints="non-empty list of distinct topic names"),
-    ParamSpec("output_topic", "/ccdmp/leader_pose", "Topic of the tracked leader pose.",
+    ParamSpec("output_topic", "ccdmp/leader_pose", "Topic of the tracked leader pose.",
               check_topic(), read_only=True, constraints="topic name"),
     ParamSpec("world_frame", "world",
               "Frame id required on input and written on output.", check_non_empty,
