@@ -355,7 +355,7 @@ def test_config_files_load(config, domain, tmp_path):
     h = RosHarness(domain_id=domain)
     try:
         for name in modules:
-            expected = doc[name]["ros__parameters"]
+            expected = doc[f"/**/{name}"]["ros__parameters"]  # keyed to apply in any namespace
             names = sorted(expected)
             got = h.get_params(name, names, timeout=30)
             for n, v in zip(names, got):

@@ -193,8 +193,12 @@ class LearnerNode(Node):
         self.get_logger().info(f"ready; models and recordings go to {self.params['model_dir']}")
 
     def topics(self) -> tuple[str, str]:
-        """The leader and follower topics as full names (a relative ``robot/pose`` is the robot's
-        own stream in this node's namespace); an empty leader topic stays empty."""
+        """
+        Return the leader and follower topics as full names.
+
+        A relative ``robot/pose`` is the robot's own stream in this node's namespace; an empty
+        leader topic stays empty.
+        """
         p = self.params
         return (self.resolve_topic_name(p["leader_topic"]) if p["leader_topic"] else "",
                 self.resolve_topic_name(p["follower_topic"]))
