@@ -12,24 +12,27 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""leader_tracker over real DDS: priority, staleness, drop rules, parameters."""
+"""leader_tracker over real DDS: priority, staleness, drop rules, parameters, other frames, replays."""
 
 from __future__ import annotations
 
 import math
 import signal
 import subprocess
+import sys
 import time
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
+from rcl_interfaces.msg import Log
 from rclpy.parameter import Parameter
 
 from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import PoseStreamer, process_output, RosHarness, start_node_process, stop_process
+from node_helpers import (compose, PoseStreamer, process_output, REPO, ros_env, RosHarness, start_node_process,
+                          stop_process, yaw_quat)
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
@@ -223,3 +226,157 @@ def test_tracker_process_clean_exit(signum):
                 proc.wait()
                 raise AssertionError(f"no exit within 10 s of signal {signum}") from None
     assert proc.returncode == 0, process_output(proc)
+
+
+def frame_entry(frame, pose):
+    """Return a ``static_frames`` entry: the frame and its 7 numbers, written to round-trip exactly."""
+    return " ".join([frame] + [repr(float(v)) for v in pose])
+
+
+def test_partner_in_a_static_frame_is_transformed(harness):
+    """A pose in a frame of static_frames comes out in world_frame; an unknown frame is dropped, named."""
+    h = harness
+    camera = np.concatenate([[0.5, -0.2, 1.1], yaw_quat(0.7)])
+    tracker = make_tracker(h, partner_topics=["/lf/a"], output_topic="/lf/out", rate_hz=200.0,
+                           stale_timeout_s=5.0, static_frames=[frame_entry("camera", camera)])
+    assert tracker.params["static_frames"] == [frame_entry("camera", camera)]
+    out = h.poses("/lf/out", frame=True)
+    rosout = h.log("/rosout", Log, lambda m: (m.name, m.msg))
+    pub = h.node.create_publisher(PoseStamped, "/lf/a", STREAM_PUB_QOS)
+    assert h.wait_for(lambda: pub.get_subscription_count() >= 1
+                      and tracker.count_subscribers("/lf/out") >= 1)
+
+    seen = np.concatenate([[0.3, 0.1, -0.05], yaw_quat(-0.4)])
+    pub.publish(pose_to_pose_stamped(seen, 20.0, "camera"))
+    assert h.wait_for(lambda: out.last() is not None and out.last()[1] == 20.0, 5)
+    assert out.last()[3] == "world"
+    np.testing.assert_allclose(out.last()[2], compose(camera, seen), rtol=0, atol=1e-9)
+    assert tracker.transformed == 1
+
+    # A frame with no known pose is still dropped, with a warning that names it.
+    pub.publish(pose_to_pose_stamped(pose_at(5.0), 21.0, "gripper_cam"))
+    assert h.wait_for(lambda: tracker.dropped["frame"] == 1, 5)
+    assert h.wait_for(lambda: any("'gripper_cam'" in m for _t, _n, m in rosout.snapshot()), 5), rosout.snapshot()
+    time.sleep(0.05)
+    assert out.last()[1] == 20.0
+    # World poses pass as before.
+    pub.publish(pose_to_pose_stamped(pose_at(1.0), 22.0, "world"))
+    assert h.wait_for(lambda: out.last()[1] == 22.0, 5)
+    np.testing.assert_allclose(out.last()[2], pose_at(1.0))
+
+    # static_frames at run time: a bad entry is refused with the reason, a good list takes effect.
+    for value, words in [(["camera 1 2 3"], "static_frames has a bad entry: static frame 'camera 1 2 3': expected"),
+                         (["camera 1 2 x 0 0 0 1"], "are not all numbers"),
+                         (["camera 0 0 0 0 0 0 0"], "zero quaternion"),
+                         (["camera 0 0 0 0 0 0 1", "camera 1 0 0 0 0 0 1"], "'camera' is listed twice"),
+                         ("camera 0 0 0 0 0 0 1", "must be a list")]:
+        (res,) = h.set_params("leader_tracker", {"static_frames": value})
+        assert not res.successful, value
+        assert words in res.reason, res.reason
+    assert tracker.params["static_frames"] == [frame_entry("camera", camera)]
+    table = np.array([1.0, 2.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    (res,) = h.set_params("leader_tracker", {"static_frames": [frame_entry("table", table)]})
+    assert res.successful, res.reason
+    pub.publish(pose_to_pose_stamped(seen, 23.0, "table"))
+    assert h.wait_for(lambda: out.last()[1] == 23.0, 5)
+    np.testing.assert_allclose(out.last()[2], compose(table, seen), rtol=0, atol=1e-9)
+    pub.publish(pose_to_pose_stamped(seen, 24.0, "camera"))  # no longer known
+    assert h.wait_for(lambda: tracker.dropped["frame"] == 2, 5)
+
+
+@pytest.mark.parametrize("entry, words", [("camera 1 2 3", "expected 'FRAME x y z qx qy qz qw'"),
+                                          ("camera 0 0 0 0 0 0 0", "zero quaternion")])
+def test_bad_static_frame_at_startup_exits_2(entry, words):
+    proc = start_node_process("leader_tracker", 81, {"static_frames": [entry]})
+    try:
+        proc.wait(timeout=30)
+    finally:
+        stop_process(proc)
+    text = process_output(proc)
+    assert proc.returncode == 2, text
+    assert "static_frames has a bad entry" in text and words in text, text
+
+
+def test_replays_start_a_fresh_ordering(harness):
+    """
+    Stamps jumping back by more than stale_timeout_s, or a stale source, restart the ordering.
+
+    Small backward steps (messages out of order) are still dropped.
+    """
+    h = harness
+    tracker = make_tracker(h, partner_topics=["/lr/a"], output_topic="/lr/out", rate_hz=200.0,
+                           stale_timeout_s=0.4)
+    out = h.poses("/lr/out", frame=True)
+    pub = h.node.create_publisher(PoseStamped, "/lr/a", STREAM_PUB_QOS)
+    assert h.wait_for(lambda: pub.get_subscription_count() >= 1
+                      and tracker.count_subscribers("/lr/out") >= 1)
+
+    def send(x, stamp):
+        pub.publish(pose_to_pose_stamped(pose_at(x), stamp, "world"))
+
+    send(1.0, 100.0)
+    assert h.wait_for(lambda: out.last() is not None and out.last()[1] == 100.0, 5)
+    send(2.0, 99.7)  # 0.3 s back while fresh: out of order
+    assert h.wait_for(lambda: tracker.dropped["old_stamp"] == 1, 5)
+    send(3.0, 50.0)  # 50 s back: the stamps jumped (a replay restarted)
+    assert h.wait_for(lambda: out.last()[1] == 50.0, 5)
+    np.testing.assert_allclose(out.last()[2], pose_at(3.0))
+    send(4.0, 49.9)  # a small step back from the new ordering: still out of order
+    assert h.wait_for(lambda: tracker.dropped["old_stamp"] == 2, 5)
+    send(5.0, 50.1)
+    assert h.wait_for(lambda: out.last()[1] == 50.1, 5)
+    # Stale, then back 0.2 s earlier (less than the timeout): the source starts a fresh ordering.
+    assert h.wait_for(lambda: tracker.active_topic is None, 5)
+    send(6.0, 49.9)
+    assert h.wait_for(lambda: out.last()[1] == 49.9, 5)
+    np.testing.assert_allclose(out.last()[2], pose_at(6.0))
+    assert tracker.fresh_orderings == 2
+    assert tracker.dropped["old_stamp"] == 2
+
+
+def partner_bag(path, t0=1000.0, duration=1.5, rate_hz=100.0):
+    """Write a partner moving along x from 0.2 to 0.7 m as /partner/pose; return (stamps, poses)."""
+    from ccdmp_ros.io.bags import write_pose_bag
+
+    t = t0 + np.arange(int(round(duration * rate_hz)) + 1) / rate_hz
+    poses = np.array([pose_at(0.2 + 0.5 * (s - t0) / duration, 0.1, 1.0) for s in t])
+    write_pose_bag(str(path), {"/partner/pose": (t, poses, "world")})
+    return t, poses
+
+
+def test_bag_played_twice_is_followed_twice(harness, tmp_path):
+    """``ccdmp play`` of the same bag twice: the tracker's output follows the partner both times."""
+    h = harness
+    tracker = make_tracker(h, rate_hz=100.0, stale_timeout_s=0.5)
+    out = h.poses("/ccdmp/leader_pose", frame=True)
+    stamps, poses = partner_bag(tmp_path / "partner")
+    span = stamps[-1] - stamps[0]
+    env = ros_env(80)
+    passes = []
+    for k in range(2):
+        t_start = time.monotonic()
+        run = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "play", str(tmp_path / "partner"),
+                              "--wait", "10"],
+                             env=env, cwd=REPO, capture_output=True, text=True, timeout=60)
+        assert run.returncode == 0, run.stdout + run.stderr
+        # the pass is over once the source went stale and the output stopped
+        assert h.wait_for(lambda: tracker.active_topic is None, 5), k
+        passes.append(out.since(t_start))
+    for k, got in enumerate(passes):
+        got_stamps = np.array([it[1] for it in got])
+        assert len(got) > 0, f"pass {k + 1}: no output"
+        # The pass's poses come out: its stamps cover the bag, in order, at the tracker's rate.
+        assert got_stamps[0] - stamps[0] < 0.1 and stamps[-1] - got_stamps[-1] < 0.05, (k, got_stamps[[0, -1]])
+        assert np.all(np.diff(got_stamps) >= 0), k
+        moving = [it for it in got if it[1] < stamps[-1]]
+        rate = (len(moving) - 1) / (moving[-1][0] - moving[0][0])
+        assert 85 <= rate <= 115, (k, rate)
+        assert len(np.unique(got_stamps)) >= 0.8 * len(stamps), (k, len(np.unique(got_stamps)))
+        # Each output is the partner's pose of its stamp.
+        for it in got[::10]:
+            i = int(np.argmin(np.abs(stamps - it[1])))
+            np.testing.assert_allclose(it[2], poses[i], atol=1e-12)
+        assert got[-1][2][0] == pytest.approx(0.7, abs=0.02)  # the end of the motion
+        assert span > 1.0
+    assert tracker.fresh_orderings >= 1
+    assert tracker.dropped["old_stamp"] == 0

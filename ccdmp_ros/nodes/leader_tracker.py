@@ -23,11 +23,22 @@ newest accepted pose of the first *fresh* source in priority order on one topic,
 Parameters
 ----------
 partner_topics : string array, default ``["/partner/pose"]``
-    geometry_msgs/msg/PoseStamped topics in priority order (read-only).
-output_topic : string, default ``/ccdmp/leader_pose``
-    Where the tracked pose is published (read-only).
+    geometry_msgs/msg/PoseStamped topics in priority order (read-only). An absolute name (the
+    default) stays the same in every namespace: one partner shared by several arms.
+output_topic : string, default ``ccdmp/leader_pose``
+    Where the tracked pose is published (read-only); relative, so ``/NS/ccdmp/leader_pose``
+    under ``-r __ns:=/NS``. Remapping works (``-r ccdmp/leader_pose:=...``).
 world_frame : string, default ``world``
-    The only frame_id accepted on input, and the frame_id of the output.
+    The frame of the output; input poses in it are taken as they are.
+static_frames : string array, default empty
+    Poses of other frames in ``world_frame``, one entry per frame: ``"FRAME x y z qx qy qz qw"``
+    (metres; the quaternion in ROS order, normalised when read; for example
+    ``"camera 0.5 0.0 1.2 0.0 0.0 0.7071068 0.7071068"``). A partner pose stamped in FRAME is
+    transformed into ``world_frame``. An entry that is not a frame id and 7 numbers, a zero
+    quaternion, NaN or a frame listed twice is refused with the reason (at start-up: exit status 2;
+    at run time through the parameter service, and the running frames stay). May be changed at
+    run time. Where ``tf2_ros`` imports (a full ROS 2 install), frames without a static pose are
+    looked up with tf2; a static pose wins over tf2.
 rate_hz : double, default 100.0
     Output rate, in (0, 10000]; may be changed at run time.
 stale_timeout_s : double, default 0.5
@@ -36,8 +47,16 @@ stale_timeout_s : double, default 0.5
 Behaviour
 ---------
 * Input messages are dropped, with a throttled warning, when they contain NaN or Inf, have a
-  zero quaternion, a frame_id other than ``world_frame``, or a header stamp older than the
-  last accepted one of the same topic (equal stamps are accepted).
+  zero quaternion, or are stamped in a frame other than ``world_frame`` whose pose is not known
+  (not in ``static_frames``, not in tf2): the warning names the frame. A pose in a known frame is
+  transformed into ``world_frame`` (``compose(frame_pose, pose)``) before anything else.
+* Ordering (per source): a message whose header stamp is older than the last accepted one is
+  dropped as out of order (``old_stamp``; equal stamps are accepted), unless it starts a
+  *fresh ordering*: the source had gone stale (its last accepted message arrived more than
+  ``stale_timeout_s`` ago), or its stamp is more than ``stale_timeout_s`` older than the last
+  accepted one (the stamps jumped back: a bag played again or looping). Then it is accepted
+  and the ordering restarts from its stamp. So a replay is followed every time, while small
+  backward steps (messages out of order) are still refused.
 * Freshness is judged by arrival time in the node's ROS clock, so it follows ``/clock`` under
   ``use_sim_time`` and needs no clock synchronisation between the partner and this node.
 * The output carries the tracked sample's own header stamp (the time the pose was measured):
@@ -59,15 +78,82 @@ from rclpy.clock import JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
 
+from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.poses import compose
 from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main
+from ccdmp_ros.ros.frames import FrameLookup, parse_static_frame
 from ccdmp_ros.ros.parameters import (check_non_empty, check_positive, check_topic, check_topic_list,
                                       DescribedParameters, ParamSpec)
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
-from msg_adapters import accept_pose_stamped, PoseStampedEncoder
+from msg_adapters import accept_pose_stamped, check_pose, decode_pose_stamped, PoseStampedEncoder
 
 NODE_NAME = "leader_tracker"
+
+
+def static_frame_poses(entries) -> dict[str, np.ndarray]:
+    """
+    Read ``static_frames`` entries into ``{frame: pose (7,) in the world frame}``.
+
+    Parameters
+    ----------
+    entries : list of str or None
+        ``"FRAME x y z qx qy qz qw"`` each (None: no entries, as a parameter file's ``[]`` reads).
+
+    Returns
+    -------
+    dict[str, ndarray (7,)]
+        The poses, with unit quaternions.
+
+    Raises
+    ------
+    CCDMPError
+        Naming the bad entry (see :func:`ccdmp_ros.ros.frames.parse_static_frame`) or the frame
+        listed twice.
+
+    """
+    poses: dict[str, np.ndarray] = {}
+    for entry in entries or []:
+        frame, pose = parse_static_frame(entry)
+        if frame in poses:
+            raise CCDMPError(f"static frame {frame!r} is listed twice")
+        poses[frame] = pose
+    return poses
+
+
+def check_static_frames(v) -> str | None:
+    """Check: a list of ``"FRAME x y z qx qy qz qw"`` strings, each frame once (empty or unset: none)."""
+    if v is None:
+        return None
+    if not isinstance(v, (list, tuple)):
+        return f"must be a list of 'FRAME x y z qx qy qz qw' strings, got {v!r}"
+    try:
+        static_frame_poses(v)
+    except CCDMPError as exc:
+        return f"has a bad entry: {exc}"
+    return None
+
+
+class _StringListSpec(ParamSpec):
+    """
+    A string-array parameter whose default is the empty list.
+
+    An empty default gives rclpy no element type (it would declare a byte array and refuse the
+    strings of a parameter file), so the parameter is dynamically typed and its check keeps it a
+    list of strings; a parameter file's ``[]`` (which rcl reads as "not set") reads as empty.
+    """
+
+    def descriptor(self):
+        """Return the descriptor, dynamically typed."""
+        d = super().descriptor()
+        d.dynamic_typing = True
+        return d
+
+    def coerce(self, value):
+        """Return the value as a list of strings (``[]`` when unset)."""
+        return [] if value is None else [str(v) for v in value]
+
 
 PARAMS = (
     ParamSpec("partner_topics", ["/partner/pose"],
@@ -77,12 +163,18 @@ PARAMS = (
     ParamSpec("output_topic", "ccdmp/leader_pose", "Topic of the tracked leader pose.",
               check_topic(), read_only=True, constraints="topic name"),
     ParamSpec("world_frame", "world",
-              "Frame id required on input and written on output.", check_non_empty,
+              "Frame of the output; input poses in other frames are transformed into it.", check_non_empty,
               constraints="non-empty frame id"),
+    _StringListSpec("static_frames", [],
+                    "Poses of other frames in world_frame: 'FRAME x y z qx qy qz qw' per frame; partner poses "
+                    "in these frames are transformed into world_frame.",
+                    check_static_frames,
+                    constraints="list of 'FRAME x y z qx qy qz qw' strings, each frame once"),
     ParamSpec("rate_hz", 100.0, "Output rate in Hz.", check_positive(10000.0),
               constraints="0 < rate_hz <= 10000"),
     ParamSpec("stale_timeout_s", 0.5,
-              "A source is stale when its last accepted message arrived longer ago (s).",
+              "A source is stale when its last accepted message arrived longer ago (s); stamps jumping back "
+              "by more start a fresh ordering.",
               check_positive(), constraints="> 0"),
 )
 
@@ -120,7 +212,12 @@ class LeaderTracker(Node):
     ----------
     dropped : dict[str, int]
         Number of dropped input messages by reason (``non_finite``, ``zero_quaternion``,
-        ``frame``, ``old_stamp``).
+        ``frame``, ``old_stamp``, ``malformed``).
+    transformed : int
+        Number of accepted input messages transformed from another frame into ``world_frame``.
+    fresh_orderings : int
+        Number of times a source's ordering restarted at an older stamp (a stale source, or
+        stamps jumping back by more than ``stale_timeout_s``).
     active_topic : str or None
         The source currently published, None while all are stale.
 
@@ -132,6 +229,8 @@ class LeaderTracker(Node):
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
         self.dropped = {"non_finite": 0, "zero_quaternion": 0, "frame": 0, "old_stamp": 0,
                         "malformed": 0}
+        self.transformed = 0
+        self.fresh_orderings = 0
         self.active_topic: str | None = None
         self._active: _Source | None = None
         self._sources = [_Source(t) for t in self.params["partner_topics"]]
@@ -147,15 +246,18 @@ class LeaderTracker(Node):
         self._frame = self.params["world_frame"]
         self._frame_bytes = self._frame.encode()
         self._encoder = PoseStampedEncoder(self._frame)
+        self._frames = FrameLookup(self, self._frame, static_frame_poses(self.params["static_frames"]))
         self._loop = ControlLoop(self, self.params["rate_hz"], self._tick)
         self.control_loops = (self._loop,)
         self._jump = self.get_clock().create_jump_callback(
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=True),
             post_callback=self._on_jump)
+        frames = ", ".join(sorted(self._frames.static)) or "none"
         self.get_logger().info(
             f"tracking {', '.join(s.topic for s in self._sources)} -> "
-            f"{self.params['output_topic']} at {self.params['rate_hz']:g} Hz")
+            f"{self.resolve_topic_name(self.params['output_topic'])} at {self.params['rate_hz']:g} Hz "
+            f"in {self._frame!r} (static frames: {frames}; tf2: {'yes' if self._frames.uses_tf2 else 'no'})")
 
     # ------------------------------------------------------------------ callbacks
     def _on_params(self, changed) -> None:
@@ -167,32 +269,72 @@ class LeaderTracker(Node):
             self._frame = changed["world_frame"]
             self._frame_bytes = self._frame.encode()
             self._encoder = PoseStampedEncoder(self._frame)
+            self._frames.world_frame = self._frame
+        if "static_frames" in changed:
+            self._frames.static = static_frame_poses(changed["static_frames"])
 
     def _on_jump(self, info) -> None:
         for s in self._sources:
             s.forget()
         self.get_logger().info("ROS clock jumped back or changed: forgetting partner samples")
 
-    def _drop(self, source: _Source, kind: str, why: str) -> None:
+    def _drop(self, source: _Source, kind: str, why: str, key: str = "") -> None:
         self.dropped[kind] += 1
-        self._throttle.warn(f"{source.topic}:{kind}", f"dropped a pose on {source.topic}: {why}")
+        self._throttle.warn(f"{source.topic}:{kind}{key}", f"dropped a pose on {source.topic}: {why}")
+
+    def _from_other_frame(self, source: _Source, raw: bytes):
+        """Transform a pose stamped in another frame into ``world_frame``; ``(stamp_ns, kind, reason)``."""
+        out = source.scratch
+        stamp_ns, frame_id = decode_pose_stamped(raw, out)  # decoded once already: it is well formed
+        frame = frame_id.decode("utf-8", "replace")
+        frame_pose = self._frames.pose_of(frame)
+        if frame_pose is None:
+            where = "static_frames or tf2" if self._frames.uses_tf2 else "static_frames"
+            return None, "frame", (f"frame_id {frame!r} is not {self._frame!r} and its pose in {self._frame!r} "
+                                   f"is not known (not in {where})"), f":{frame}"
+        reason = check_pose(out)
+        if reason is not None:
+            return None, ("zero_quaternion" if "zero quaternion" in reason else "non_finite"), reason, ""
+        out[:] = compose(frame_pose, out)
+        self.transformed += 1
+        return stamp_ns, None, None, ""
+
+    def _in_order(self, source: _Source, stamp_ns: int, now_ns: int) -> bool:
+        """Whether a valid pose stamped ``stamp_ns`` is accepted by the source's ordering (see the module)."""
+        last = source.stamp_ns
+        if last is None or stamp_ns >= last:
+            return True
+        back = (last - stamp_ns) * 1e-9
+        if now_ns - source.arrival_ns > self._stale_ns:
+            self.fresh_orderings += 1
+            self.get_logger().info(f"{source.topic} was stale and comes back {back:.3f} s earlier in its stamps: "
+                                   "a fresh ordering starts (a replay?)")
+            return True
+        if last - stamp_ns > self._stale_ns:
+            self.fresh_orderings += 1
+            self._throttle.warn(f"{source.topic}:restart",
+                                f"{source.topic}: stamps jumped back by {back:.3f} s, more than stale_timeout_s: "
+                                "a fresh ordering starts (a replay restarted?)")
+            return True
+        self._drop(source, "old_stamp",
+                   f"stamp {stamp_ns * 1e-9:.6f} s is older than the last accepted {source.stamp:.6f} s")
+        return False
 
     def _on_pose(self, source: _Source, raw: bytes) -> None:
         stamp_ns, kind, reason = accept_pose_stamped(raw, source.scratch, self._frame_bytes)
+        key = ""
+        if kind == "frame":
+            stamp_ns, kind, reason, key = self._from_other_frame(source, raw)
         if kind is not None:
-            self._drop(source, kind, reason)
+            self._drop(source, kind, reason, key)
             return
-        pose = source.scratch
-        stamp = stamp_ns * 1e-9
-        if source.stamp_ns is not None and stamp_ns < source.stamp_ns:
-            self._drop(source, "old_stamp",
-                       f"stamp {stamp:.6f} s is older than the last accepted "
-                       f"{source.stamp:.6f} s")
+        now_ns = self.get_clock().now().nanoseconds
+        if not self._in_order(source, stamp_ns, now_ns):
             return
-        source.pose[:] = pose
-        source.stamp = stamp
+        source.pose[:] = source.scratch
+        source.stamp = stamp_ns * 1e-9
         source.stamp_ns = stamp_ns
-        source.arrival_ns = self.get_clock().now().nanoseconds
+        source.arrival_ns = now_ns
         source.accepted += 1
 
     def _tick(self) -> None:
