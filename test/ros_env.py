@@ -32,15 +32,16 @@ import tempfile
 
 import pytest
 
-#: Domains these tests use (60-79); spread over processes by pid.
-DOMAIN_BASE = 60
+#: Domains these tests use (60-79 unless ``CCDMP_TEST_DOMAIN_BASE`` moves them, so two suites
+#: run side by side on one machine without hearing each other); spread over processes by pid.
+DOMAIN_BASE = int(os.environ.get("CCDMP_TEST_DOMAIN_BASE", "60"))
 DOMAIN_COUNT = 20
 _counter = itertools.count()
 
 
 def next_domain_id() -> int:
     """
-    Return a domain id in 60-79, different for consecutive calls (counter + pid).
+    Return a domain id in ``DOMAIN_BASE`` .. +19, different for consecutive calls (counter + pid).
 
     Returns
     -------
@@ -92,7 +93,7 @@ def ros_domain():
     Yields
     ------
     int
-        The domain id (60-79).
+        The domain id (from ``DOMAIN_BASE``).
 
     """
     old = {k: os.environ.get(k) for k in _KEYS}
