@@ -480,3 +480,113 @@ def test_a_chained_error_prints_only_its_first_line(tmp_path, capsys, monkeypatc
     rc = main(["learn", "--mode", "discrete-discrete", "--follower", "follower.csv", "-o", str(tmp_path / "m.yaml")])
     err = capsys.readouterr().err
     assert rc == 2 and err == "ccdmp learn: error: follower.csv: row 3: t is not increasing\n", err
+
+
+# --- the rough edges of the command line: refusals instead of silent choices ---------------------
+
+def _ccdmp(*args, umask=None, cwd=None):
+    """Run the real ``ccdmp`` command (the console script, else ``python -m ccdmp_ros.cli``) in a subprocess."""
+    exe = os.path.join(os.path.dirname(sys.executable), "ccdmp")
+    cmd = [exe] if os.path.exists(exe) else [sys.executable, "-m", "ccdmp_ros.cli"]
+    env = dict(os.environ)
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run(cmd + [str(a) for a in args], capture_output=True, text=True, env=env, timeout=120,
+                          cwd=cwd or ROOT, preexec_fn=(lambda: os.umask(umask)) if umask is not None else None)
+
+
+def _refused(r, verb, *words):
+    """Check the command exited 2 with one line ``ccdmp <verb>: error: ...`` containing ``words``, printing nothing."""
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2, (r.returncode, r.stderr)
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert lines[0].startswith(f"ccdmp {verb}: error: "), lines
+    for w in words:
+        assert w in lines[0], (w, lines[0])
+    assert r.stdout == ""
+
+
+def test_rollout_refuses_options_it_would_ignore(files, hand_model, wipe_model, tmp_path):
+    """Refuse ``--amplitude`` on a discrete follower, ``--leader-goal`` with an observed leader: exit 2, no CSV."""
+    out = tmp_path / "out.csv"
+    _refused(_ccdmp("rollout", hand_model, "-o", out, "--amplitude", "2"), "rollout", "--amplitude", "discrete")
+    _refused(_ccdmp("rollout", hand_model, "-o", out, "--amplitude", "1"), "rollout", "--amplitude")
+    _refused(_ccdmp("rollout", hand_model, "-o", out, "--leader", files["leader_csv"], "--leader-goal", "1", "2", "3"),
+             "rollout", "--leader-goal", "--leader")
+    assert not out.exists()
+    # the same options where they mean something are taken
+    r = _ccdmp("rollout", wipe_model, "-o", out, "--amplitude", "2", "--duration", "2")
+    assert r.returncode == 0, r.stderr
+    r = _ccdmp("rollout", hand_model, "-o", out, "--leader-goal", "0.75", "0.2", "0.4")
+    assert r.returncode == 0, r.stderr
+    _, _, lead = read_out(out)
+    np.testing.assert_allclose(lead[-1, :3], [0.75, 0.2, 0.4], atol=5e-3)
+
+
+def test_rollout_refuses_leader_goal_for_a_leader_without_primitive(files, hand_model, tmp_path):
+    """A model whose leader is an observed agent without a primitive has no goal to move: refused, not ignored."""
+    from ccdmp_ros.io.jobs import rollout_to_file
+    from ccdmp_ros.io.model_file import load_model, save_model
+
+    model = load_model(hand_model)
+    bare = CCDMP([Level(None, observed=True, demo_duration=model.levels[0].duration)] + model.levels[1:])
+    path = tmp_path / "bare.yaml"
+    try:
+        save_model(bare, path)
+    except CCDMPError:
+        pytest.skip("the model file has no form for a leader without a primitive")
+    with pytest.raises(CCDMPError) as exc:
+        rollout_to_file(str(path), str(tmp_path / "o.csv"), leader_goal=[1.0, 2.0, 3.0])
+    one_line_error(exc.value, "--leader-goal", "without a primitive")
+
+
+def test_writers_refuse_a_missing_folder_instead_of_creating_it(files, hand_model, tmp_path):
+    """Refuse ``learn -o``, ``rollout -o``, ``demo --out``, ``record -o`` into a missing folder: exit 2, none made."""
+    missing = tmp_path / "no" / "such"
+    _refused(_ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+                    files["follower_csv"], "-o", missing / "x.yaml"), "learn", str(missing), "does not exist")
+    _refused(_ccdmp("rollout", hand_model, "-o", missing / "x.csv"), "rollout", str(missing), "does not exist")
+    _refused(_ccdmp("demo", "--out", missing / "demo"), "demo", str(missing), "does not exist")
+    _refused(_ccdmp("record", "-o", missing / "bag", "/a"), "record", str(missing), "does not exist")
+    assert not (tmp_path / "no").exists()
+    r = _ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+               files["follower_csv"], "-o", "/nonexistent/x.yaml")
+    _refused(r, "learn", "/nonexistent", "does not exist")
+    assert not os.path.exists("/nonexistent")
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o027, 0o002])
+def test_models_and_csvs_get_the_users_file_mode(files, tmp_path, umask):
+    """Files are written as any new file of the user (``0o666 & ~umask``, not 0600), atomically, no temporary left."""
+    model = tmp_path / "m.yaml"
+    r = _ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+               files["follower_csv"], "-o", model, umask=umask)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "out.csv"
+    r = _ccdmp("rollout", model, "-o", out, umask=umask)
+    assert r.returncode == 0, r.stderr
+    for path in (model, out):
+        assert (os.stat(path).st_mode & 0o777) == 0o666 & ~umask, (path, oct(os.stat(path).st_mode))
+    # rewriting replaces the file (rename), with the mode of the current umask
+    first = os.stat(out).st_ino
+    r = _ccdmp("rollout", model, "-o", out, "--duration", "1", umask=0o077)
+    assert r.returncode == 0, r.stderr
+    assert os.stat(out).st_ino != first and (os.stat(out).st_mode & 0o777) == 0o600
+    assert read_out(out)[0][-1] == pytest.approx(1.0)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["m.yaml", "out.csv"]
+
+
+def test_atomic_write_keeps_the_old_file_when_writing_fails(tmp_path):
+    """A write that fails half way leaves the old content and no temporary file."""
+    from ccdmp_ros.io.files import atomic_write
+
+    path = tmp_path / "f.txt"
+    path.write_text("old")
+
+    def half(f):
+        f.write("new, half")
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(CCDMPError) as exc:
+        atomic_write(path, half, what="test file")
+    one_line_error(exc.value, str(path), "No space left")
+    assert path.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["f.txt"]

@@ -25,14 +25,23 @@ DEFAULT_OUT = "ccdmp-demo"
 
 def add_arguments(parser):
     """Add the ``demo`` options to ``parser`` (an argparse (sub)parser); returns it."""
-    parser.add_argument("--out", default=DEFAULT_OUT, help=f"output folder (default {DEFAULT_OUT})")
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                        help=f"folder of the demo's bags, model, plot, summary and node logs (default {DEFAULT_OUT}; "
+                             "created if missing, but the folder it goes into must exist)")
     return parser
 
 
 def run(out=DEFAULT_OUT) -> dict:
-    """Run the demo into the folder ``out``; returns the content of ``out/summary.json``."""
-    from ccdmp_ros.demo import run_demo
+    """
+    Run the demo into the folder ``out``; returns the content of ``out/summary.json``.
 
+    ``out`` is created if it is missing, but the folder it goes into must exist (CCDMPError
+    otherwise, before anything starts): a typo must not create folders silently.
+    """
+    from ccdmp_ros.demo import run_demo
+    from ccdmp_ros.io.files import check_parent_folder
+
+    check_parent_folder(out, f"--out {out}")
     return run_demo(out)
 
 

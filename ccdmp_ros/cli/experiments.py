@@ -27,8 +27,9 @@ DEFAULT_OUT = "docs/experiments"
 
 def add_arguments(parser):
     """Add the ``experiments`` options to ``parser`` (an argparse (sub)parser); returns it."""
-    parser.add_argument("--out", default=DEFAULT_OUT, help="folder of the figures and results (default "
-                        "docs/experiments; the page goes beside it, docs/experiments.md)")
+    parser.add_argument("--out", default=DEFAULT_OUT, metavar="DIR",
+                        help="folder of the figures and results (default docs/experiments; the page goes beside "
+                             "it, docs/experiments.md; created if missing, but the folder it goes into must exist)")
     parser.add_argument("--only", nargs="+", metavar="NAME",
                         help="run only these experiments (the others' rows are kept)")
     return parser
@@ -50,7 +51,10 @@ def run(out=DEFAULT_OUT, only=None) -> dict:
 
     """
     from ccdmp_ros.experiments import run_all
+    from ccdmp_ros.io.files import check_parent_folder
 
+    if str(out) != DEFAULT_OUT:  # the default is the source tree's folder
+        check_parent_folder(out, f"--out {out}")
     t0 = time.monotonic()
     rows = run_all(out, only=only)
     return {"out": str(out), "ran": list(only) if only else [r["name"] for r in rows],

@@ -33,11 +33,16 @@ FOLLOWER_SCALING = "approach"
 
 def add_arguments(parser):
     """Add the ``learn`` options to ``parser`` (an argparse (sub)parser); returns it."""
-    parser.add_argument("--mode", required=True, choices=MODES)
-    parser.add_argument("--leader", help="leader poses: CSV file or BAG:TOPIC")
-    parser.add_argument("--follower", required=True, help="follower poses: CSV file or BAG:TOPIC")
-    parser.add_argument("--basis", type=int, default=30, help="basis functions per primitive (default 30)")
-    parser.add_argument("-o", "--output", required=True, help="model file to write (YAML)")
+    parser.add_argument("--mode", required=True, choices=MODES, metavar="MODE",
+                        help="the leader's and the follower's primitive kinds: " + ", ".join(MODES)
+                        + " (discrete-periodic without --leader decomposes the follower's trajectory)")
+    parser.add_argument("--leader", metavar="LEADER", help="leader poses: CSV file or BAG:TOPIC")
+    parser.add_argument("--follower", required=True, metavar="FOLLOWER",
+                        help="follower poses: CSV file or BAG:TOPIC")
+    parser.add_argument("--basis", type=int, default=30, metavar="N",
+                        help="basis functions per primitive (default 30)")
+    parser.add_argument("-o", "--output", required=True, metavar="MODEL.yaml",
+                        help="model file to write (YAML; its folder must exist)")
     parser.add_argument("--smoothing", type=float, metavar="S",
                         help="Savitzky-Golay window of the derivatives in seconds (default: 2 %% of the "
                              "demonstration's duration, at most 0.1 s)")

@@ -91,7 +91,7 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
             player.wait_for_subscribers(wait)
             result = player.play(stop)
     except CCDMPError as exc:
-        error(exc)
+        error(exc, "play")
         return 2
     print(json.dumps(result.summary()), flush=True)
     return 130 if result.interrupted else 0

@@ -38,7 +38,8 @@ __all__ = ["add_arguments", "record", "main"]
 
 def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``record`` arguments to ``parser`` (a subparser); return it."""
-    parser.add_argument("-o", "--output", required=True, help="bag folder to create (must not exist)")
+    parser.add_argument("-o", "--output", required=True, metavar="BAG",
+                        help="bag folder to create (must not exist; the folder it goes into must)")
     parser.add_argument("topics", nargs="+", metavar="TOPIC", help="topics to record")
     parser.add_argument("-s", "--storage", choices=STORAGES, default="sqlite3",
                         help="storage plugin (default sqlite3)")
@@ -56,7 +57,7 @@ def record(output, topics, storage: str = "sqlite3", duration: float | None = No
     Parameters
     ----------
     output : str
-        Bag folder to create (must not exist).
+        Bag folder to create: it must not exist, the folder it goes into must (no folders are made up).
     topics : list of str
         Topics to record (relative names are made absolute).
     storage : {"sqlite3", "mcap"}
@@ -75,6 +76,7 @@ def record(output, topics, storage: str = "sqlite3", duration: float | None = No
 
     """
     from ccdmp_ros.io.bags import RawBagWriter
+    from ccdmp_ros.io.files import check_parent_folder
     from ccdmp_ros.ros.names import normalise_name, unique_name
     from ccdmp_ros.ros.recorder import TopicRecorder
     from ccdmp_ros.ros.session import RosSession
@@ -87,16 +89,17 @@ def record(output, topics, storage: str = "sqlite3", duration: float | None = No
             raise CCDMPError("no topics to record")
         if duration is not None:
             duration = positive_option("--duration", duration)
+        check_parent_folder(output, f"-o {output}")
         writer = RawBagWriter(output, storage=storage or "sqlite3")
     except CCDMPError as exc:
-        error(exc)
+        error(exc, "record")
         return 2
     try:
         with stop_on_signals(stop), RosSession(unique_name("ccdmp_record"), stop=stop) as session:
             recorder = TopicRecorder(session, writer, topics)
             recorder.run(stop, duration, ready_event)
     except CCDMPError as exc:
-        error(exc)
+        error(exc, "record")
         return 2
     finally:
         writer.close()

@@ -23,20 +23,33 @@ import json
 
 def add_arguments(parser):
     """Add the ``rollout`` options to ``parser`` (an argparse (sub)parser); returns it."""
-    parser.add_argument("model")
-    parser.add_argument("-o", "--output", required=True, help="pose CSV to write")
-    parser.add_argument("--leader", help="observed leader poses (CSV or BAG:TOPIC)")
-    parser.add_argument("--dt", type=float, default=0.01, help="sample period in s (default 0.01)")
-    parser.add_argument("--duration", type=float, help="seconds to generate")
-    parser.add_argument("--follower-start", type=float, nargs=3, metavar=("X", "Y", "Z"))
-    parser.add_argument("--leader-goal", type=float, nargs=3, metavar=("X", "Y", "Z"))
-    parser.add_argument("--tfr", type=float, default=1.0, help="temporal factor ratio tau_f / tau_l (Fig. 6)")
-    parser.add_argument("--amplitude", type=float, default=1.0, help="scale of the periodic follower's amplitude")
+    parser.add_argument("model", metavar="MODEL.yaml", help="model file written by ccdmp learn")
+    parser.add_argument("-o", "--output", required=True, metavar="OUT.csv",
+                        help="pose CSV to write: t, the follower's pose, then the leader's (its folder must exist)")
+    parser.add_argument("--leader", metavar="LEADER",
+                        help="observed leader poses (CSV or BAG:TOPIC), held at their last sample; default: the "
+                             "model's leader primitive generates the leader")
+    parser.add_argument("--dt", type=float, default=0.01, metavar="S", help="sample period in s (default 0.01)")
+    parser.add_argument("--duration", type=float, metavar="S",
+                        help="seconds to generate (default: the observed leader's duration, else the model's "
+                             "motion plus a fifth)")
+    parser.add_argument("--follower-start", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                        help="the follower's global start position in m (default: the demonstration's start, "
+                             "expressed in the leader's frame at t = 0); the demonstrated orientation is kept")
+    parser.add_argument("--leader-goal", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                        help="move the leader primitive's goal (discrete) or anchor (periodic) to this position "
+                             "in m; not with --leader")
+    parser.add_argument("--tfr", type=float, default=1.0, metavar="R",
+                        help="temporal factor ratio tau_f / tau_l (Fig. 6): larger gives more periodic cycles over "
+                             "the same leader motion (default 1)")
+    parser.add_argument("--amplitude", type=float, default=None, metavar="A",
+                        help="scale of the periodic follower's amplitude (default 1); refused for a discrete "
+                             "follower")
     return parser
 
 
 def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=None, leader_goal=None, tfr=1.0,
-            amplitude=1.0) -> dict:
+            amplitude=None) -> dict:
     """
     Roll the model file ``model`` out and write the poses to the CSV ``output``.
 
@@ -52,7 +65,14 @@ def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=N
     follower_start, leader_goal : sequence of 3 float, optional
         The follower's global start position, the leader primitive's new goal position.
     tfr, amplitude : float
-        Temporal factor ratio (Fig. 6) and the periodic follower's amplitude scale.
+        Temporal factor ratio (Fig. 6) and the periodic follower's amplitude scale (None: 1, and
+        no check that the follower is periodic).
+
+    Raises
+    ------
+    CCDMPError
+        On bad options, options that would be ignored (``leader_goal`` with ``leader``,
+        ``amplitude`` for a discrete follower), a missing output folder or a bad model.
 
     Returns
     -------

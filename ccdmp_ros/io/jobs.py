@@ -25,12 +25,13 @@ from ccdmp_ros.core.ccdmp import CCDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.trajectory import resample_poses
+from ccdmp_ros.io.files import check_parent_folder
 from ccdmp_ros.io.model_file import load_model, save_model
 from ccdmp_ros.io.pose_csv import write_pose_csv
 from ccdmp_ros.io.sources import read_source, Source
 
-__all__ = ["LEARN_RESULT_KEYS", "learn_to_file", "rollout_to_file", "check_rollout_options", "natural_duration",
-           "rollout_grid", "follower_start_pose"]
+__all__ = ["LEARN_RESULT_KEYS", "learn_to_file", "rollout_to_file", "check_rollout_options", "check_model_options",
+           "natural_duration", "rollout_grid", "follower_start_pose"]
 
 #: Keys of the learn report copied into the JSON object of ``ccdmp learn`` when present.
 LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg", "leader_rmse_m",
@@ -45,9 +46,11 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
     The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`; ``follower`` and
-    ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically) only
-    after the fit succeeded, so a failure never replaces an existing model.
+    ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically, with the
+    user's file mode) only after the fit succeeded, so a failure never replaces an existing model;
+    a folder of ``output`` that does not exist is refused before anything is read.
     """
+    check_parent_folder(output)
     f = read_source(follower)
     lead = None if leader is None else read_source(leader)
     model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
@@ -63,7 +66,8 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
 
 def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,
                     duration: float | None = None, follower_start: ArrayLike | None = None,
-                    leader_goal: ArrayLike | None = None, tfr: float = 1.0, amplitude: float = 1.0) -> dict:
+                    leader_goal: ArrayLike | None = None, tfr: float = 1.0,
+                    amplitude: float | None = None) -> dict:
     """
     Roll a model out and write the follower's and the leader's poses to a pose CSV.
 
@@ -71,11 +75,20 @@ def rollout_to_file(model_path: str, output: str, leader: Source | None = None, 
     otherwise the model's leader primitive generates it. ``duration`` defaults to the observed
     leader's, else :func:`natural_duration` plus a fifth; ``follower_start`` is a position (3,)
     (the demonstrated start orientation is kept). Returns a summary dict.
+
+    Options that would be ignored are refused (CCDMPError): ``leader_goal`` with an observed
+    ``leader`` (the observed trajectory has no goal to move), ``amplitude`` on a model whose follower
+    is not periodic; so is an ``output`` whose folder does not exist.
     """
     check_rollout_options(dt, tfr, amplitude, duration)
+    if leader_goal is not None and leader is not None:
+        raise CCDMPError("--leader-goal moves the leader primitive's goal; with --leader the leader is the observed "
+                         "trajectory, which has none: give one or the other")
+    check_parent_folder(output)
     model = load_model(model_path)
+    check_model_options(model, model_path, leader_goal, amplitude)
     model.set_temporal_factor_ratio(tfr, 0.0)
-    model.set_amplitude_scale(amplitude)
+    model.set_amplitude_scale(1.0 if amplitude is None else amplitude)
     if leader_goal is not None:
         model.set_leader_goal(leader_goal)
     observed = None if leader is None else read_source(leader)
@@ -90,13 +103,26 @@ def rollout_to_file(model_path: str, output: str, leader: Source | None = None, 
             "final_leader": [float(v) for v in lead[-1, :3]]}
 
 
-def check_rollout_options(dt: float, tfr: float, amplitude: float, duration: float | None) -> None:
-    """Refuse a step, ratio, amplitude or duration that is not a finite positive number."""
-    for name, v in (("dt", dt), ("tfr", tfr), ("amplitude", amplitude)):
-        if not (math.isfinite(v) and v > 0):
+def check_rollout_options(dt: float, tfr: float, amplitude: float | None, duration: float | None) -> None:
+    """Refuse a step, ratio, amplitude or duration that is not a finite positive number (None: not given)."""
+    for name, v in (("dt", dt), ("tfr", tfr), ("amplitude", amplitude), ("duration", duration)):
+        if v is not None and not (math.isfinite(v) and v > 0):
             raise CCDMPError(f"--{name} must be a finite positive number, got {v!r}")
-    if duration is not None and not (math.isfinite(duration) and duration > 0):
-        raise CCDMPError(f"--duration must be a finite positive number, got {duration!r}")
+
+
+def check_model_options(model: CCDMP, model_path: str, leader_goal: ArrayLike | None,
+                        amplitude: float | None) -> None:
+    """
+    Refuse options the model would ignore.
+
+    A leader goal where the leader has no primitive, an amplitude where the follower is not periodic.
+    """
+    if amplitude is not None and model.levels[-1].kind != "periodic":
+        raise CCDMPError(f"--amplitude scales a periodic follower; the follower of {model_path} is "
+                         f"{model.levels[-1].kind} (mode {model.mode})")
+    if leader_goal is not None and model.levels[0].primitive is None:
+        raise CCDMPError(f"--leader-goal moves the leader primitive's goal; the leader of {model_path} is an "
+                         "observed agent without a primitive")
 
 
 def natural_duration(model: CCDMP) -> float:

@@ -47,7 +47,8 @@ Schema ``ccdmp_ros/model`` version 1::
 Loading attaches the rest of the file to the model as a :class:`ModelInfo` (``model.info``).
 
 Saving writes a temporary file in the same folder and renames it over the target (atomic on
-POSIX), so a reader never sees half a model and a failed save leaves the old file intact.
+POSIX), so a reader never sees half a model and a failed save leaves the old file intact; the
+file gets the user's mode (``0o666 & ~umask``), and a folder that does not exist is refused.
 Loading uses ``yaml.safe_load`` (no object construction from tags, never imports code), then
 checks every field; any problem is a :class:`CCDMPError` naming the field.
 """
@@ -56,7 +57,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 import math
 import os
-import tempfile
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -69,6 +69,7 @@ from ccdmp_ros.core.discrete_dmp import DiscreteDMP, SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 from ccdmp_ros.core.pose_dmp import POSE_FLOORS, PosePrimitive, POSITION
+from ccdmp_ros.io.files import atomic_write
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ModelInfo", "save_model", "load_model", "model_to_dict", "model_from_dict",
            "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info"]
@@ -165,28 +166,15 @@ def model_to_dict(model: CCDMP, source: dict | None = None, fit: dict | None = N
 
 def save_model(model: CCDMP, path: str | os.PathLike, source: dict | None = None, fit: dict | None = None,
                world_frame: str = "world") -> str | os.PathLike:
-    """Write ``model`` to ``path`` atomically (temporary file + rename)."""
+    """
+    Write ``model`` to ``path`` atomically (temporary file + rename), with the user's file mode.
+
+    The folder of ``path`` must exist: a missing one is refused (:func:`ccdmp_ros.io.files.atomic_write`),
+    not created.
+    """
     doc = model_to_dict(model, source, fit, world_frame)
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        os.makedirs(folder, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".ccdmp-", suffix=".yaml.tmp", dir=folder)
-    except OSError as exc:
-        raise CCDMPError(f"{path}: cannot write the model ({exc.strerror})") from exc
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except OSError as exc:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise CCDMPError(f"{path}: cannot write the model ({exc.strerror})") from exc
-    return path
+    return atomic_write(path, lambda f: f.write(text), what="model", sync=True)
 
 
 # --- loading ------------------------------------------------------------------------------------

@@ -25,13 +25,13 @@ from collections.abc import Iterator
 import csv
 import math
 import os
-import tempfile
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.poses import first_pose_problem, normalize_poses
+from ccdmp_ros.io.files import atomic_write
 
 __all__ = ["POSE_COLUMNS", "LEADER_COLUMNS", "read_pose_csv", "write_pose_csv"]
 
@@ -112,18 +112,18 @@ def _checked_samples(path, rows: list[list[float]],
 
 def write_pose_csv(path: str | os.PathLike, t: ArrayLike, poses: ArrayLike,
                    leader: ArrayLike | None = None) -> str | os.PathLike:
-    """Write ``t,x,y,z,qx,qy,qz,qw`` (and ``leader_*`` columns with ``leader``) atomically."""
+    """
+    Write ``t,x,y,z,qx,qy,qz,qw`` (and ``leader_*`` columns with ``leader``) atomically.
+
+    The file gets the user's mode (``0o666 & ~umask``); a folder that does not exist is refused.
+    """
     t = np.asarray(t, dtype=float)
     data = np.column_stack([t, poses] + ([leader] if leader is not None else []))
     header = list(POSE_COLUMNS) + (list(LEADER_COLUMNS) if leader is not None else [])
-    folder = os.path.dirname(os.path.abspath(path))
-    try:
-        fd, tmp = tempfile.mkstemp(prefix=".ccdmp-", suffix=".csv.tmp", dir=folder)
-        with os.fdopen(fd, "w", newline="") as f:
-            w = csv.writer(f)
-            w.writerow(header)
-            w.writerows(data.tolist())
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise CCDMPError(f"{path}: cannot write ({exc.strerror})") from exc
-    return path
+
+    def write(f) -> None:
+        w = csv.writer(f)
+        w.writerow(header)
+        w.writerows(data.tolist())
+
+    return atomic_write(path, write, what="pose CSV", newline="")

@@ -36,10 +36,15 @@ def info(msg) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def error(exc: BaseException | str) -> None:
-    """Print the one line ``error: <first line>`` on stderr (a chained error may carry more lines)."""
+def error(exc: BaseException | str, verb: str | None = None) -> None:
+    """
+    Print the one line ``ccdmp <verb>: error: <first line>`` on stderr (a chained error may carry more lines).
+
+    Without ``verb`` the line is ``error: <first line>``.
+    """
     text = first_line(exc) if isinstance(exc, BaseException) else str(exc)
-    print(f"error: {text}", file=sys.stderr, flush=True)
+    prefix = f"ccdmp {verb}: " if verb else ""
+    print(f"{prefix}error: {text}", file=sys.stderr, flush=True)
 
 
 def positive_option(flag: str, value) -> float:
