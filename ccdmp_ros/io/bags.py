@@ -73,7 +73,9 @@ __all__ = [
     "POSE_STAMPED",
     "STORAGES",
     "TopicInfo",
+    "BagInfo",
     "RawBagWriter",
+    "bag_info",
     "bag_topics",
     "default_qos",
     "get_typestore",
@@ -106,12 +108,58 @@ class TopicInfo(NamedTuple):
         Number of messages.
     qos : list
         Offered QoS profiles recorded for it (``rosbags.interfaces.Qos``).
+    serialization_format : str
+        How the messages are serialized (``cdr``).
 
     """
 
     msgtype: str
     count: int
     qos: list
+    serialization_format: str = "cdr"
+
+
+class BagInfo(NamedTuple):
+    """
+    What ``ccdmp bag info`` (``ros2 bag info``) reports about a bag: :func:`bag_info`.
+
+    Attributes
+    ----------
+    path : str
+        The bag as given.
+    storage : str
+        Storage plugin: ``sqlite3`` or ``mcap``.
+    files : list of (str, int)
+        The storage files (names relative to the bag folder) and their sizes in bytes.
+    size : int
+        Bytes of all storage files.
+    message_count : int
+    start_ns, end_ns : int or None
+        Log times of the first and the last message (None in an empty bag).
+    topics : dict of str to TopicInfo
+        In the bag's order.
+    ros_distro : str
+        Recorded in the metadata (empty when unknown).
+    compression : str
+        ``"<format> (<mode>)"`` or empty.
+
+    """
+
+    path: str
+    storage: str
+    files: list
+    size: int
+    message_count: int
+    start_ns: int | None
+    end_ns: int | None
+    topics: dict
+    ros_distro: str = ""
+    compression: str = ""
+
+    @property
+    def duration_ns(self) -> int:
+        """Nanoseconds from the first to the last message (0 in an empty bag)."""
+        return 0 if self.start_ns is None else self.end_ns - self.start_ns
 
 
 def get_typestore() -> Typestore:
@@ -256,12 +304,58 @@ def _topics_of(reader) -> dict[str, TopicInfo]:
     out: dict[str, TopicInfo] = {}
     for conn in reader.connections:
         qos = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
+        fmt = getattr(conn.ext, "serialization_format", "cdr") or "cdr"
         if conn.topic in out:
             prev = out[conn.topic]
-            out[conn.topic] = TopicInfo(prev.msgtype, prev.count + conn.msgcount, prev.qos + qos)
+            out[conn.topic] = TopicInfo(prev.msgtype, prev.count + conn.msgcount, prev.qos + qos, fmt)
         else:
-            out[conn.topic] = TopicInfo(conn.msgtype, conn.msgcount, qos)
+            out[conn.topic] = TopicInfo(conn.msgtype, conn.msgcount, qos, fmt)
     return out
+
+
+def _storage_files(path: Path) -> tuple[str, list[tuple[str, int]], str]:
+    """Return the storage plugin, the storage files with their sizes, and the ROS distro of a bag path."""
+    if path.is_dir():
+        import yaml
+
+        try:
+            meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+            names = [Path(p).name for p in meta["relative_file_paths"]]
+            storage = str(meta["storage_identifier"])
+        except (OSError, yaml.YAMLError, KeyError, TypeError) as exc:
+            raise CCDMPError(f"bag {str(path)!r}: unreadable metadata.yaml: {first_line(exc)}") from exc
+        files = [(n, (path / n).stat().st_size if (path / n).exists() else 0) for n in names]
+        return storage, files, str(meta.get("ros_distro") or "")
+    storage = "mcap" if path.suffix == ".mcap" else "sqlite3"
+    return storage, [(path.name, path.stat().st_size)], ""
+
+
+def bag_info(bag_path: str | os.PathLike) -> BagInfo:
+    """
+    Describe a bag as ``ros2 bag info`` does: storage, files, size, duration, start and end, topics.
+
+    Parameters
+    ----------
+    bag_path : str or os.PathLike
+        rosbag2 folder, ``.db3`` or ``.mcap`` file.
+
+    Raises
+    ------
+    CCDMPError
+        If the path is missing or not a readable bag.
+
+    """
+    bag = _OpenBag(bag_path)
+    with bag as reader:
+        count = int(reader.message_count)
+        # rosbags' end time is one nanosecond after the last message
+        start, end = (int(reader.start_time), int(reader.end_time) - 1) if count else (None, None)
+        topics = _topics_of(reader)
+        mode = reader.compression_mode or ""
+        compression = f"{reader.compression_format} ({mode})" if mode else ""
+    storage, files, distro = _storage_files(bag.path)
+    return BagInfo(bag.display, storage, files, sum(size for _, size in files), count, start, end, topics,
+                   distro, compression)
 
 
 def iter_raw_messages(bag_path: str | os.PathLike,
