@@ -16,7 +16,8 @@
 Conversions between ROS 2 messages and numpy arrays.
 
 This package is the only place in ccdmp_ros that reads or writes the fields of
-``geometry_msgs``, ``std_msgs`` and ``builtin_interfaces`` messages. Everything
+``geometry_msgs``, ``std_msgs``, ``nav_msgs``, ``diagnostic_msgs`` and ``builtin_interfaces``
+messages. Everything
 else works on plain numpy arrays:
 
 * a pose is a float64 array of shape (7,): ``x, y, z, qx, qy, qz, qw``; the
@@ -49,6 +50,10 @@ from ccdmp_ros.core.quaternion import unit_scalar
 __all__ = [
     "Float64ArrayEncoder",
     "PoseStampedEncoder",
+    "TwistStampedEncoder",
+    "diagnostic_array",
+    "poses_to_path",
+    "text_message",
     "accept_pose_stamped",
     "decode_pose_stamped",
     "check_pose",
@@ -317,6 +322,59 @@ def fill_float64_multi_array(msg, values, label: str | None = None) -> None:
             msg.layout.data_offset = 0
 
 
+def poses_to_path(poses, stamp_s: float, frame_id: str, dt: float = 0.0):
+    """
+    Return a ``nav_msgs/msg/Path`` of ``poses`` (n, 7) in ``frame_id``.
+
+    The path's stamp is ``stamp_s``; pose ``i`` is stamped ``stamp_s + i * dt`` (when it is
+    planned to be reached), as RViz and planners read a path.
+    """
+    from nav_msgs.msg import Path
+
+    path = Path()
+    seconds_to_stamp(stamp_s, path.header.stamp)
+    path.header.frame_id = frame_id
+    path.poses = [pose_to_pose_stamped(p, stamp_s + i * dt, frame_id) for i, p in enumerate(np.asarray(poses))]
+    return path
+
+
+#: ``diagnostic_msgs/msg/DiagnosticStatus`` levels by name.
+DIAGNOSTIC_LEVELS = {"ok": 0, "warn": 1, "error": 2, "stale": 3}
+
+
+def diagnostic_array(stamp_s: float, statuses):
+    """
+    Return a ``diagnostic_msgs/msg/DiagnosticArray`` stamped ``stamp_s``.
+
+    Parameters
+    ----------
+    stamp_s : float
+        Stamp (s).
+    statuses : iterable of (level, name, message, hardware_id, values)
+        ``level`` one of ``ok``, ``warn``, ``error``, ``stale``; ``values`` a dict whose items
+        become the status's key/value pairs (values written with ``str``; floats with ``%g``).
+
+    """
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    msg = DiagnosticArray()
+    seconds_to_stamp(stamp_s, msg.header.stamp)
+    for level, name, message, hardware_id, values in statuses:
+        status = DiagnosticStatus(level=bytes([DIAGNOSTIC_LEVELS[level]]), name=name, message=message,
+                                  hardware_id=hardware_id)
+        status.values = [KeyValue(key=str(k), value=(f"{v:g}" if isinstance(v, float) else str(v)))
+                         for k, v in values.items()]
+        msg.status.append(status)
+    return msg
+
+
+def text_message(text: str):
+    """Return a ``std_msgs/msg/String`` holding ``text``."""
+    from std_msgs.msg import String
+
+    return String(data=str(text))
+
+
 # serialized messages for the high-rate streams (see msg_adapters.cdr)
 from msg_adapters.cdr import (accept_pose_stamped, decode_pose_stamped, Float64ArrayEncoder,  # noqa: E402
-                              PoseStampedEncoder)
+                              PoseStampedEncoder, TwistStampedEncoder)

@@ -33,7 +33,8 @@ import struct
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.quaternion import unit_scalar
 
-__all__ = ["PoseStampedEncoder", "accept_pose_stamped", "decode_pose_stamped", "Float64ArrayEncoder"]
+__all__ = ["PoseStampedEncoder", "TwistStampedEncoder", "accept_pose_stamped", "decode_pose_stamped",
+           "Float64ArrayEncoder"]
 
 _HEAD = {1: struct.Struct("<iII"), 0: struct.Struct(">iII")}   # sec, nanosec, frame_id length
 _POSE = {1: struct.Struct("<7d"), 0: struct.Struct(">7d")}
@@ -135,12 +136,39 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
     return stamp_ns, None, None
 
 
-class PoseStampedEncoder:
+class _StampedEncoder:
+    """CDR bytes of a message ``header`` + ``n`` float64 (PoseStamped: 7, TwistStamped: 6), one frame id."""
+
+    _values: struct.Struct
+
+    def __init__(self, frame_id: str):
+        fb = frame_id.encode("utf-8")
+        self.frame_id = frame_id
+        self._offset = _aligned(16 + len(fb) + 1, 8)
+        self._buf = bytearray(self._offset + self._values.size)
+        self._buf[0:4] = _ENCAPSULATION_LE
+        struct.pack_into("<I", self._buf, 12, len(fb) + 1)
+        self._buf[16:16 + len(fb)] = fb
+
+    def encode(self, values, stamp_s: float) -> bytes:
+        """Return the bytes with ``values`` and the stamp ``stamp_s`` (s)."""
+        if not math.isfinite(stamp_s):
+            raise CCDMPError(f"stamp {stamp_s!r} s is not a finite time")
+        return self.encode_ns(values, int(round(stamp_s * 1e9)))
+
+    def encode_ns(self, values, stamp_ns: int) -> bytes:
+        """Return the bytes with ``values`` and the stamp ``stamp_ns`` (integer ns)."""
+        _STAMP_LE.pack_into(self._buf, 4, *_split_ns(stamp_ns))
+        self._values.pack_into(self._buf, self._offset, *(values.tolist() if hasattr(values, "tolist") else values))
+        return bytes(self._buf)
+
+
+class PoseStampedEncoder(_StampedEncoder):
     """
     Writes ``geometry_msgs/msg/PoseStamped`` CDR bytes for one frame id (little endian).
 
-    The buffer is built once; :meth:`encode` packs the stamp and the pose into it and returns
-    the bytes to hand to ``Publisher.publish``.
+    The buffer is built once; :meth:`encode` packs the stamp and the pose (7,: x, y, z, qx, qy,
+    qz, qw) into it and returns the bytes to hand to ``Publisher.publish``.
 
     Parameters
     ----------
@@ -148,28 +176,22 @@ class PoseStampedEncoder:
 
     """
 
-    def __init__(self, frame_id: str):
-        fb = frame_id.encode("utf-8")
-        self.frame_id = frame_id
-        self._pose_offset = _aligned(16 + len(fb) + 1, 8)
-        self._buf = bytearray(self._pose_offset + 56)
-        self._buf[0:4] = _ENCAPSULATION_LE
-        struct.pack_into("<I", self._buf, 12, len(fb) + 1)
-        self._buf[16:16 + len(fb)] = fb
-        self._pose = _POSE[1]
+    _values = _POSE[1]
 
-    def encode(self, pose, stamp_s: float) -> bytes:
-        """Bytes of a PoseStamped with ``pose`` (7,) and the stamp ``stamp_s`` (s)."""
-        if not math.isfinite(stamp_s):
-            raise CCDMPError(f"stamp {stamp_s!r} s is not a finite time")
-        return self.encode_ns(pose, int(round(stamp_s * 1e9)))
 
-    def encode_ns(self, pose, stamp_ns: int) -> bytes:
-        """Bytes of a PoseStamped with ``pose`` (7,) and the stamp ``stamp_ns`` (integer ns)."""
-        _STAMP_LE.pack_into(self._buf, 4, *_split_ns(stamp_ns))
-        values = pose.tolist() if hasattr(pose, "tolist") else pose
-        self._pose.pack_into(self._buf, self._pose_offset, *values)
-        return bytes(self._buf)
+class TwistStampedEncoder(_StampedEncoder):
+    """
+    Writes ``geometry_msgs/msg/TwistStamped`` CDR bytes for one frame id (little endian).
+
+    As :class:`PoseStampedEncoder`, with the twist (6,: vx, vy, vz, wx, wy, wz in m/s, rad/s).
+
+    Parameters
+    ----------
+    frame_id : str
+
+    """
+
+    _values = struct.Struct("<6d")
 
 
 class Float64ArrayEncoder:

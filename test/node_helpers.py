@@ -35,7 +35,7 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from ccdmp_ros.ros.session import RosSession
 from msg_adapters import pose_to_pose_stamped
-from ros_env import DOMAIN_BASE, DOMAIN_COUNT, ros_env  # noqa: F401  (ros_env: localhost-only subprocess environment)
+from ros_env import ros_env, shifted_domain  # noqa: F401  (ros_env: localhost-only subprocess environment)
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ccdmp-test-log-"))
@@ -111,8 +111,7 @@ class RosHarness(RosSession):
     error_type = AssertionError
 
     def __init__(self, domain_id: int, spin: bool = True):
-        # fixed ids are given relative to 80; CCDMP_TEST_DOMAIN_BASE moves them with the others
-        domain_id = domain_id - 80 + DOMAIN_BASE + DOMAIN_COUNT if domain_id >= 80 else domain_id
+        domain_id = shifted_domain(domain_id)  # CCDMP_TEST_DOMAIN_BASE moves fixed ids too
         super().__init__("test_probe", domain_id=domain_id, executor="single", spin_thread=spin)
 
 

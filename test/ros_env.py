@@ -52,6 +52,16 @@ def next_domain_id() -> int:
     return DOMAIN_BASE + (os.getpid() * 7 + next(_counter)) % DOMAIN_COUNT
 
 
+def shifted_domain(domain_id: int) -> int:
+    """
+    Return the domain a test's fixed id (80-99) stands for: 20 above ``DOMAIN_BASE``.
+
+    Fixed ids are written relative to the default base (60), so ``CCDMP_TEST_DOMAIN_BASE`` moves
+    them with the others; ids outside 80-99 are returned as they are.
+    """
+    return domain_id - 80 + DOMAIN_BASE + DOMAIN_COUNT if 80 <= domain_id < 100 else domain_id
+
+
 def ros_env(domain_id: int, **extra) -> dict:
     """
     Environment for a ROS 2 subprocess on ``domain_id``, localhost only.
@@ -73,7 +83,7 @@ def ros_env(domain_id: int, **extra) -> dict:
     """
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    env["ROS_DOMAIN_ID"] = str(shifted_domain(int(domain_id)))
     env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-test-log-")
     env.pop("ROS_LOCALHOST_ONLY", None)
     env.pop("ROS_STATIC_PEERS", None)

@@ -45,7 +45,7 @@ __all__ = [
     "MIN_QUATERNION_NORM", "POSE_FIELDS", "IDENTITY",
     "pose_problem", "first_pose_problem", "normalized_scalar", "normalize_quaternions",
     "normalize_poses", "compose", "to_frame", "transform_points", "points_to_frame",
-    "angle_between", "rotate_scalar",
+    "angle_between", "rotate_scalar", "FrameChange",
 ]
 
 #: Names of the seven numbers of a pose, in order.
@@ -196,3 +196,55 @@ def rotate_scalar(qx: float, qy: float, qz: float, qw: float,
     tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
     return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
             vz + qw * tz + (qx * ty - qy * tx))
+
+
+class FrameChange:
+    """
+    Poses and velocities of the world frame expressed in another frame, on floats.
+
+    Parameters
+    ----------
+    frame : array (7,), optional
+        The other frame's pose in the world frame (unit quaternion); None: the world frame itself.
+
+    """
+
+    def __init__(self, frame: ArrayLike | None = None) -> None:
+        self.set_frame(frame)
+
+    def set_frame(self, frame: ArrayLike | None) -> None:
+        """Change the frame's pose in the world frame (None: the identity)."""
+        self.identity = frame is None
+        f = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0] if frame is None else [float(v) for v in frame]
+        # inverse rotation: the conjugate
+        self._p = f[:3]
+        self._qi = (-f[3], -f[4], -f[5], f[6])
+
+    def _rot(self, vx: float, vy: float, vz: float) -> tuple[float, float, float]:
+        qx, qy, qz, qw = self._qi
+        tx, ty, tz = 2.0 * (qy * vz - qz * vy), 2.0 * (qz * vx - qx * vz), 2.0 * (qx * vy - qy * vx)
+        return (vx + qw * tx + (qy * tz - qz * ty), vy + qw * ty + (qz * tx - qx * tz),
+                vz + qw * tz + (qx * ty - qy * tx))
+
+    def pose(self, pose: NDArray[np.float64], out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Write ``pose`` (7,), given in the world frame, into ``out`` in this frame; return ``out``."""
+        if self.identity:
+            out[:] = pose
+            return out
+        x, y, z, bx, by, bz, bw = pose.tolist()
+        p = self._p
+        ax, ay, az, aw = self._qi
+        out[0:3] = self._rot(x - p[0], y - p[1], z - p[2])
+        out[3:7] = (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                    aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+        return out
+
+    def twist(self, twist: NDArray[np.float64], out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Write ``twist`` (6,), world-frame components, into ``out`` with this frame's components."""
+        if self.identity:
+            out[:] = twist
+            return out
+        vx, vy, vz, wx, wy, wz = twist.tolist()
+        out[0:3] = self._rot(vx, vy, vz)
+        out[3:6] = self._rot(wx, wy, wz)
+        return out

@@ -15,31 +15,49 @@
 """
 Node ``ccdmp``: steps a CCDMP follower on the node's ROS clock and publishes its goal pose.
 
-A fixed-rate control loop at ``rate_hz`` on the node's ROS clock (:class:`ControlLoop`:
-phase-locked deadlines fired by the spin loop; an rclpy timer under ``use_sim_time``) calls
-``model.step(t, leader_pose)`` with ``t`` the ROS time in seconds and publishes the follower's
-global goal pose, and the canonical clock's state on ``/ccdmp/phase``. All numerics are in the
-core (:class:`ccdmp_ros.core.ccdmp.CCDMP`); this node only moves data and keeps the run state.
+A fixed-rate control loop at ``rate_hz`` on the node's ROS clock (:class:`ControlLoop`: a thread
+of its own keeping phase-locked deadlines; an rclpy timer under ``use_sim_time``) calls
+``model.step(t, leader_pose)`` with ``t`` the ROS time in seconds, bounds the goal's motion
+(``max_linear_speed``, ``max_angular_speed``, ``max_linear_acceleration``) and publishes the goal
+and its twist in ``goal_frame``, and the canonical clock's state. All numerics are in the core
+(:class:`ccdmp_ros.core.ccdmp.CCDMP`, :class:`ccdmp_ros.core.limits.GoalLimiter`); this node
+moves data and keeps the run state.
+
+Names are relative or private, so the node composes under a namespace (``-r __ns:=/left``:
+``/left/ccdmp/start``, ``/left/ccdmp/follower_goal``, ...) and every topic can be remapped.
 
 Parameters
 ----------
 model_path : string
-    Model file (``ccdmp learn`` output). Loaded at start-up and by ``/ccdmp/reload``; changing
+    Model file (``ccdmp learn`` output). Loaded at start-up and by ``~/reload``; changing
     the parameter alone does not load it. A missing or bad file at start-up leaves the node
     serving without a model (an error is logged), so a model can be learned and loaded later.
 rate_hz : double, default 100.0
     Goal rate in (0, 10000]; may be changed at run time.
-leader_topic : string, default ``/ccdmp/leader_pose`` (read-only)
-    geometry_msgs/msg/PoseStamped of the leader (``leader_tracker`` output).
+leader_topic : string, default ``ccdmp/leader_pose`` (read-only)
+    geometry_msgs/msg/PoseStamped of the leader in ``world_frame`` (``leader_tracker`` output).
 leader_source : ``auto`` | ``topic`` | ``model``, default ``auto``
     ``auto``: the model's own leader primitive if its leader is not an observed agent, else the
     topic. Applies at the next start, reset or reload.
-goal_topic : string, default ``/ccdmp/follower_goal`` (read-only)
+goal_topic : string, default ``~/follower_goal`` (read-only)
 follower_state_topic : string, default empty (read-only)
-    If set, each run starts from the follower's latest pose received there (the first message
-    is waited for); empty: from the demonstration's start.
+    If set, each run starts from the follower's latest pose received there (in ``world_frame``;
+    the first message is waited for); empty: from the demonstration's start.
 world_frame : string, default ``world``
-    Frame of the leader (others are dropped) and of the goals.
+    Frame of the leader (others are dropped) and of the model.
+goal_frame : string, default empty (``world_frame``)
+    Frame of the goals, twists and the planned path (a robot's base frame). Its pose in
+    ``world_frame`` is ``goal_frame_pose`` if given, else looked up with tf2 where ``tf2_ros``
+    imports (the run waits until it is known); without either the value is refused.
+goal_frame_pose : double array, default empty
+    ``x y z qx qy qz qw``: the pose of ``goal_frame`` in ``world_frame`` (static).
+max_linear_speed : double, default 2.0 (m/s; 0: no limit)
+max_angular_speed : double, default 8.0 (rad/s; 0: no limit)
+max_linear_acceleration : double, default 50.0 (m/s^2; 0: no limit)
+    The goal moves towards the CCDMP's pose no faster than this; every tick a limit changes the
+    goal is counted, reported in ``/diagnostics`` and warned about (throttled). The robot's last
+    line of defence against a jumping goal (a tracker glitch, a partner that teleports), not a
+    safety rating. The defaults leave the demo's and the config files' motions untouched.
 temporal_factor_ratio : double, default 1.0 (> 0)
     Follower/leader temporal factor ratio; applied at run time without a phase jump.
 amplitude_scale : double, default 1.0 (> 0)
@@ -54,58 +72,98 @@ wait_for_subscriber : bool, default true
     hears, and the stream starts after matching (Fast DDS can block ``publish`` while a reader
     is being matched, a stall the control loop would report as late ticks).
 
+Topics
+------
+``~/follower_goal`` (PoseStamped), ``~/follower_twist`` (TwistStamped, the limited goal's
+velocity), ``~/phase`` (Float64MultiArray), in ``goal_frame`` at ``rate_hz`` while running;
+``~/state`` (String, latched): ``idle``, ``waiting: <what for>``, ``running``, ``paused: <why>``,
+``stopped``; ``~/planned_path`` (nav_msgs/Path, latched): the run's offline rollout, at each
+start and reload; ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): rates, late ticks
+and overruns since the last report, leader age, limits hit, model.
+
 Run states
 ----------
 ``idle`` (no run) -> ``waiting`` (start requested; waits for the model, the leader, the
-follower state and a goal subscriber) -> ``running`` <-> ``paused`` (stale leader);
-``stopped`` after ``/ccdmp/stop``. ``/ccdmp/start`` begins a run, or resumes a stopped one
-where it stopped; ``/ccdmp/reset`` discards the run (the next one starts from the beginning
-at the current time, at once if one was active); ``/ccdmp/reload`` loads ``model_path`` and
+follower state, the goal frame and a goal subscriber) -> ``running`` <-> ``paused`` (stale
+leader); ``stopped`` after ``~/stop``. ``~/start`` begins a run, or resumes a stopped one
+where it stopped; ``~/reset`` discards the run (the next one starts from the beginning
+at the current time, at once if one was active); ``~/reload`` loads ``model_path`` and
 restarts an active run with the new model, or keeps the old model and says why it failed.
-A backward jump of the ROS clock (a restarted simulation) restarts an active run.
+A backward jump of the ROS clock (a restarted simulation) restarts an active run. The goal
+stream is continuous across runs: a run that begins away from the last goal is approached
+within the limits (a run from ``follower_state_topic`` begins where the robot is).
 
 Real-time behaviour
 -------------------
-The control-loop callback does no logging and allocates only what rclpy's ``clock.now()`` and
-``publish`` do: it packs the goal and phase into preallocated serialized messages. It counts overruns
-(callback longer than the period) and late ticks (gap between ticks over 1.5 periods, in ROS
-time); a 1 Hz wall-clock timer reports them with a throttled warning.
-
+The control loop runs in a thread of its own, so loading a model (in the ``~/reload`` service,
+in the executor's thread) or a burst of messages does not delay it; a lock guards the state it
+shares with the other callbacks. Its callback does no logging and allocates only what rclpy's
+``clock.now()`` and ``publish`` do: it packs goal, twist and phase into preallocated serialized
+messages. It counts overruns (callback longer than the period) and late ticks (gap between
+ticks over 1.5 periods, in ROS time); a 1 Hz wall-clock timer reports them (figures since the
+last report) with a throttled warning, and publishes the diagnostics.
 """
 
 from __future__ import annotations
 
+import copy
 import sys
+import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 import numpy as np
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.errors import CCDMPError, first_line
-from ccdmp_ros.nodes.run_state import ACTIVE, load_run_model, RunState, RunStats
+from ccdmp_ros.core.poses import normalized_scalar
+from ccdmp_ros.nodes.goal_stream import GoalStream, PathPlanner
+from ccdmp_ros.nodes.run_state import (ACTIVE, diagnostic_status, load_run_model, RunState, RunStats,
+                                       state_text)
 from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main, ros_now_s
-from ccdmp_ros.ros.parameters import (check_non_empty, check_one_of, check_positive, check_topic, DescribedParameters,
-                                      ParamSpec)
-from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
+from ccdmp_ros.ros.frames import FrameLookup, tf2_available
+from ccdmp_ros.ros.parameters import (check_non_empty, check_non_negative, check_one_of, check_positive, check_topic,
+                                      DescribedParameters, FloatListSpec, ParamSpec)
+from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
-from msg_adapters import accept_pose_stamped, fill_float64_multi_array, Float64ArrayEncoder, PoseStampedEncoder
+from msg_adapters import accept_pose_stamped, diagnostic_array, text_message
 
 NODE_NAME = "ccdmp"
-PHASE_TOPIC = "~/phase"  # private: /ccdmp/phase, /left/ccdmp/phase under a namespace
-PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start"
+STATE_TOPIC = "~/state"
+DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as every ROS diagnostics publisher
+#: How often a goal frame's pose is looked up with tf2 (Hz).
+TF2_REFRESH_HZ = 20.0
 
 IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
                                            RunState.PAUSED, RunState.STOPPED)
 
 
+def check_frame_pose(v) -> str | None:
+    """Check: empty, or 7 finite numbers ``x y z qx qy qz qw`` with a usable quaternion."""
+    if not v:
+        return None
+    if len(v) != 7:
+        return f"must be empty or 7 numbers x y z qx qy qz qw, got {len(v)}"
+    try:
+        normalized_scalar(v, "goal_frame_pose")
+    except CCDMPError as exc:
+        return f"is not a pose: {exc}"
+    return None
+
+
+def _frame_or_empty(v) -> str | None:
+    return None if v == "" else check_non_empty(v)
+
+
 PARAMS = (
-    ParamSpec("model_path", "", "Model file; loaded at start-up and by /ccdmp/reload.",
+    ParamSpec("model_path", "", "Model file; loaded at start-up and by ~/reload.",
               constraints="path of a model YAML file, or empty"),
     ParamSpec("rate_hz", 100.0, "Goal rate in Hz.", check_positive(10000.0),
               constraints="0 < rate_hz <= 10000"),
@@ -120,8 +178,18 @@ PARAMS = (
               "Follower pose topic giving the start pose of each run (empty: the "
               "demonstration's start).", check_topic(allow_empty=True), read_only=True,
               constraints="topic name or empty"),
-    ParamSpec("world_frame", "world", "Frame of the leader and of the goals.",
+    ParamSpec("world_frame", "world", "Frame of the leader and of the model.",
               check_non_empty, constraints="non-empty frame id"),
+    ParamSpec("goal_frame", "", "Frame of the goals, twists and planned path (empty: world_frame).",
+              _frame_or_empty, constraints="frame id, or empty for world_frame"),
+    FloatListSpec("goal_frame_pose", [], "Pose of goal_frame in world_frame: x y z qx qy qz qw (empty: tf2).",
+                  check_frame_pose, constraints="empty, or 7 numbers x y z qx qy qz qw"),
+    ParamSpec("max_linear_speed", 2.0, "Largest speed of the goal (m/s; 0: no limit).",
+              check_non_negative(100.0), constraints="0 <= v <= 100"),
+    ParamSpec("max_angular_speed", 8.0, "Largest angular speed of the goal (rad/s; 0: no limit).",
+              check_non_negative(1000.0), constraints="0 <= w <= 1000"),
+    ParamSpec("max_linear_acceleration", 50.0, "Largest acceleration of the goal (m/s^2; 0: no limit).",
+              check_non_negative(10000.0), constraints="0 <= a <= 10000"),
     ParamSpec("temporal_factor_ratio", 1.0, "Follower/leader temporal factor ratio.",
               check_positive(1000.0), constraints="0 < r <= 1000"),
     ParamSpec("amplitude_scale", 1.0, "Scale of the periodic follower's amplitude.",
@@ -132,6 +200,17 @@ PARAMS = (
     ParamSpec("wait_for_subscriber", True,
               "Begin a run only once the goal topic has a subscriber."),
 )
+
+LIMIT_PARAMS = ("max_linear_speed", "max_angular_speed", "max_linear_acceleration")
+
+
+def goal_frame_problem(values: dict) -> str | None:
+    """Return why the goal frame of parameter ``values`` cannot be known here, or None."""
+    frame = values["goal_frame"] or values["world_frame"]
+    if frame == values["world_frame"] or values["goal_frame_pose"] or tf2_available():
+        return None
+    return (f"goal_frame {frame!r} needs its pose in {values['world_frame']!r} as goal_frame_pose "
+            f"(x y z qx qy qz qw): tf2_ros is not installed here")
 
 
 class CCDMPNode(Node):
@@ -151,6 +230,8 @@ class CCDMPNode(Node):
         The loaded model.
     stats : RunStats
         The counters.
+    goals : GoalStream
+        The goal outputs (``goals.limiter.hits``: the limits' counts).
 
     """
 
@@ -158,47 +239,32 @@ class CCDMPNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._log = self.get_logger()
         self._throttle = Throttle(self._log, period_s=5.0)
+        # the control thread and the executor's callbacks share the run state
+        self._lock = threading.RLock()
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
+        self.add_on_set_parameters_callback(self._check_goal_frame)
         p = self.params
+        problem = goal_frame_problem(p.values)
+        if problem is not None:
+            raise CCDMPError(problem)
         self.state = IDLE
+        self._reason = None
+        self._published_state = None
         self.model = None
+        self._plan_model = None
         self._model_path_loaded = None
         self._use_topic = True
         self.stats = RunStats()
         self._reported = RunStats()
-
-        # Hot-path state, preallocated.
-        self._frame = p["world_frame"]
-        self._stale_ns = int(p["stale_timeout_s"] * 1e9)
-        self._leader = np.zeros(7)
-        self._leader_scratch = np.zeros(7)
-        self._leader_arrival_ns = None
-        self._follower = np.zeros(7)
-        self._follower_scratch = np.zeros(7)
-        self._have_follower = False
-        # the goal and phase streams are published serialized, from preallocated buffers
-        self._goal_enc = PoseStampedEncoder(self._frame)
-        self._frame_bytes = self._frame.encode()
-        phase = Float64MultiArray()
-        fill_float64_multi_array(phase, [0.0, 0.0, 0.0], label=PHASE_LABEL)
-        self._phase_enc = Float64ArrayEncoder(phase)
-        self._last_tick_ns = None
-
-        self._goal_pub = self.create_publisher(PoseStamped, p["goal_topic"], STREAM_PUB_QOS)
-        self._phase_pub = self.create_publisher(Float64MultiArray, PHASE_TOPIC, STREAM_PUB_QOS)
-        self._leader_sub = self.create_subscription(PoseStamped, p["leader_topic"],
-                                                    self._on_leader, STREAM_SUB_QOS, raw=True)
-        self._follower_sub = None
-        if p["follower_state_topic"]:
-            self._follower_sub = self.create_subscription(
-                PoseStamped, p["follower_state_topic"], self._on_follower, STREAM_SUB_QOS, raw=True)
-
+        self._hits_reported = None
+        self._report_t = time.monotonic()
+        self._init_streams()
+        self._init_frames()
         for name, cb in (("start", self._srv_start), ("stop", self._srv_stop),
                          ("reset", self._srv_reset), ("reload", self._srv_reload)):
             self.create_service(Trigger, f"~/{name}", cb)
-
         self._set_period(p["rate_hz"])
-        self._loop = ControlLoop(self, p["rate_hz"], self._tick)
+        self._loop = ControlLoop(self, p["rate_hz"], self._tick, own_thread=True)
         self.control_loops = (self._loop,)
         self._report_timer = self.create_timer(1.0, self._report,
                                                clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -206,14 +272,84 @@ class CCDMPNode(Node):
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=False),
             post_callback=self._on_jump)
-
+        self._publish_state()
         if p["model_path"]:
             ok, message = self._load(p["model_path"])
             _log_result(self._log, ok, message)
         else:
-            self._log.warning("no model_path set: set it and call /ccdmp/reload")
+            self._log.warning("no model_path set: set it and call ~/reload")
         if self.model is not None and p["autostart"]:
             self._begin_waiting()
+
+    def _init_streams(self) -> None:
+        p = self.params
+        # hot-path state, preallocated
+        self._frame = p["world_frame"]
+        self._frame_bytes = self._frame.encode()
+        self._stale_ns = int(p["stale_timeout_s"] * 1e9)
+        self._leader = np.zeros(7)
+        self._leader_scratch = np.zeros(7)
+        self._leader_arrival_ns = None
+        self._follower = np.zeros(7)
+        self._follower_scratch = np.zeros(7)
+        self._have_follower = False
+        self._last_tick_ns = None
+        self.goals = GoalStream(self, p["goal_topic"], p["goal_frame"] or p["world_frame"],
+                                [p[k] for k in LIMIT_PARAMS])
+        self.planner = PathPlanner(self, self._log)
+        self._state_pub = self.create_publisher(String, STATE_TOPIC, LATCHED_QOS)
+        self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
+        self._leader_sub = self.create_subscription(PoseStamped, p["leader_topic"],
+                                                    self._on_leader, STREAM_SUB_QOS, raw=True)
+        self._follower_sub = None
+        if p["follower_state_topic"]:
+            self._follower_sub = self.create_subscription(
+                PoseStamped, p["follower_state_topic"], self._on_follower, STREAM_SUB_QOS, raw=True)
+
+    # ------------------------------------------------------------------ goal frame
+    def _init_frames(self) -> None:
+        self._frames = None  # a tf2 lookup, made when the goal frame needs one
+        self._tf2_timer = None
+        self._goal_frame_known = True
+        self._apply_goal_frame()
+
+    def _apply_goal_frame(self) -> None:
+        """Take the goal frame from the parameters: world, a static pose, or tf2 (looked up by a timer)."""
+        p = self.params
+        frame = p["goal_frame"] or p["world_frame"]
+        self.goals.set_frame_id(frame)
+        if frame == p["world_frame"]:
+            self.goals.set_frame_pose(None)
+            self._goal_frame_known = True
+        elif p["goal_frame_pose"]:
+            self.goals.set_frame_pose(normalized_scalar(p["goal_frame_pose"], "goal_frame_pose"))
+            self._goal_frame_known = True
+        else:
+            self._goal_frame_known = False
+            if self._frames is None or self._frames.world_frame != p["world_frame"]:
+                self._frames = FrameLookup(self, p["world_frame"])
+            if self._tf2_timer is None:
+                self._tf2_timer = self.create_timer(1.0 / TF2_REFRESH_HZ, self._refresh_goal_frame)
+            self._refresh_goal_frame()
+
+    def _refresh_goal_frame(self) -> None:
+        p = self.params
+        frame = p["goal_frame"] or p["world_frame"]
+        if frame == p["world_frame"] or p["goal_frame_pose"] or self._frames is None:
+            return
+        pose = self._frames.pose_of(frame)
+        if pose is not None:
+            with self._lock:
+                self.goals.set_frame_pose(pose)
+                self._goal_frame_known = True
+
+    def _check_goal_frame(self, parameters) -> SetParametersResult:
+        values = dict(self.params.values)
+        for q in parameters:
+            if q.name in ("goal_frame", "goal_frame_pose", "world_frame"):
+                values[q.name] = [] if q.value is None and q.name == "goal_frame_pose" else q.value
+        problem = goal_frame_problem(values)
+        return SetParametersResult(successful=problem is None, reason=problem or "")
 
     # ------------------------------------------------------------------ model and runs
     def _set_period(self, rate_hz: float) -> None:
@@ -221,21 +357,50 @@ class CCDMPNode(Node):
         self._late_ns = int(1.5e9 / rate_hz)
 
     def _load(self, path: str):
-        """Load ``path``; on failure keep the current model. Returns (ok, one-line message)."""
+        """Load ``path`` (in the caller's thread; the control loop runs on); on failure keep the current model."""
         try:
             model, use_topic = load_run_model(path, self.params["leader_source"])
+            plan_model = copy.deepcopy(model)
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
             return False, f"cannot load {path!r} ({keep}): {first_line(exc)}"
-        self.model = model
-        self._use_topic = use_topic
-        self._model_path_loaded = path
+        with self._lock:
+            self.model = model
+            self._plan_model = plan_model
+            self._use_topic = use_topic
+            self._model_path_loaded = path
         src = f"topic {self.params['leader_topic']}" if use_topic else "the model's primitive"
+        self._plan(None, None, ros_now_s(self))
         return True, f"loaded {path} (mode {model.mode}, leader from {src})"
 
+    def _plan(self, follower_start, leader_pose, t: float) -> None:
+        """Publish the planned path of a run starting at ``t`` (computed in the planner's thread)."""
+        if self._plan_model is None:
+            return
+        if leader_pose is None and self._use_topic:
+            if self._leader_arrival_ns is None:
+                return  # no leader yet: the path comes when the run begins
+            leader_pose = self._leader.copy()
+        self.planner.submit(self._plan_model, t, self.goals.frame_id, self.goals.frame_pose,
+                            follower_start=follower_start, leader_pose=leader_pose,
+                            ratio=self.params["temporal_factor_ratio"],
+                            amplitude=self.params["amplitude_scale"])
+
+    def _set_state(self, state: RunState, reason: str | None = None) -> None:
+        self.state = state
+        self._reason = reason
+        self._publish_state()
+
+    def _publish_state(self) -> None:
+        text = state_text(self.state, self._reason)
+        if text != self._published_state:
+            self._published_state = text
+            self._state_pub.publish(text_message(text))
+
     def _begin_waiting(self) -> None:
-        self.state = WAITING
+        self._set_state(WAITING, self._waiting_for(self.get_clock().now().nanoseconds))
         self._last_tick_ns = None
+        self.goals.hold()
 
     def _waiting_for(self, now_ns: int) -> str | None:
         """Return what a waiting run still needs, or None when it can begin."""
@@ -246,23 +411,36 @@ class CCDMPNode(Node):
             return f"a leader pose on {self.params['leader_topic']}"
         if self._follower_sub is not None and not self._have_follower:
             return f"the follower's pose on {self.params['follower_state_topic']}"
-        if self.params["wait_for_subscriber"] and self._goal_pub.get_subscription_count() == 0:
-            return f"a subscriber of {self.params['goal_topic']}"
+        if not self._goal_frame_known:
+            return (f"the pose of goal_frame {self.goals.frame_id!r} in {self.params['world_frame']!r} "
+                    f"(tf2)")
+        if self.params["wait_for_subscriber"] and self.goals.subscription_count() == 0:
+            return f"a subscriber of {self.resolve_topic_name(self.params['goal_topic'])}"
         return None
 
     def _begin_run(self, t: float) -> None:
         m = self.model
-        m.reset(t, follower_start=self._follower.copy() if self._have_follower else None,
-                leader_pose=self._leader.copy() if self._use_topic else None)
+        start = self._follower.copy() if self._have_follower else None
+        leader = self._leader.copy() if self._use_topic else None
+        m.reset(t, follower_start=start, leader_pose=leader)
         # from the run's first instant: no ramp at the beginning
         m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
         m.set_amplitude_scale(self.params["amplitude_scale"], t)
-        self.state = RUNNING
+        if start is not None:
+            self.goals.restart()  # the run begins where the robot is
+        else:
+            self.goals.hold()  # from the last goal, if any, within the limits
+        self._set_state(RUNNING)
         self.stats.runs += 1
+        self._plan(start, leader, t)
         self._log.info(f"run {self.stats.runs} started at t = {t:.3f} s")
 
     # ------------------------------------------------------------------ control loop
     def _tick(self) -> None:
+        with self._lock:
+            self._tick_locked()
+
+    def _tick_locked(self) -> None:
         c0 = time.perf_counter()
         now_ns = self.get_clock().now().nanoseconds
         stats = self.stats
@@ -279,17 +457,18 @@ class CCDMPNode(Node):
         t = now_ns * 1e-9
         if self._use_topic and now_ns - self._leader_arrival_ns > self._stale_ns:
             self.model.pause(t)
-            self.state = PAUSED
+            self.goals.hold()
+            self._set_state(PAUSED, f"leader on {self.params['leader_topic']} stale (no pose for over "
+                                    f"{self.params['stale_timeout_s']:g} s)")
             stats.stale_pauses += 1
             return
         try:
-            pose, _twist = self.model.step(t, self._leader if self._use_topic else None)
+            pose, twist = self.model.step(t, self._leader if self._use_topic else None)
         except Exception as exc:  # noqa: B902 - a model failure must not kill the node
-            self.state = IDLE
-            self._log.error(f"model step failed, run ended: {type(exc).__name__}: {exc}")
+            self._set_state(IDLE, f"model step failed, run ended: {type(exc).__name__}: {exc}")
+            self._log.error(self._reason)
             return
-        self._goal_pub.publish(self._goal_enc.encode_ns(pose, now_ns))
-        self._phase_pub.publish(self._phase_enc.encode(self.model.phase))
+        self.goals.publish(pose, twist, self.model.phase, now_ns, self._period_s)
         stats.goals += 1
         dt = time.perf_counter() - c0
         if dt > self._period_s:
@@ -302,31 +481,55 @@ class CCDMPNode(Node):
         if self.state is WAITING:
             need = self._waiting_for(now_ns)
             if need is not None:
+                if need != self._reason:
+                    self._set_state(WAITING, need)
                 self._throttle.warn("waiting", f"waiting for {need} to start the run")
                 return False
             try:
                 self._begin_run(now_ns * 1e-9)
             except Exception as exc:  # noqa: B902 - a model failure must not kill the node
-                self.state = IDLE
-                self._log.error(f"cannot start the run: {type(exc).__name__}: {exc}")
+                self._set_state(IDLE, f"cannot start the run: {type(exc).__name__}: {exc}")
+                self._log.error(self._reason)
                 return False
             return True
         if self.state is PAUSED:
             if now_ns - self._leader_arrival_ns <= self._stale_ns:
                 self.model.resume(now_ns * 1e-9)
-                self.state = RUNNING
+                self._set_state(RUNNING)
                 self._log.info("leader fresh again: run resumed")
                 return True
-            self._throttle.warn(
-                "stale", f"leader on {self.params['leader_topic']} is stale (no pose for "
-                f"over {self.params['stale_timeout_s']:g} s): goals paused")
+            self._throttle.warn("stale", f"{self._reason}: goals paused")
         return False
 
     def _report(self) -> None:
-        message = self.stats.overrun_report(self._reported, self.params["rate_hz"])
+        """Once a second (wall clock): warnings about late ticks and limits, and the diagnostics."""
+        with self._lock:
+            now = time.monotonic()
+            stats, hits = self.stats, self.goals.limiter.hits
+            hits_before = self._hits_reported if self._hits_reported is not None else type(hits)()
+            message = stats.overrun_report(self._reported, self.params["rate_hz"])
+            limited = hits.total() - hits_before.total()
+            leader_age = (None if self._leader_arrival_ns is None
+                          else (self.get_clock().now().nanoseconds - self._leader_arrival_ns) * 1e-9)
+            level, text, values = diagnostic_status(
+                self.state, self._reason, stats, self._reported, now - self._report_t, self.params["rate_hz"],
+                leader_age, hits, hits_before, self._model_path_loaded if self.model is not None else None)
+            self._reported = stats.copy()
+            self._hits_reported = hits.copy()
+            self._report_t = now
+            stats.start_report_window()
         if message is not None:
             self._throttle.warn("overrun", message)
-        self._reported = self.stats.copy()
+        if limited:
+            self._throttle.warn("limited", (
+                f"goal limited on {limited} ticks since the last report (linear speed "
+                f"{values['limited_linear_speed']}, acceleration {values['limited_linear_acceleration']}, "
+                f"angular speed {values['limited_angular_speed']}): the CCDMP's pose moved faster than "
+                f"max_linear_speed {self.params['max_linear_speed']:g} m/s, max_linear_acceleration "
+                f"{self.params['max_linear_acceleration']:g} m/s^2 or max_angular_speed "
+                f"{self.params['max_angular_speed']:g} rad/s allow"))
+        name = f"{self.get_fully_qualified_name()}: goal stream"
+        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, name, text, "", values)]))
 
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
@@ -336,30 +539,37 @@ class CCDMPNode(Node):
             self.stats.dropped_leader += 1
             self._throttle.warn(f"leader_{kind}", f"dropped a leader pose: {reason}")
             return
-        self._leader[:] = self._leader_scratch
-        self._leader_arrival_ns = self.get_clock().now().nanoseconds
-        self.stats.leader_msgs += 1
+        with self._lock:
+            self._leader[:] = self._leader_scratch
+            self._leader_arrival_ns = self.get_clock().now().nanoseconds
+            self.stats.leader_msgs += 1
 
     def _on_follower(self, raw: bytes) -> None:
         _stamp, kind, reason = accept_pose_stamped(raw, self._follower_scratch, self._frame_bytes)
         if kind is not None:
             self._throttle.warn(f"follower_{kind}", f"dropped a follower state pose: {reason}")
             return
-        self._follower[:] = self._follower_scratch
-        self._have_follower = True
+        with self._lock:
+            self._follower[:] = self._follower_scratch
+            self._have_follower = True
 
     def _on_jump(self, info) -> None:
-        self._leader_arrival_ns = None
-        self._have_follower = False
-        self._last_tick_ns = None
-        if self.state in ACTIVE:
-            self._log.warning("ROS clock jumped back: the run restarts")
-            self._begin_waiting()
-        elif self.state is STOPPED:
-            self.state = IDLE
+        with self._lock:
+            self._leader_arrival_ns = None
+            self._have_follower = False
+            self._last_tick_ns = None
+            if self.state in ACTIVE:
+                self._log.warning("ROS clock jumped back: the run restarts")
+                self._begin_waiting()
+            elif self.state is STOPPED:
+                self._set_state(IDLE)
 
     # ------------------------------------------------------------------ parameters
     def _on_params(self, changed) -> None:
+        with self._lock:
+            self._apply_params(changed)
+
+    def _apply_params(self, changed) -> None:
         t = ros_now_s(self)
         if "rate_hz" in changed:
             self._set_period(changed["rate_hz"])
@@ -370,7 +580,10 @@ class CCDMPNode(Node):
         if "world_frame" in changed:
             self._frame = changed["world_frame"]
             self._frame_bytes = self._frame.encode()
-            self._goal_enc = PoseStampedEncoder(self._frame)
+        if {"world_frame", "goal_frame", "goal_frame_pose"} & changed.keys():
+            self._apply_goal_frame()
+        if set(LIMIT_PARAMS) & changed.keys():
+            self.goals.limiter.set_limits(*(self.params[k] for k in LIMIT_PARAMS))
         active = self.model is not None and self.state in (RUNNING, PAUSED, STOPPED)
         try:
             if "temporal_factor_ratio" in changed and active:
@@ -382,16 +595,20 @@ class CCDMPNode(Node):
 
     # ------------------------------------------------------------------ services
     def _srv_start(self, request, response):
+        with self._lock:
+            return self._start(response)
+
+    def _start(self, response):
         if self.model is None:
             response.success = False
-            response.message = "no model loaded: set model_path and call /ccdmp/reload"
+            response.message = "no model loaded: set model_path and call ~/reload"
         elif self.state in ACTIVE:
             response.success = True
             response.message = f"already {self.state.value}"
         elif self.state is STOPPED:
             t = ros_now_s(self)
             self.model.resume(t)
-            self.state = RUNNING
+            self._set_state(RUNNING)
             self._last_tick_ns = None
             response.success = True
             response.message = f"resumed at t = {t:.3f} s"
@@ -403,26 +620,29 @@ class CCDMPNode(Node):
         return response
 
     def _srv_stop(self, request, response):
-        if self.state in (RUNNING, PAUSED):
-            if self.state is RUNNING:
-                self.model.pause(ros_now_s(self))
-            self.state = STOPPED
-            response.message = "stopped: /ccdmp/start resumes, /ccdmp/reset starts over"
-        elif self.state is WAITING:
-            self.state = IDLE
-            response.message = "stopped before the run began"
-        else:
-            response.message = f"not running ({self.state.value})"
+        with self._lock:
+            if self.state in (RUNNING, PAUSED):
+                if self.state is RUNNING:
+                    self.model.pause(ros_now_s(self))
+                self.goals.hold()
+                self._set_state(STOPPED, "by ~/stop: ~/start resumes, ~/reset starts over")
+                response.message = "stopped: ~/start resumes, ~/reset starts over"
+            elif self.state is WAITING:
+                self._set_state(IDLE)
+                response.message = "stopped before the run began"
+            else:
+                response.message = f"not running ({self.state.value})"
         response.success = True
         return response
 
     def _srv_reset(self, request, response):
-        if self.state in ACTIVE:
-            self._begin_waiting()
-            response.message = "reset: a new run starts from the beginning"
-        else:
-            self.state = IDLE
-            response.message = "reset: /ccdmp/start begins from the beginning"
+        with self._lock:
+            if self.state in ACTIVE:
+                self._begin_waiting()
+                response.message = "reset: a new run starts from the beginning"
+            else:
+                self._set_state(IDLE)
+                response.message = "reset: ~/start begins from the beginning"
         response.success = True
         return response
 
@@ -433,17 +653,29 @@ class CCDMPNode(Node):
             response.message = "model_path is empty: set it to a model file first"
             return response
         was_active = self.state in ACTIVE
-        ok, message = self._load(path)
+        ok, message = self._load(path)  # outside the lock: the control loop runs on meanwhile
         response.success = ok
         if ok:
-            if was_active or (self.state is IDLE and self.params["autostart"]):
-                self._begin_waiting()
-                message += "; run restarts"
-            else:
-                self.state = IDLE
+            with self._lock:
+                if was_active or (self.state is IDLE and self.params["autostart"]):
+                    self._begin_waiting()
+                    message += "; run restarts"
+                else:
+                    self._set_state(IDLE)
         response.message = message
         _log_result(self._log, ok, message)
         return response
+
+    # ------------------------------------------------------------------ shutdown
+    def close(self) -> None:
+        """Stop the control thread and the planner (before the node is destroyed)."""
+        self._loop.stop()
+        self.planner.close()
+
+    def destroy_node(self):
+        """Stop the threads, then destroy the node."""
+        self.close()
+        return super().destroy_node()
 
 
 def _log_result(logger, ok: bool, message: str) -> None:

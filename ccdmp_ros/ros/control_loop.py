@@ -16,7 +16,14 @@
 
 from __future__ import annotations
 
+import sys
+import threading
+
 __all__ = ["ControlLoop"]
+
+#: The GIL switch interval (s) a process with a control thread runs with: the thread waits at most
+#: this long for the interpreter when another thread is busy in Python (the default is 5 ms).
+CONTROL_SWITCH_INTERVAL_S = 0.0005
 
 
 class ControlLoop:
@@ -33,12 +40,19 @@ class ControlLoop:
     (``benchmarks/ros_results.md``). Under ``use_sim_time`` the rclpy timer stays: it follows
     ``/clock`` jumps.
 
+    With ``own_thread``, :meth:`take_over` starts a thread of its own instead, which keeps the same
+    deadlines: the callback then runs while the spin loop is busy elsewhere (a service that loads a
+    model file, a burst of messages), so its stream keeps its rate; the node guards the state the
+    callback shares with its other callbacks. :meth:`stop` ends the thread.
+
     Parameters
     ----------
     node : rclpy.node.Node
     rate_hz : float
     callback : callable
         Called without arguments; it reads the clock itself.
+    own_thread : bool
+        Fire from a thread of its own once taken over (see above).
 
     Attributes
     ----------
@@ -50,10 +64,13 @@ class ControlLoop:
 
     """
 
-    def __init__(self, node, rate_hz: float, callback):
+    def __init__(self, node, rate_hz: float, callback, own_thread: bool = False):
         self.node = node
         self.callback = callback
         self.external = False
+        self.own_thread = own_thread
+        self._thread = None
+        self._stop = threading.Event()
         self._timer = None
         self._clock = node.get_clock()
         self.next_ns = None
@@ -77,10 +94,43 @@ class ControlLoop:
             self._timer = None
         self.external = True
         self.next_ns = None
+        if self.own_thread and self._thread is None:
+            sys.setswitchinterval(min(sys.getswitchinterval(), CONTROL_SWITCH_INTERVAL_S))
+            self._thread = threading.Thread(target=self._run, name="control-loop", daemon=True)
+            self._thread.start()
         return True
+
+    def stop(self) -> None:
+        """End the control thread (if any) and wait for it; the callback is not called again."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=5.0)
+        if self._timer is not None:
+            self.node.destroy_timer(self._timer)
+            self._timer = None
+
+    def _run(self) -> None:
+        stop = self._stop
+        context = self.node.context
+        while not stop.is_set() and context.ok():
+            try:
+                wait = self._fire_due()
+            except Exception as exc:  # noqa: B902 - the thread must outlive one failing tick
+                if stop.is_set() or not context.ok():
+                    return  # shutting down: the publishers are gone
+                self.node.get_logger().error(f"control loop tick failed: {type(exc).__name__}: {exc}",
+                                             throttle_duration_sec=5.0)
+                wait = self.period_ns * 1e-9
+            if wait > 0.0:
+                stop.wait(wait)
 
     def poll(self) -> float:
         """Fire the callback if its deadline has come; return the seconds to the next one."""
+        if self._thread is not None:
+            return 1.0  # the thread keeps the deadlines
+        return self._fire_due()
+
+    def _fire_due(self) -> float:
         now = self._clock.now().nanoseconds
         nxt = self.next_ns
         if nxt is None:

@@ -49,6 +49,7 @@ __all__ = [
     "check_non_empty",
     "check_topic",
     "check_topic_list",
+    "FloatListSpec",
 ]
 
 Check = Callable[[Any], "str | None"]
@@ -286,3 +287,30 @@ class DescribedParameters:
         result = self._node.set_parameters([Parameter(name, value=value)])[0]
         if not result.successful:
             raise CCDMPError(result.reason)
+
+
+class FloatListSpec(ParamSpec):
+    """
+    A floating-point array parameter whose default is the empty list ("not given").
+
+    As for an empty string list, an empty default gives rclpy no element type, so the parameter is
+    dynamically typed and its check keeps it a list of numbers (integers are accepted: ``[0, 0,
+    1, 0, 0, 0, 1]`` on a command line); a parameter file's ``[]`` reads as empty.
+    """
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the descriptor, dynamically typed."""
+        d = super().descriptor()
+        d.dynamic_typing = True
+        return d
+
+    def reason(self, value) -> str | None:
+        """One-line reason why ``value`` is refused, or None (unset reads as empty)."""
+        if value is not None and (isinstance(value, (str, bytes)) or not hasattr(value, "__len__")
+                                  or not all(_is_number(v) for v in value)):
+            return f"{self.name} must be a list of numbers, got {value!r}"
+        return super().reason([] if value is None else list(value))
+
+    def coerce(self, value):
+        """Return the value as a list of floats (``[]`` when unset)."""
+        return [] if value is None else [float(v) for v in value]

@@ -32,6 +32,10 @@ the newest sample matters to a control loop, and a retransmitted old pose is wor
 * :func:`matching_qos`, :func:`bag_qos_of_publishers`, :func:`playback_qos` -- ``ccdmp record``
   subscribes so as to match every publisher and stores their profiles in the bag; ``ccdmp play``
   publishes with what was stored.
+* :data:`LATCHED_QOS` -- state a late subscriber must still get (the ``ccdmp`` node's ``~/state``
+  and ``~/planned_path``): RELIABLE, KEEP_LAST 1, TRANSIENT_LOCAL, as ``/robot_description`` is
+  published; a subscriber asks for TRANSIENT_LOCAL to get the last message on joining (RViz:
+  Durability "Transient Local").
 * Services use the rclpy defaults (reliable, services profile).
 """
 
@@ -42,6 +46,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 __all__ = [
     "STREAM_PUB_QOS",
     "STREAM_SUB_QOS",
+    "LATCHED_QOS",
     "recording_qos",
     "matching_qos",
     "bag_qos_of_publishers",
@@ -63,6 +68,9 @@ STREAM_PUB_QOS = _profile(reliable=True, transient=False, depth=10)
 
 #: Subscribers of the pose streams (see the module docstring).
 STREAM_SUB_QOS = _profile(reliable=False, transient=False, depth=10)
+
+#: Latched state: the last message is given to every subscriber that joins later.
+LATCHED_QOS = _profile(reliable=True, transient=True, depth=1)
 
 
 def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
