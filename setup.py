@@ -26,6 +26,8 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.yaml")),
+        # `ros2 launch ccdmp_ros <file>` looks in share/ccdmp_ros/launch
+        ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],
     # what makes `colcon test` run the suite with pytest (without it colcon falls back to unittest);

@@ -22,7 +22,9 @@ for exe in ccdmp leader_tracker ccdmp_node ccdmp_learner; do
   if [ -x "$prefix/lib/ccdmp_ros/$exe" ]; then echo "ok: lib/ccdmp_ros/$exe"; else echo "MISSING: lib/ccdmp_ros/$exe"; status=1; fi
 done
 for f in share/ccdmp_ros/package.xml share/ament_index/resource_index/packages/ccdmp_ros \
-         share/ccdmp_ros/config/handover.yaml share/ccdmp_ros/config/wiping.yaml; do
+         share/ccdmp_ros/config/handover.yaml share/ccdmp_ros/config/wiping.yaml \
+         share/ccdmp_ros/config/two_arms.yaml share/ccdmp_ros/launch/handover.launch.py \
+         share/ccdmp_ros/launch/wiping.launch.py share/ccdmp_ros/launch/two_arms.launch.py; do
   if [ -f "$prefix/$f" ]; then echo "ok: $f"; else echo "MISSING: $f"; status=1; fi
 done
 # the installed command line runs from the install space
