@@ -13,17 +13,18 @@
 # limitations under the License.
 
 """
-The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call.
+The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call, param, topic, bag.
 
 One module per verb (``ccdmp_ros/cli/<verb>.py``), each with ``add_arguments(parser)``, a job
 that takes keyword arguments (``learn.learn``, ``rollout.rollout``, ``demo.run``,
 ``experiments.run``, ...) and ``main(args)``, the argparse adapter. This module only builds the
 parser and reports errors: bad input prints one line ``ccdmp <verb>: error: <reason>`` on stderr
-and exits with status 2. The ROS verbs import rclpy only when they run, so ``learn`` and
-``rollout`` work anywhere.
+and exits with status 2. The ROS verbs import rclpy only when they run, so ``learn``,
+``rollout`` and ``bag info`` work anywhere. ``ccdmp --version`` prints the package's version.
 """
 import argparse
 import importlib
+import os
 import sys
 
 from ccdmp_ros.core.errors import CCDMPError
@@ -37,16 +38,33 @@ VERBS = {
     "play": "publish a bag's messages with their recorded timing",
     "record": "record topics into a rosbag2 bag until interrupted",
     "call": "set parameters, then call a std_srvs/Trigger service",
+    "param": "get, set, list or describe a node's parameters",
+    "topic": "list the topics, or echo one's messages",
+    "bag": "information about a bag: storage, duration, topics",
 }
+
+
+def package_version() -> str:
+    """Return the installed package's version (the source tree's when it is not installed)."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("ccdmp_ros")
+    except PackageNotFoundError:
+        from ccdmp_ros import __version__
+
+        return __version__
 
 
 def build_parser():
     """Return the ``ccdmp`` parser: one subparser per verb, whose ``func`` default is its ``main``."""
     parser = argparse.ArgumentParser(prog="ccdmp", description="Coordinate Change DMPs: learn, run and test.")
-    sub = parser.add_subparsers(dest="command", required=True)
+    parser.add_argument("--version", action="version", version=f"ccdmp {package_version()}",
+                        help="print the package's version and exit")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="VERB")
     for name, helptext in VERBS.items():
         verb = importlib.import_module(f"ccdmp_ros.cli.{name}")  # each imports its heavy parts when it runs
-        sp = sub.add_parser(name, help=helptext)
+        sp = sub.add_parser(name, help=helptext, description=helptext)
         verb.add_arguments(sp)
         sp.set_defaults(func=verb.main)
     return parser
@@ -63,6 +81,12 @@ def main(argv=None):
         return 2
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # the reader went away (``ccdmp topic echo ... | head``): stop quietly
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - the interpreter flushes it at exit
+        except OSError:
+            pass
+        return 0
 
 
 if __name__ == "__main__":

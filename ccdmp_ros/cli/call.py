@@ -15,9 +15,11 @@
 """
 ``ccdmp call SERVICE [--set NODE:NAME=VALUE ...]``: ``ros2 param set`` + ``ros2 service call``.
 
-Sets parameters through ``NODE/set_parameters`` (VALUE is YAML: bool, int, float, string or
-list, converted to the type the node declared where that is clear: ``rate_hz=200`` for a
-double), then calls the ``std_srvs/srv/Trigger`` SERVICE and prints
+Checks every ``--set`` first (the node exists, the parameter is declared and not read-only,
+VALUE -- YAML: bool, int, float, string or list -- converts to the type the node declared:
+``rate_hz=200`` for a double), then sets them through ``NODE/set_parameters_atomically``, all of
+a node's at once (:func:`ccdmp_ros.ros.remote_parameters.set_parameters_checked`): a list with a
+bad entry changes nothing. Then it calls the ``std_srvs/srv/Trigger`` SERVICE and prints
 ``{"success": ..., "message": ...}``.
 
 Exit status: 0 the service answered ``success: true``, 1 ``false``; 2 bad input, a refused
@@ -78,15 +80,12 @@ def parse_set(item: str):
     return node, name.strip(), value, text
 
 
-def _set(session, node: str, name: str, value, text: str, timeout: float) -> None:
+def _set_all(session, parsed, timeout: float) -> None:
+    from ccdmp_ros.ros.remote_parameters import set_parameters_checked
     from ccdmp_ros.ros.tool_support import info
 
-    what = f"--set {node.lstrip('/')}:{name}"
-    result = session.set_param(node, name, value, text, timeout=timeout, what=what)
-    if result is None or not result.successful:
-        reason = (result.reason if result is not None else "") or "no reason given"
-        raise CCDMPError(f"{what} refused: {' '.join(reason.split())}")
-    info(f"set {node.lstrip('/')}:{name} = {value!r}")
+    for item in set_parameters_checked(session, parsed, timeout):
+        info(f"set {item}")
 
 
 def _trigger(session, service: str, timeout: float):
@@ -110,7 +109,8 @@ def call(service: str, sets=(), timeout: float = 10.0,
     service : str
         The Trigger service.
     sets : iterable of str
-        ``NODE:NAME=VALUE`` items (see :func:`parse_set`), set in order before the call.
+        ``NODE:NAME=VALUE`` items (see :func:`parse_set`), all checked, then set atomically
+        (all or none) before the call.
     timeout : float
         Seconds (> 0) to wait for each service and each answer.
     stop_event : threading.Event, optional
@@ -132,14 +132,14 @@ def call(service: str, sets=(), timeout: float = 10.0,
         service = normalise_name(service, "service")
         parsed = [parse_set(item) for item in sets or ()]
         with stop_on_signals(stop), RosSession(unique_name("ccdmp_call"), stop=stop) as session:
-            for node, name, value, text in parsed:
-                _set(session, node, name, value, text, timeout)
+            if parsed:
+                _set_all(session, parsed, timeout)
             response = _trigger(session, service, timeout)
     except CCDMPError as exc:
-        error(exc)
+        error(exc, "call")
         return 2
     except KeyboardInterrupt:
-        error("interrupted")
+        error("interrupted", "call")
         return 130
     print(json.dumps({"success": bool(response.success), "message": response.message}), flush=True)
     return 0 if response.success else 1

@@ -31,10 +31,18 @@ A node may carry two optional attributes that :func:`run_node` honours:
   learner's recorder keeps receiving while a fit blocks the learner's own executor);
 
 and a ``close()`` method, called before the node is destroyed.
+
+:func:`node_main` handles the executable's own command line before ``rclpy.init``: ``-h`` or
+``--help`` prints :func:`node_usage` (built from the node module's docstring, ParamSpecs and
+topics) and exits 0 without starting ROS; a ``--params-file`` that does not exist, and any
+argument rcl refuses, is one line ``<node>: cannot start: ...`` and exit 2.
 """
 
 from __future__ import annotations
 
+import inspect
+import os
+import re
 import sys
 import threading
 from typing import Any, Callable, Iterable
@@ -44,7 +52,8 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
 from ccdmp_ros.core.errors import CCDMPError
 
-__all__ = ["make_executor", "spin_loop", "run_node", "node_main", "init_node", "ros_now_s"]
+__all__ = ["make_executor", "spin_loop", "run_node", "node_main", "init_node", "ros_now_s", "node_usage", "user_args",
+           "wants_help", "params_files", "params_file_problem"]
 
 
 def ros_now_s(node) -> float:
@@ -167,7 +176,7 @@ def run_node(node, executor: str = "events", extra_nodes: Iterable = ()) -> None
 
 
 def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
-              name: str = "node") -> int:
+              name: str = "node", usage: str | None = None) -> int:
     """
     Entry point body of a node executable.
 
@@ -181,31 +190,58 @@ def node_main(factory: Callable[[], Any], args=None, executor: str = "events",
         See :func:`make_executor`.
     name : str
         Name used in the start-up error message.
+    usage : str, optional
+        The text of ``-h``/``--help``; default :func:`node_usage` of ``factory``: the node's module
+        docstring, its ParamSpecs and topics.
 
     Returns
     -------
     int
-        0 after a clean shutdown, 2 when the node could not start (bad parameter, bad model);
-        the reason is printed as one line on stderr.
+        0 after a clean shutdown or after printing the usage (``-h``/``--help`` before any
+        ``--ros-args``: ROS is not started); 2 when the node could not start (a missing or bad
+        ``--params-file``, bad ROS arguments, a bad parameter or model); the reason is printed
+        as one line on stderr.
 
     """
-    node = init_node(factory, args, name)
+    argv = list(sys.argv if args is None else args)
+    if wants_help(argv):
+        print(usage if usage is not None else node_usage(factory, name, _prog(argv, name)))
+        return 0
+    problem = params_file_problem(argv)
+    if problem is not None:
+        print(f"{name}: cannot start: {problem}", file=sys.stderr)
+        return 2
+    node = init_node(factory, argv, name)
     if node is None:
         return 2
     run_node(node, executor=executor)
     return 0
 
 
+def _one_line(exc: BaseException) -> str:
+    """Return the first line of an rclpy/rcl error, without rcl's ``, at <file>:<line>`` source locations."""
+    if type(exc).__name__ == "UnknownROSArgsError":  # its message is the list of the arguments
+        return "unknown ROS argument(s): " + str(exc).strip("[]").replace("'", "")
+    text = exc.args[0] if exc.args and isinstance(exc.args[0], str) else str(exc)
+    text = " ".join(text.split()) or type(exc).__name__
+    return re.sub(r",? at \S+:\d+", "", text).strip()
+
+
 def init_node(factory: Callable[[], Any], args=None, name: str = "node"):
     """
     Call ``rclpy.init`` and create the node with ``factory``.
 
-    On a bad parameter or model print one line on stderr, shut rclpy down and return None (the
-    caller exits with status 2).
+    On bad ROS arguments (an unreadable parameter file, an unknown ``--ros-args`` option) or a bad
+    parameter or model print one line on stderr, shut rclpy down and return None (the caller
+    exits with status 2).
     """
     from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 
-    rclpy.init(args=args)
+    try:
+        rclpy.init(args=args)
+    except Exception as exc:  # noqa: B902 - rcl's errors (RCLError, UnknownROSArgsError) have no public base
+        print(f"{name}: cannot start: {_one_line(exc)}", file=sys.stderr)
+        return None
     try:
         return factory()
     except (CCDMPError, InvalidParameterValueException, InvalidParameterTypeException,
@@ -215,3 +251,184 @@ def init_node(factory: Callable[[], Any], args=None, name: str = "node"):
         print(f"{name}: cannot start: {msg}", file=sys.stderr)
         rclpy.try_shutdown()
         return None
+
+
+# ------------------------------------------------------------------ the command line of a node
+
+#: What ``-h``/``--help`` prints above the node's own text.
+USAGE_LINE = ("usage: {prog} [-h] [--ros-args [-r FROM:=TO] [-r __ns:=/NS] [-p NAME:=VALUE] "
+              "[--params-file FILE] [--log-level LEVEL] ...]")
+
+
+def user_args(argv) -> list[str]:
+    """Return the arguments of ``argv`` (program name first) that are not ROS arguments."""
+    out, in_ros = [], False
+    for a in argv[1:]:
+        if a == "--ros-args":
+            in_ros = True
+        elif in_ros and a == "--":
+            in_ros = False
+        elif not in_ros:
+            out.append(a)
+    return out
+
+
+def wants_help(argv) -> bool:
+    """Whether ``argv`` asks for the usage (``-h`` or ``--help`` outside the ROS arguments)."""
+    return any(a in ("-h", "--help") for a in user_args(argv))
+
+
+def params_files(argv) -> list[str]:
+    """Return the ``--params-file FILE`` arguments inside the ROS arguments of ``argv``."""
+    out, in_ros = [], False
+    for i, a in enumerate(argv[1:], start=1):
+        if a == "--ros-args":
+            in_ros = True
+        elif in_ros and a == "--":
+            in_ros = False
+        elif in_ros and a == "--params-file":
+            out.append(argv[i + 1] if i + 1 < len(argv) else "")
+    return out
+
+
+def _params_file_content_problem(path: str) -> str | None:
+    """Why the file is not a parameter file (not YAML, not a mapping of nodes), or None; rcl checks the rest."""
+    import yaml
+
+    try:
+        with open(path) as f:
+            doc = yaml.safe_load(f)
+    except OSError as exc:
+        return f"--params-file {path}: cannot read it ({exc.strerror})"
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        return f"--params-file {path}: not YAML{where} ({getattr(exc, 'problem', None) or 'syntax error'})"
+    if not isinstance(doc, dict):
+        return f"--params-file {path}: expected node names as keys, each with ros__parameters"
+    return None
+
+
+def params_file_problem(argv) -> str | None:
+    """Return why a ``--params-file`` of ``argv`` cannot be used (missing, a folder, not YAML), or None."""
+    for path in params_files(argv):
+        if not path:
+            return "--params-file needs a file name"
+        if not os.path.exists(path):
+            return f"--params-file {path}: no such file"
+        if not os.path.isfile(path):
+            return f"--params-file {path}: not a file"
+        problem = _params_file_content_problem(path)
+        if problem is not None:
+            return problem
+    return None
+
+
+def _prog(argv, name: str) -> str:
+    base = os.path.basename(argv[0]) if argv else ""
+    if base in ("", "__main__.py", "-c", "-m"):
+        return name
+    return base[:-3] if base.endswith(".py") else base
+
+
+def _param_specs(module) -> list:
+    """Every ParamSpec of the module's constants (tuples or lists of them), in order, each name once."""
+    from ccdmp_ros.ros.parameters import ParamSpec
+
+    specs: dict[str, Any] = {}
+    for value in vars(module).values() if module is not None else ():
+        if isinstance(value, (tuple, list)) and value and all(isinstance(v, ParamSpec) for v in value):
+            for spec in value:
+                specs.setdefault(spec.name, spec)
+    return list(specs.values())
+
+
+def _plain_text(doc: str) -> str:
+    """Return the docstring as plain text: without its numpydoc ``Parameters`` section and the reST markup."""
+    lines, skipping = [], False
+    doc_lines = inspect.cleandoc(doc).splitlines()
+    for i, line in enumerate(doc_lines):
+        underline = doc_lines[i + 1] if i + 1 < len(doc_lines) else ""
+        if underline.strip() and set(underline.strip()) == {"-"} and line.strip():
+            skipping = line.strip() == "Parameters"
+        if not skipping:
+            lines.append(line)
+    text = "\n".join(lines).strip()
+    text = re.sub(r":[a-z]+:`(~?)([^`]+)`", lambda m: m.group(2).split(".")[-1] if m.group(1) else m.group(2), text)
+    return text.replace("``", "")
+
+
+def _default_text(value) -> str:
+    """Return a default as it is typed after ``-p NAME:=`` (YAML): ``true``, ``100.0``, ``'text'``, ``['/a']``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list):
+        return "[" + ", ".join(_default_text(v) for v in value) + "]"
+    return repr(value)
+
+
+def _type_word(spec) -> str:
+    d = spec.default
+    if isinstance(d, bool):
+        return "bool"
+    if isinstance(d, list):
+        return "string array" if all(isinstance(v, str) for v in d) else "array"
+    return {int: "integer", float: "double", str: "string"}.get(type(d), type(d).__name__)
+
+
+def _param_lines(specs) -> list[str]:
+    lines = []
+    for spec in specs:
+        flags = [_type_word(spec), f"default {_default_text(spec.default)}"] + (["read-only"] if spec.read_only else [])
+        lines.append(f"  {spec.name} ({', '.join(flags)})")
+        lines.append(f"      {spec.description}")
+        if spec.constraints:
+            lines.append(f"      constraints: {spec.constraints}")
+    return lines
+
+
+def _declared_interfaces(module) -> list[str]:
+    """Return the lines of the module's ``PUBLISHES``, ``SUBSCRIBES`` and ``SERVICES``: ``(name, type, what)`` rows."""
+    lines = []
+    for attr, title in (("PUBLISHES", "publishes"), ("SUBSCRIBES", "subscribes to"), ("SERVICES", "services")):
+        rows = getattr(module, attr, None) or ()
+        if rows:
+            lines.append(f"{title}:")
+            lines += [f"  {row[0]} [{row[1]}]" + (f": {row[2]}" if len(row) > 2 and row[2] else "") for row in rows]
+    return lines
+
+
+def _interface_lines(module, specs) -> list[str]:
+    """Return the node's topics and services: the module's declared ones, else its topic parameters."""
+    lines = _declared_interfaces(module)
+    if lines:
+        return lines
+    topics = [f"  {_default_text(s.default) if s.default else '(none by default)'} (parameter {s.name})"
+              for s in specs if s.name.endswith(("_topic", "_topics"))]
+    topics += [f"  {v} ({k})" for k, v in vars(module).items() if k.endswith("_TOPIC") and isinstance(v, str)]
+    if not topics:
+        return []
+    return ["topics (relative names resolve in the node's namespace, ~/ under the node's name):", *topics]
+
+
+def node_usage(factory: Callable[[], Any], name: str = "node", prog: str | None = None) -> str:
+    """
+    Return the ``--help`` text of a node executable, built without starting ROS.
+
+    From the module that defines ``factory``: its docstring (what the node does, its topics,
+    services and behaviour; the numpydoc ``Parameters`` section is replaced by the next part), every
+    :class:`~ccdmp_ros.ros.parameters.ParamSpec` of its constants (type, default, read-only,
+    description, constraints) and its topics and services (the module's ``PUBLISHES``,
+    ``SUBSCRIBES`` and ``SERVICES``, sequences of ``(name, type, what)``, where it has them; else
+    the topic parameters and ``*_TOPIC`` constants).
+    """
+    module = sys.modules.get(getattr(factory, "__module__", ""), None)
+    specs = _param_specs(module)
+    parts = [USAGE_LINE.format(prog=prog or name), "", _plain_text(getattr(module, "__doc__", None) or name)]
+    if specs:
+        parts += ["", f"parameters (--ros-args -p NAME:=VALUE, or a --params-file; at run time: "
+                      f"ccdmp param set /{name} NAME VALUE):", *_param_lines(specs)]
+    interfaces = _interface_lines(module, specs) if module is not None else []
+    if interfaces:
+        parts += ["", *interfaces]
+    return "\n".join(parts)

@@ -19,6 +19,11 @@ A value typed on a command line (YAML: ``2``, ``true``, ``[a, b]``) does not alw
 type the node declared; :func:`parameter_msg` converts where the intent is clear: an integer
 for a double (``rate_hz=200``), any value for a string (its text), numbers for a double array,
 anything for a string array, and an empty list for whatever array type is declared.
+
+:func:`set_parameters_checked` is what ``ccdmp call --set`` and ``ccdmp param set`` do: check
+every value against the node's declarations first (node there, parameter declared, not
+read-only, value of its type), then set each node's values atomically, so a list whose last
+entry is bad changes nothing.
 """
 
 from __future__ import annotations
@@ -29,7 +34,8 @@ from rclpy.parameter import Parameter
 
 from ccdmp_ros.core.errors import CCDMPError
 
-__all__ = ["parameter_msg", "parameter_value"]
+__all__ = ["parameter_msg", "parameter_value", "TYPE_NAMES", "type_name", "format_value", "checked_parameter_msg",
+           "set_parameters_checked"]
 
 T = ParameterType
 
@@ -111,3 +117,148 @@ def parameter_msg(name: str, value, text: str | None = None,
 def parameter_value(name: str, value_msg):
     """Return the Python value of an ``rcl_interfaces/msg/ParameterValue`` (None when not set)."""
     return Parameter.from_parameter_msg(ParameterMsg(name=name, value=value_msg)).value
+
+
+# ---------------------------------------------------------------------------- checked, atomic sets
+
+#: ``ParameterType`` -> the name ``ccdmp param`` prints.
+TYPE_NAMES = {
+    T.PARAMETER_NOT_SET: "not set",
+    T.PARAMETER_BOOL: "bool",
+    T.PARAMETER_INTEGER: "integer",
+    T.PARAMETER_DOUBLE: "double",
+    T.PARAMETER_STRING: "string",
+    T.PARAMETER_BYTE_ARRAY: "byte_array",
+    T.PARAMETER_BOOL_ARRAY: "bool_array",
+    T.PARAMETER_INTEGER_ARRAY: "integer_array",
+    T.PARAMETER_DOUBLE_ARRAY: "double_array",
+    T.PARAMETER_STRING_ARRAY: "string_array",
+}
+
+
+def type_name(ptype: int) -> str:
+    """Return the name of a ``ParameterType`` value (``double``, ``string_array``, ...)."""
+    return TYPE_NAMES.get(int(ptype), f"type {ptype}")
+
+
+def format_value(value) -> str:
+    """
+    Return a parameter value as ``ccdmp param`` prints it and ``ccdmp param set`` reads it back.
+
+    Strings as they are (``''`` when empty), everything else as JSON (``true``, ``2.5``, ``["/a"]``).
+    """
+    import json
+
+    if isinstance(value, str):
+        return value if value else "''"
+    if value is None:
+        return "(not set)"
+    if not isinstance(value, (bool, int, float)):
+        value = list(value)
+    return json.dumps(value)
+
+
+def _allowed_types(descriptor, current_type: int) -> set[int] | None:
+    """Return the value types a parameter accepts, None for any (dynamic typing without a type)."""
+    declared = int(descriptor.type) or int(current_type)
+    if descriptor.dynamic_typing:
+        if declared == T.PARAMETER_DOUBLE:
+            return {T.PARAMETER_DOUBLE, T.PARAMETER_INTEGER}  # a number parameter (ParamSpec)
+        return None
+    return {declared} if declared else None
+
+
+def checked_parameter_msg(name: str, value, text: str, descriptor, current_type: int) -> ParameterMsg:
+    """
+    Return the ``Parameter`` message of ``value`` converted to the declared type, refused unless the node would take it.
+
+    Checks what is known before setting anything: the parameter is not read-only and the value
+    has (or converts to) its declared type. The node's own checks (ranges, choices) come when the
+    values are set, atomically.
+
+    Raises
+    ------
+    CCDMPError
+        ``"<name> is read-only ..."`` or ``"<name> is a <type> parameter, <text> is not a <type>"``.
+
+    """
+    if descriptor.read_only:
+        raise CCDMPError(f"{name} is read-only: set it at start-up (--ros-args -p {name}:=VALUE or a parameter file)")
+    declared = int(descriptor.type) or int(current_type)
+    msg = parameter_msg(name, value, text, declared)
+    allowed = _allowed_types(descriptor, current_type)
+    if allowed is not None and msg.value.type not in allowed:
+        want = type_name(declared)
+        raise CCDMPError(f"{name} is a{'n' if want[0] in 'aeiou' else ''} {want} parameter, "
+                         f"{text.strip()!r} is not a{'n' if want[0] in 'aeiou' else ''} {want}")
+    return msg
+
+
+class _NodeSets:
+    """The checked messages for one node, and its values before they are set."""
+
+    def __init__(self, node: str):
+        self.node = node
+        self.items: list[str] = []
+        self.msgs: list[ParameterMsg] = []
+        self.before: list[ParameterMsg] = []
+
+
+def _prepare(session, node: str, entries, timeout: float, flag: str) -> _NodeSets:
+    """Check every ``(name, value, text)`` of ``entries`` against node ``node``; keep its old values."""
+    out = _NodeSets(node)
+    what = f"{flag}{node.lstrip('/')}"
+    names = [name for name, _, _ in entries]
+    declared = set(session.list_parameter_names(node, timeout, what))
+    for name in names:
+        if name not in declared:
+            raise CCDMPError(f"{flag}{node.lstrip('/')}:{name}: node {node} has no parameter {name!r}")
+    descriptors = session.describe_parameter_msgs(node, names, timeout, what)
+    types = session.get_parameter_types(node, names, timeout, what)
+    values = session.get_parameter_values(node, names, timeout, what)
+    for (name, value, text), d, t, v in zip(entries, descriptors, types, values):
+        item = f"{node.lstrip('/')}:{name}={text.strip()}"
+        try:
+            out.msgs.append(checked_parameter_msg(name, value, text, d, t))
+        except CCDMPError as exc:
+            raise CCDMPError(f"{flag}{item} refused: {exc}") from exc
+        out.items.append(item)
+        out.before.append(ParameterMsg(name=name, value=v))
+    return out
+
+
+def set_parameters_checked(session, entries, timeout: float = 10.0, flag: str = "--set ") -> list[str]:
+    """
+    Set ``(node, name, value, text)`` entries all together or not at all.
+
+    Every entry is checked first (the node exists, the parameter is declared, not read-only, and
+    the value converts to its type), then each node's values are set with one
+    ``set_parameters_atomically`` call; when a node refuses, the nodes already set get their old
+    values back. ``session`` is a :class:`~ccdmp_ros.ros.session.RosSession`; ``flag`` starts
+    every message (``"--set "`` for ``ccdmp call``, empty for ``ccdmp param set``).
+
+    Returns
+    -------
+    list of str
+        ``NODE:NAME=VALUE`` of every entry set.
+
+    Raises
+    ------
+    CCDMPError
+        The first problem, one line; nothing is left changed.
+
+    """
+    by_node: dict[str, list] = {}
+    for node, name, value, text in entries:
+        by_node.setdefault(node, []).append((name, value, text))
+    prepared = [_prepare(session, node, items, timeout, flag) for node, items in by_node.items()]
+    done: list[_NodeSets] = []
+    for sets in prepared:
+        result = session.set_parameters_atomically(sets.node, sets.msgs, timeout, f"{flag}{sets.node.lstrip('/')}")
+        if not result.successful:
+            for earlier in reversed(done):
+                session.set_parameters_atomically(earlier.node, earlier.before, timeout, "restoring")
+            reason = " ".join((result.reason or "no reason given").split())
+            raise CCDMPError(f"{flag}{', '.join(sets.items)} refused (nothing set): {reason}")
+        done.append(sets)
+    return [item for sets in prepared for item in sets.items]

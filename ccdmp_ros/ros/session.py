@@ -23,8 +23,11 @@ the caller (:meth:`RosSession.spin_once`, or any wait) or by a thread of its own
 * waiting: :meth:`~RosSession.wait_for` (a predicate, with a timeout), :meth:`~RosSession.spin_until_time`;
 * services: :meth:`~RosSession.wait_for_service`, :meth:`~RosSession.call`, :meth:`~RosSession.trigger`;
 * another node's parameters: :meth:`~RosSession.set_params`, :meth:`~RosSession.set_param`
-  (converted to the declared type), :meth:`~RosSession.get_params`; requests that get no answer
-  are sent again (see :data:`PARAMETER_RESEND_S`);
+  (converted to the declared type), :meth:`~RosSession.set_parameters_atomically`,
+  :meth:`~RosSession.get_params`, :meth:`~RosSession.list_parameter_names`,
+  :meth:`~RosSession.describe_parameter_msgs`, :meth:`~RosSession.get_parameter_types`; requests
+  that get no answer are sent again (see :data:`PARAMETER_RESEND_S`);
+* the graph: :meth:`~RosSession.topic_names_and_types`, :meth:`~RosSession.topic_types`;
 * topics: :meth:`~RosSession.log` / :meth:`~RosSession.poses` (a :class:`~ccdmp_ros.ros.streams.TopicLog`
   of what arrives), :meth:`~RosSession.pose_publisher`.
 
@@ -382,6 +385,50 @@ class RosSession:
                                          SetParameters.Request(parameters=list(msgs)), timeout,
                                          what).results)
 
+    def list_parameter_names(self, node_name: str, timeout: float = 15.0, what: str | None = None) -> list[str]:
+        """Return the names of every parameter node ``node_name`` declared (sorted)."""
+        from rcl_interfaces.srv import ListParameters
+
+        response = self._parameter_call(node_name, ListParameters, "list_parameters",
+                                        ListParameters.Request(depth=ListParameters.Request.DEPTH_RECURSIVE),
+                                        timeout, what)
+        return sorted(response.result.names)
+
+    def describe_parameter_msgs(self, node_name: str, names, timeout: float = 15.0,
+                                what: str | None = None) -> list:
+        """
+        Return the ``rcl_interfaces/msg/ParameterDescriptor`` of ``names`` on node ``node_name``.
+
+        Empty when one of the names is not declared (that is how the node answers).
+        """
+        from rcl_interfaces.srv import DescribeParameters
+
+        return list(self._parameter_call(node_name, DescribeParameters, "describe_parameters",
+                                         DescribeParameters.Request(names=list(names)), timeout,
+                                         what).descriptors)
+
+    def get_parameter_types(self, node_name: str, names, timeout: float = 15.0,
+                            what: str | None = None) -> list[int]:
+        """Return the ``ParameterType`` of the current values of ``names`` (empty when one is not declared)."""
+        from rcl_interfaces.srv import GetParameterTypes
+
+        return list(self._parameter_call(node_name, GetParameterTypes, "get_parameter_types",
+                                         GetParameterTypes.Request(names=list(names)), timeout,
+                                         what).types)
+
+    def set_parameters_atomically(self, node_name: str, msgs, timeout: float = 15.0,
+                                  what: str | None = None):
+        """
+        Set ``rcl_interfaces/msg/Parameter`` messages on node ``node_name`` all at once, or none of them.
+
+        Returns the one ``SetParametersResult``: a refusal of any leaves every value as it was.
+        """
+        from rcl_interfaces.srv import SetParametersAtomically
+
+        return self._parameter_call(node_name, SetParametersAtomically, "set_parameters_atomically",
+                                    SetParametersAtomically.Request(parameters=list(msgs)), timeout,
+                                    what).result
+
     def set_params(self, node_name: str, values: dict, timeout: float = 15.0,
                    check: bool = False) -> list:
         """
@@ -412,6 +459,14 @@ class RosSession:
         return results[0] if results else None
 
     # ------------------------------------------------------------------ topics
+    def topic_names_and_types(self) -> dict[str, list[str]]:
+        """Return every topic the graph knows so far, with its types (``{name: [type, ...]}``, sorted)."""
+        return dict(sorted(self.node.get_topic_names_and_types()))
+
+    def topic_types(self, name: str) -> list[str]:
+        """Return the types the graph knows for topic ``name`` (empty: not there)."""
+        return self.topic_names_and_types().get(name, [])
+
     def log(self, topic: str, msg_type, fields=None, qos=STREAM_SUB_QOS, clock=time.monotonic) -> TopicLog:
         """Return a :class:`~ccdmp_ros.ros.streams.TopicLog` of ``topic`` on this node."""
         return TopicLog(self.node, topic, msg_type, fields, qos, clock)

@@ -18,6 +18,8 @@ Listening to and feeding topics from a helper node: :class:`TopicLog`, :class:`P
 Both are made by :class:`ccdmp_ros.ros.session.RosSession` (``session.log``, ``session.poses``,
 ``session.pose_publisher``) for the tests, the demo and the experiments: a log keeps every
 message that arrives with its arrival time, a pose publisher stamps and publishes poses.
+:func:`message_to_yaml` writes any message as YAML, field by field (what ``ccdmp topic echo``
+prints, as ``ros2 topic echo`` does).
 """
 
 from __future__ import annotations
@@ -30,7 +32,8 @@ from geometry_msgs.msg import PoseStamped
 
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 
-__all__ = ["TopicLog", "PosePublisher", "pose_fields", "pose_fields_with_frame"]
+__all__ = ["TopicLog", "PosePublisher", "pose_fields", "pose_fields_with_frame", "message_to_plain",
+           "message_to_yaml"]
 
 
 def pose_fields(msg) -> tuple:
@@ -161,3 +164,31 @@ class PosePublisher:
     def subscription_count(self) -> int:
         """Readers matched so far."""
         return self.publisher.get_subscription_count()
+
+
+def message_to_plain(msg):
+    """
+    Return a message as plain Python: a dict per message (fields in order), lists, numbers, strings.
+
+    Works for any generated rclpy message class (``get_fields_and_field_types``); arrays (``array``,
+    numpy) become lists, ``bytes`` lists of integers.
+    """
+    if hasattr(msg, "get_fields_and_field_types"):
+        return {name: message_to_plain(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
+    if isinstance(msg, (bytes, bytearray)):
+        return list(msg)
+    if isinstance(msg, (str, bool, int, float)) or msg is None:
+        return msg
+    if hasattr(msg, "tolist") and not hasattr(msg, "__len__"):
+        return msg.tolist()  # a numpy scalar
+    if hasattr(msg, "__iter__"):
+        return [message_to_plain(v) for v in msg]
+    return msg.item() if hasattr(msg, "item") else str(msg)
+
+
+def message_to_yaml(msg) -> str:
+    """Return ``msg`` as a YAML document (block style, fields in their order), without the ``---``."""
+    import yaml
+
+    return yaml.safe_dump(message_to_plain(msg), sort_keys=False, default_flow_style=False, width=120,
+                          allow_unicode=True)
