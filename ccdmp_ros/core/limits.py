@@ -22,9 +22,11 @@ each tick of length ``dt``:
 
 position
     ``r = p_target(prev) - p_goal`` (the lag left after following the target's own motion),
-    ``v* = v_target + r / |r| * min(|r| / dt, sqrt(2 a_max |r|))`` (close the lag in one tick, or
-    no faster than braking at ``a_max`` allows), ``|v*| <= v_max``, ``|v* - v| <= a_max dt``;
-    ``p_goal += v* dt``. ``v_target`` is the target's displacement over the tick divided by ``dt``.
+    ``v* = v_target + r / |r| * min(|r| / dt, v_b(|r|))`` (close the lag in one tick, or no faster
+    than braking at ``a_max`` allows: ``v_b = a_max dt (sqrt(1/4 + 2 |r| / (a_max dt^2)) - 1/2)``,
+    the discrete form of ``sqrt(2 a_max |r|)``, which stops on the target instead of overshooting
+    it), ``|v*| <= v_max``, ``|v* - v| <= a_max dt``; ``p_goal += v* dt``. ``v_target`` is the
+    target's displacement over the tick divided by ``dt``.
 orientation
     a rotation towards the target of at most ``w_max dt`` (slerp), the published quaternion kept
     on the target's side of the sign ambiguity of the previous goal (``q`` and ``-q`` are one
@@ -43,6 +45,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = ["GoalLimiter", "LimitHits"]
@@ -124,6 +127,7 @@ class GoalLimiter:
     def _hold(self) -> None:
         self._v = [0.0, 0.0, 0.0]
         self._prev_target = None
+        self._turn_lagging = False
 
     @property
     def has_goal(self) -> bool:
@@ -163,8 +167,9 @@ class GoalLimiter:
             return self.pose, self.twist
         if not dt > 0.0:
             return self.pose, self.twist
-        speed_hit, accel_hit, v = self._linear(t, tw, dt)
+        speed_hit, accel_hit, v, lagging = self._linear(t, tw, dt)
         turn_hit, w = self._angular(t, dt)
+        turn_lagging, self._turn_lagging = self._turn_lagging, turn_hit
         self.limited = speed_hit or accel_hit or turn_hit
         hits = self.hits
         hits.linear_speed += speed_hit
@@ -172,15 +177,17 @@ class GoalLimiter:
         hits.angular_speed += turn_hit
         self._prev_target = t[:3]
         self.pose[:] = self._goal
-        if speed_hit or accel_hit:
-            self.twist[0:3] = v
-        else:
-            self.twist[0:3] = tw[:3]
-        self.twist[3:6] = w if turn_hit else tw[3:]
+        # the CCDMP's own twist while the goal is the target; the goal's velocity while it catches up
+        self.twist[0:3] = v if (speed_hit or accel_hit or lagging) else tw[:3]
+        self.twist[3:6] = w if (turn_hit or turn_lagging) else tw[3:]
         return self.pose, self.twist
 
-    def _linear(self, t: list, tw: list, dt: float) -> tuple[bool, bool, list]:
-        """Move the goal's position (see the module docstring); return (speed limited, acceleration limited, v)."""
+    def _linear(self, t: list, tw: list, dt: float) -> tuple[bool, bool, list, bool]:
+        """
+        Move the goal's position (see the module docstring).
+
+        Returns (speed limited, acceleration limited, the goal's velocity, whether it was behind the target).
+        """
         g, prev = self._goal, self._prev_target
         if prev is None:  # from rest: the target's own velocity is its twist
             ff = [tw[0], tw[1], tw[2]]
@@ -192,7 +199,9 @@ class GoalLimiter:
         close = rn / dt
         accel_hit = False
         if self.a_max > 0.0 and rn > 0.0:
-            brake = math.sqrt(2.0 * self.a_max * rn)
+            # the speed from which braking by a_max dt per tick stops within |r| (sqrt(2 a |r|) as dt -> 0)
+            adt = self.a_max * dt
+            brake = adt * (math.sqrt(0.25 + 2.0 * rn / (adt * dt)) - 0.5)
             if brake < close:
                 close, accel_hit = brake, True
         k = close / rn if rn > 0.0 else 0.0
@@ -218,10 +227,10 @@ class GoalLimiter:
         else:  # not limited: the goal is the target, exactly
             g[0], g[1], g[2] = t[0], t[1], t[2]
         self._v = v
-        return speed_hit, accel_hit, v
+        return speed_hit, accel_hit, v, rn > 1e-12
 
     def _angular(self, t: list, dt: float) -> tuple[bool, tuple]:
-        """Turn the goal's orientation towards the target's; return (limited, angular velocity)."""
+        """Turn the goal's orientation towards the target's; return (limited, the goal's angular velocity)."""
         g = self._goal
         gx, gy, gz, gw = g[3], g[4], g[5], g[6]
         qx, qy, qz, qw = t[3], t[4], t[5], t[6]
@@ -229,23 +238,17 @@ class GoalLimiter:
         if dot < 0.0:  # the same rotation on the previous goal's side: no sign flip
             qx, qy, qz, qw, dot = -qx, -qy, -qz, -qw, -dot
         # relative rotation d = q g^-1 (world frame), its angle and axis
-        dx = gw * qx - gx * qw - gy * qz + gz * qy
-        dy = gw * qy + gx * qz - gy * qw - gz * qx
-        dz = gw * qz - gx * qy + gy * qx - gz * qw
+        dx, dy, dz, _ = quat.mul_scalar(qx, qy, qz, qw, -gx, -gy, -gz, gw)
         s = math.sqrt(dx * dx + dy * dy + dz * dz)
         angle = 2.0 * math.atan2(s, dot)
         step = self.w_max * dt
         if self.w_max <= 0.0 or angle <= step or s == 0.0:
             g[3], g[4], g[5], g[6] = qx, qy, qz, qw
-            return False, (0.0, 0.0, 0.0)
+            k = angle / (s * dt) if s > 0.0 else 0.0
+            return False, (dx * k, dy * k, dz * k)
         # rotate by `step` about the axis of d: q_new = exp(step * axis) g
-        h = 0.5 * step
-        sh, ch = math.sin(h) / s, math.cos(h)
-        ax, ay, az = dx * sh, dy * sh, dz * sh
-        nx = ch * gx + ax * gw + ay * gz - az * gy
-        ny = ch * gy - ax * gz + ay * gw + az * gx
-        nz = ch * gz + ax * gy - ay * gx + az * gw
-        nw = ch * gw - ax * gx - ay * gy - az * gz
+        k = math.sin(0.5 * step) / s
+        nx, ny, nz, nw = quat.mul_scalar(dx * k, dy * k, dz * k, math.cos(0.5 * step), gx, gy, gz, gw)
         n = math.sqrt(nx * nx + ny * ny + nz * nz + nw * nw)
         g[3], g[4], g[5], g[6] = nx / n, ny / n, nz / n, nw / n
         k = self.w_max / s
