@@ -23,8 +23,11 @@ Set-up (all on localhost-only DDS, one domain of its own)
   through their parameter services (which also exercises run-time rate changes).
 * Side by side, in the same run, a trivial **timer relay** (``--timer-relay``): keeps the latest
   input and republishes it from an rclpy timer at the rate under test, the plain rclpy way to
-  write a fixed-rate node, without any work (the two nodes schedule their control loop in the
-  spin loop instead, see ``ccdmp_ros.ros.common.ControlLoop``).
+  write a fixed-rate node, without any work (the tracker schedules its control loop in the spin
+  loop instead, the ccdmp node in a thread of its own, see ``ccdmp_ros.ros.control_loop.ControlLoop``).
+  The ccdmp node publishes all its outputs (goal, twist, phase, state, diagnostics, planned path)
+  and runs its goal limiter on every tick with the limits at 0 (pass-through): the latency
+  probe's steps are teleports, which the default limits would spread over a quarter second.
 * And a trivial **relay** process (this script with ``--relay``):
   subscribe ``/bench/relay_in`` -> republish on ``/bench/relay``, with the same executor
   (EventsExecutor in a spin_once loop) and the same QoS as the nodes. It is the floor of what
@@ -322,8 +325,12 @@ def bench() -> str:
     procs = {
         "leader_tracker": _start(["tracker", py, "-m", "ccdmp_ros.nodes.leader_tracker",
                                   "--ros-args", "-p", "rate_hz:=100.0"], work),
+        # the latency probe's partner steps are 0.5 m teleports, which the goal limits would spread
+        # over a quarter second: limits 0 pass them through while the limiter still runs every tick
         "ccdmp": _start(["ccdmp", py, "-m", "ccdmp_ros.nodes.ccdmp_node", "--ros-args",
-                         "-p", f"model_path:={model}", "-p", "rate_hz:=100.0"], work),
+                         "-p", f"model_path:={model}", "-p", "rate_hz:=100.0",
+                         "-p", "max_linear_speed:=0.0", "-p", "max_linear_acceleration:=0.0",
+                         "-p", "max_angular_speed:=0.0"], work),
         "relay": _start(["relay", py, os.path.abspath(__file__), "--relay"], work),
         "timer_relay": _start(["timer_relay", py, os.path.abspath(__file__), "--timer-relay"], work),
     }

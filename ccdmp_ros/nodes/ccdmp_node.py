@@ -76,10 +76,10 @@ Topics
 ------
 ``~/follower_goal`` (PoseStamped), ``~/follower_twist`` (TwistStamped, the limited goal's
 velocity), ``~/phase`` (Float64MultiArray), in ``goal_frame`` at ``rate_hz`` while running;
-``~/state`` (String, latched): ``idle``, ``waiting: <what for>``, ``running``, ``paused: <why>``,
-``stopped``; ``~/planned_path`` (nav_msgs/Path, latched): the run's offline rollout, at each
-start and reload; ``/diagnostics`` (diagnostic_msgs/DiagnosticArray, 1 Hz): rates, late ticks
-and overruns since the last report, leader age, limits hit, model.
+``~/state`` (String, latched): ``idle``, ``waiting for <what>``, ``running``, ``paused``,
+``stopped`` (why: in the diagnostics and the log); ``~/planned_path`` (nav_msgs/Path, latched):
+the run's offline rollout, at each start and reload; ``/diagnostics`` (DiagnosticArray, 1 Hz):
+rates, late ticks and overruns since the last report, leader age, limits hit, model.
 
 Run states
 ----------

@@ -127,8 +127,13 @@ def load_run_model(path: str, leader_source: str):
 
 
 def state_text(state: RunState, reason: str | None = None) -> str:
-    """Return the text of the ``~/state`` topic: ``"waiting: a leader pose on /ccdmp/leader_pose"``."""
-    return state.value if not reason else f"{state.value}: {reason}"
+    """
+    Return the text of the ``~/state`` topic: the state's name, and what a waiting run waits for.
+
+    ``"running"``, ``"paused"``, ``"waiting for a leader pose on /ccdmp/leader_pose"``; the reasons of
+    the other states are in the diagnostics and the log.
+    """
+    return f"waiting for {reason}" if state is RunState.WAITING and reason else state.value
 
 
 def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, before: RunStats, elapsed_s: float,
@@ -147,6 +152,7 @@ def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, befo
                for k in ("linear_speed", "linear_acceleration", "angular_speed")}
     values = {
         "state": state_text(state, reason),
+        "reason": reason or "",
         "model": model_path or "none",
         "rate_hz": rate_hz,
         "tick_rate_hz": round((stats.ticks - before.ticks) / elapsed_s, 2),
@@ -164,7 +170,7 @@ def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, befo
     if model_path is None:
         problems.append("no model loaded")
     if state is RunState.PAUSED:
-        problems.append("leader stale")
+        problems.append(reason or "leader stale")
     if late or overruns:
         problems.append(f"{late} late ticks, {overruns} overruns")
     if any(limited.values()):
