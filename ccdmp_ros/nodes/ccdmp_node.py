@@ -102,6 +102,7 @@ shares with the other callbacks. Its callback does no logging and allocates only
 messages. It counts overruns (callback longer than the period) and late ticks (gap between
 ticks over 1.5 periods, in ROS time); a 1 Hz wall-clock timer reports them (figures since the
 last report) with a throttled warning, and publishes the diagnostics.
+
 """
 
 from __future__ import annotations

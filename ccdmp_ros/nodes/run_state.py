@@ -166,15 +166,12 @@ def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, befo
         **{f"limited_{k}": v for k, v in limited.items()},
         "limited_total": hits.total(),
     }
-    problems = []
-    if model_path is None:
-        problems.append("no model loaded")
-    if state is RunState.PAUSED:
-        problems.append(reason or "leader stale")
-    if late or overruns:
-        problems.append(f"{late} late ticks, {overruns} overruns")
-    if any(limited.values()):
-        problems.append(f"goal limited on {sum(limited.values())} ticks")
+    problems = [text for bad, text in (
+        (model_path is None, "no model loaded"),
+        (state is RunState.PAUSED, reason or "leader stale"),
+        (late or overruns, f"{late} late ticks, {overruns} overruns"),
+        (any(limited.values()), f"goal limited on {sum(limited.values())} ticks"),
+    ) if bad]
     message = "; ".join(problems) if problems else state_text(state)
     return ("warn" if problems else "ok"), message, values
 
