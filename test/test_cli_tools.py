@@ -127,6 +127,38 @@ def test_help_of_every_verb_exits_0_and_version_is_the_package_version():
     assert r.returncode == 2 and "Traceback" not in r.stderr
 
 
+def test_bad_arguments_are_one_line_with_exit_2():
+    for args, verb, words in (
+            (["rollout", "m.yaml", "-o", "x.csv", "--dt", "abc"], "rollout", ["--dt", "abc"]),
+            (["learn", "--mode", "bogus", "--follower", "f.csv", "-o", "m.yaml"], "learn", ["--mode", "bogus"]),
+            (["param", "get"], "param get", ["NODE", "NAME"]),
+            (["topic", "echo", "/a", "--count", "many"], "topic echo", ["--count"]),
+            (["bag", "info"], "bag info", ["BAG"]),
+            ([], "", ["VERB"])):
+        r = ccdmp(*args)
+        lines = r.stderr.strip().splitlines()
+        assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
+        assert lines[0].startswith(" ".join(["ccdmp", verb]).strip() + ": error: "), lines
+        assert all(w in lines[0] for w in words), (words, lines)
+
+
+def test_an_unexpected_failure_is_one_line_too(monkeypatch, capsys):
+    from ccdmp_ros import cli
+    from ccdmp_ros.cli import bag
+
+    def broken(path):
+        raise RuntimeError("something inside\nbroke")
+
+    monkeypatch.setattr(bag, "info", broken)
+    monkeypatch.delenv("CCDMP_DEBUG", raising=False)
+    assert cli.main(["bag", "info", "x"]) == 2
+    assert capsys.readouterr().err == ("ccdmp bag: error: RuntimeError: something inside broke "
+                                       "(CCDMP_DEBUG=1 shows the traceback)\n")
+    monkeypatch.setenv("CCDMP_DEBUG", "1")
+    with pytest.raises(RuntimeError):
+        cli.main(["bag", "info", "x"])
+
+
 # --------------------------------------------------------------------------- node executables
 
 @pytest.mark.parametrize("exe", sorted(NODE_EXES))

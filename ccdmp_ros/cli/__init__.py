@@ -56,9 +56,17 @@ def package_version() -> str:
         return __version__
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose errors are one line, ``ccdmp <verb>: error: <reason> (see ... --help)``, exit 2."""
+
+    def error(self, message):
+        """Print the one-line error on stderr and exit with status 2 (argparse prints the usage too)."""
+        self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+
 def build_parser():
     """Return the ``ccdmp`` parser: one subparser per verb, whose ``func`` default is its ``main``."""
-    parser = argparse.ArgumentParser(prog="ccdmp", description="Coordinate Change DMPs: learn, run and test.")
+    parser = OneLineParser(prog="ccdmp", description="Coordinate Change DMPs: learn, run and test.")
     parser.add_argument("--version", action="version", version=f"ccdmp {package_version()}",
                         help="print the package's version and exit")
     sub = parser.add_subparsers(dest="command", required=True, metavar="VERB")
@@ -87,6 +95,13 @@ def main(argv=None):
         except OSError:
             pass
         return 0
+    except Exception as exc:  # noqa: B902 - never a traceback; CCDMP_DEBUG=1 shows it
+        if os.environ.get("CCDMP_DEBUG"):
+            raise
+        text = " ".join(str(exc).split()) or "no message"
+        print(f"ccdmp {args.command}: error: {type(exc).__name__}: {text} (CCDMP_DEBUG=1 shows the traceback)",
+              file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":
