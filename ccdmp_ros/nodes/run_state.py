@@ -55,7 +55,7 @@ ACTIVE = (RunState.RUNNING, RunState.PAUSED, RunState.WAITING)
 
 @dataclasses.dataclass(slots=True)
 class RunStats:
-    """Counters of the node (read by the tests and the 1 Hz report; never reset)."""
+    """Counters of the node (read by the tests and the 1 Hz report; never reset, but the two maxima per report)."""
 
     ticks: int = 0  #: control-loop ticks
     goals: int = 0  #: goals published
