@@ -192,6 +192,23 @@ def test_node_bad_params_file_is_one_line(exe, tmp_path, ros_domain):
         assert "cannot start" in lines[0] and all(w in lines[0] for w in words), (args, lines)
 
 
+def test_node_takes_the_params_file_launch_ros_writes(tmp_path, ros_domain):
+    """launch_ros writes list values with a python/tuple tag; rcl reads them, so the node must start with them."""
+    params = tmp_path / "launch_params.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    partner_topics: !!python/tuple\n    - /surface/pose\n"
+                      "    rate_hz: 50.0\n")
+    proc = start_exe("leader_tracker", ros_domain, "--params-file", str(params))
+    try:
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and "tracking" not in process_output(proc) and proc.poll() is None:
+            time.sleep(0.2)
+        out = process_output(proc)
+        assert proc.poll() is None, out
+        assert "tracking /surface/pose -> /ccdmp/leader_pose at 50 Hz" in out, out
+    finally:
+        stop_process(proc)
+
+
 # --------------------------------------------------------------------------- param and topic against a live node
 
 @pytest.fixture

@@ -297,14 +297,15 @@ def _params_file_content_problem(path: str) -> str | None:
 
     try:
         with open(path) as f:
-            doc = yaml.safe_load(f)
+            # composed, not constructed: launch_ros writes lists with python/tuple tags that rcl reads
+            doc = yaml.compose(f, Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
     except OSError as exc:
         return f"--params-file {path}: cannot read it ({exc.strerror})"
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""
         return f"--params-file {path}: not YAML{where} ({getattr(exc, 'problem', None) or 'syntax error'})"
-    if not isinstance(doc, dict):
+    if not isinstance(doc, yaml.MappingNode):
         return f"--params-file {path}: expected node names as keys, each with ros__parameters"
     return None
 
