@@ -141,6 +141,7 @@ STATE_TOPIC = "~/state"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as every ROS diagnostics publisher
 #: How often a goal frame's pose is looked up with tf2 (Hz).
 TF2_REFRESH_HZ = 20.0
+_IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
                                            RunState.PAUSED, RunState.STOPPED)
@@ -361,7 +362,13 @@ class CCDMPNode(Node):
         """Load ``path`` (in the caller's thread; the control loop runs on); on failure keep the current model."""
         try:
             model, use_topic = load_run_model(path, self.params["leader_source"])
-            plan_model = copy.deepcopy(model)
+            plan_model = copy.deepcopy(model)  # not started: the planner's rollouts begin at 0
+            # prepared here, off the control loop: a model's first reset builds its forcing tables
+            # (10 ms and more for 1000 basis functions), which the run's first tick would do. Now
+            # and with the leader as it is, as the model's first step would: a tick may step it
+            # before the run restarts.
+            leader = self._leader.copy() if self._leader_arrival_ns is not None else _IDENTITY_POSE
+            model.reset(ros_now_s(self), leader_pose=leader if use_topic else None)
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
             return False, f"cannot load {path!r} ({keep}): {first_line(exc)}"

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import gc
 import sys
 import threading
 
@@ -96,6 +97,11 @@ class ControlLoop:
         self.next_ns = None
         if self.own_thread and self._thread is None:
             sys.setswitchinterval(min(sys.getswitchinterval(), CONTROL_SWITCH_INTERVAL_S))
+            # A full collection of the cyclic GC holds the GIL while it scans every object of the
+            # process: 40-60 ms in a node process, set off by a model load's allocations in another
+            # thread. What exists now (modules, rclpy, the model) is moved out of its reach, so a
+            # collection scans only what came later (5-15 ms here).
+            gc.freeze()
             self._thread = threading.Thread(target=self._run, name="control-loop", daemon=True)
             self._thread.start()
         return True
