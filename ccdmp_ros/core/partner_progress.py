@@ -50,13 +50,17 @@ Two pieces of evidence about ``s``, each blind where the other sees:
 
       v / v_pk = G(s) / G(s_pk) = R(s),      s_B = R^-1(v / v_pk)   on the decreasing branch.
 
-  It is used once the speed has fallen below ``gate`` times its peak, and it may only advance
-  as far as new excursion allows for the smallest plausible scale ``k_lo``::
+  It is used once the speed has fallen below ``gate`` times its peak (and ``s_A >= gate_progress``),
+  and it advances only on updates that add new excursion (``x > x_max``), by at most::
 
-      ds_B <= (x - x_max)_+ / (k_lo G(s_B))
+      ds_B <= max((x - x_max) / (k_lo G(s_B)),  pace_margin c_hat dt)
 
-  so a partner that stops abruptly half-way (``v -> 0``, ``R^-1 -> 1``) cannot push it on: a
-  real arrival decelerates while still gaining excursion, a pause does not.
+  with ``c_hat = (s_pk - s_on) / (t_pk - t_on)`` the pace measured from the onset to the speed peak
+  (scale-free). A partner that stops abruptly half-way (``v -> 0``, ``R^-1 -> 1``) or moves back
+  adds no excursion, so it cannot push ``s_B`` on: a real arrival decelerates while still gaining
+  excursion, a pause does not. After a pause or a reversal the speed profile waits until the
+  speed has come back to its (new) peak. The filtered speed lags by ``filter_s + speed_filter_s``:
+  ``s_B`` is read that much later (``+ lag c_hat``).
 
 The target is ``s* = max(s_A, s_B)``. **Arrival**: once the partner is at rest (its speed below
 ``rest_fraction`` of its peak, or no new pose for 2.5 sample intervals) with ``s_B >= arrive``,
@@ -73,9 +77,10 @@ and ``max_step`` per update::
 so it is monotone, never jumps, and after a dropout it catches up over a few updates.
 
 The partner's position and rotation angle are first low-passed (``filter_s``), the excursion's
-rate ``v`` by another ``filter_s``; the progress is read at the filtered excursion extrapolated
-over the filter's lag (``x + filter_s v``). The start ``p_0, q_0`` is the partner's filtered pose
-at rest before its motion (anchored with ``anchor_s``): the motion starts (the *onset*) when the
+rate ``v`` by ``speed_filter_s``; the distance evidence is read at the filtered excursion
+extrapolated over the filters' lag (``x + (filter_s + speed_filter_s) v``). The start
+``p_0, q_0`` is the partner's filtered pose at rest before its motion (anchored with ``anchor_s``,
+held once the excursion exceeds a third of ``onset``): the motion starts (the *onset*) when the
 excursion exceeds ``onset`` (m), above the tracking noise; until then the progress is 0.
 
 Fallback to time
