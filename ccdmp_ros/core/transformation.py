@@ -39,7 +39,6 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.signal import lfilter, lfiltic
 
 __all__ = ["DEFAULT_K", "step_coefficients", "rollout"]
 
@@ -129,6 +128,9 @@ def rollout(K: float, h: float, z0: ArrayLike, dz0: ArrayLike,
     c0 = M @ B0
     c1 = M @ B1 + B0
     c2 = B1
+    # scipy.signal costs 1.5 s to import: only offline rollouts need it, not every command
+    from scipy.signal import lfilter, lfiltic
+
     a = np.array([1.0, -2.0 * lam, lam * lam])
     for row, out in ((0, z), (1, dz)):
         b = np.array([c2[row], c1[row], c0[row]])

@@ -73,6 +73,7 @@ __all__ = [
     "POSE_STAMPED",
     "STORAGES",
     "TopicInfo",
+    "TopicSummary",
     "BagInfo",
     "RawBagWriter",
     "bag_info",
@@ -98,7 +99,7 @@ _TYPESTORE = None
 
 class TopicInfo(NamedTuple):
     """
-    What a bag holds on one topic.
+    What a bag holds on one topic (:func:`bag_topics`).
 
     Attributes
     ----------
@@ -108,15 +109,32 @@ class TopicInfo(NamedTuple):
         Number of messages.
     qos : list
         Offered QoS profiles recorded for it (``rosbags.interfaces.Qos``).
-    serialization_format : str
-        How the messages are serialized (``cdr``).
 
     """
 
     msgtype: str
     count: int
     qos: list
-    serialization_format: str = "cdr"
+
+
+class TopicSummary(NamedTuple):
+    """
+    One topic of :class:`BagInfo`: a :class:`TopicInfo` and how its messages are serialized.
+
+    Attributes
+    ----------
+    msgtype : str
+    count : int
+    qos : list
+    serialization_format : str
+        ``cdr`` for every rosbag2 bag written by ROS 2.
+
+    """
+
+    msgtype: str
+    count: int
+    qos: list
+    serialization_format: str
 
 
 class BagInfo(NamedTuple):
@@ -136,7 +154,7 @@ class BagInfo(NamedTuple):
     message_count : int
     start_ns, end_ns : int or None
         Log times of the first and the last message (None in an empty bag).
-    topics : dict of str to TopicInfo
+    topics : dict of str to TopicSummary
         In the bag's order.
     ros_distro : str
         Recorded in the metadata (empty when unknown).
@@ -300,16 +318,16 @@ def bag_topics(bag_path: str | os.PathLike) -> dict[str, TopicInfo]:
         return _topics_of(reader)
 
 
-def _topics_of(reader) -> dict[str, TopicInfo]:
-    out: dict[str, TopicInfo] = {}
+def _topics_of(reader, summary: bool = False) -> dict:
+    """Return ``{topic: TopicInfo}`` of an open reader (``TopicSummary`` with the format when ``summary``)."""
+    out: dict = {}
     for conn in reader.connections:
         qos = list(getattr(conn.ext, "offered_qos_profiles", []) or [])
         fmt = getattr(conn.ext, "serialization_format", "cdr") or "cdr"
-        if conn.topic in out:
-            prev = out[conn.topic]
-            out[conn.topic] = TopicInfo(prev.msgtype, prev.count + conn.msgcount, prev.qos + qos, fmt)
-        else:
-            out[conn.topic] = TopicInfo(conn.msgtype, conn.msgcount, qos, fmt)
+        prev = out.get(conn.topic)
+        msgtype, count = (conn.msgtype, conn.msgcount) if prev is None else (prev.msgtype, prev.count + conn.msgcount)
+        qos = qos if prev is None else prev.qos + qos
+        out[conn.topic] = TopicSummary(msgtype, count, qos, fmt) if summary else TopicInfo(msgtype, count, qos)
     return out
 
 
@@ -350,7 +368,7 @@ def bag_info(bag_path: str | os.PathLike) -> BagInfo:
         count = int(reader.message_count)
         # rosbags' end time is one nanosecond after the last message
         start, end = (int(reader.start_time), int(reader.end_time) - 1) if count else (None, None)
-        topics = _topics_of(reader)
+        topics = _topics_of(reader, summary=True)
         mode = reader.compression_mode or ""
         compression = f"{reader.compression_format} ({mode})" if mode else ""
     storage, files, distro = _storage_files(bag.path)
