@@ -58,6 +58,11 @@ max_linear_acceleration : double, default 50.0 (m/s^2; 0: no limit)
     goal is counted, reported in ``/diagnostics`` and warned about (throttled). The robot's last
     line of defence against a jumping goal (a tracker glitch, a partner that teleports), not a
     safety rating. The defaults leave the demo's and the config files' motions untouched.
+clock_source : ``time`` | ``partner``, default ``time``
+    What drives the canonical clock's leader dimension: elapsed time at the demonstrated pace, or
+    the observed partner (its phase, for a periodic leader, or its progress along the learned
+    leader motion, for a discrete one, estimated from its poses: :mod:`ccdmp_ros.core.partner_phase`,
+    :mod:`ccdmp_ros.core.partner_progress`). Applies at the next reload.
 temporal_factor_ratio : double, default 1.0 (> 0)
     Follower/leader temporal factor ratio; applied at run time without a phase jump.
 amplitude_scale : double, default 1.0 (> 0)
@@ -75,7 +80,8 @@ wait_for_subscriber : bool, default true
 Topics
 ------
 ``~/follower_goal`` (PoseStamped), ``~/follower_twist`` (TwistStamped, the limited goal's
-velocity), ``~/phase`` (Float64MultiArray), in ``goal_frame`` at ``rate_hz`` while running;
+velocity), in ``goal_frame``, and ``~/phase`` (Float64MultiArray: leader phase, follower phase,
+seconds since the start, the partner's estimated phase and rate), at ``rate_hz`` while running;
 ``~/state`` (String, latched): ``idle``, ``waiting for <what>``, ``running``, ``paused``,
 ``stopped`` (why: in the diagnostics and the log); ``~/planned_path`` (nav_msgs/Path, latched):
 the run's offline rollout, at each start and reload; ``/diagnostics`` (DiagnosticArray, 1 Hz):
@@ -122,6 +128,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from ccdmp_ros.core.ccdmp import CLOCK_SOURCES
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.poses import normalized_scalar
 from ccdmp_ros.nodes.goal_stream import GoalStream, PathPlanner
@@ -196,6 +203,10 @@ PARAMS = (
               check_positive(1000.0), constraints="0 < r <= 1000"),
     ParamSpec("amplitude_scale", 1.0, "Scale of the periodic follower's amplitude.",
               check_positive(1000.0), constraints="0 < a <= 1000"),
+    ParamSpec("clock_source", "time",
+              "What drives the canonical clock: elapsed time, or the partner (its phase or progress along the "
+              "learned leader, estimated from its poses).", check_one_of(*CLOCK_SOURCES),
+              constraints="time or partner"),
     ParamSpec("autostart", True, "Start a run as soon as a model is loaded."),
     ParamSpec("stale_timeout_s", 0.5, "Leader staleness timeout in seconds.",
               check_positive(), constraints="> 0"),
@@ -276,12 +287,16 @@ class CCDMPNode(Node):
             post_callback=self._on_jump)
         self._publish_state()
         if p["model_path"]:
-            ok, message = self._load(p["model_path"])
+            ok, message, prepared = self._load(p["model_path"])
+            if ok:
+                self._install(p["model_path"], prepared)
             _log_result(self._log, ok, message)
         else:
             self._log.warning("no model_path set: set it and call ~/reload")
         if self.model is not None and p["autostart"]:
             self._begin_waiting()
+        elif self.model is not None:
+            self._plan(None, None, ros_now_s(self))
 
     def _init_streams(self) -> None:
         p = self.params
@@ -359,27 +374,34 @@ class CCDMPNode(Node):
         self._late_ns = int(1.5e9 / rate_hz)
 
     def _load(self, path: str):
-        """Load ``path`` (in the caller's thread; the control loop runs on); on failure keep the current model."""
+        """
+        Read and prepare ``path`` in the caller's thread (the control loop runs on): ``(ok, message, prepared)``.
+
+        ``prepared`` is ``(model, planner's copy, leader from the topic?)`` for :meth:`_install`; on a
+        failure it is None and the current model stays.
+        """
         try:
             model, use_topic = load_run_model(path, self.params["leader_source"])
-            plan_model = copy.deepcopy(model)  # not started: the planner's rollouts begin at 0
+            if use_topic:
+                model.set_clock_source(self.params["clock_source"])
+            elif self.params["clock_source"] == "partner":
+                raise CCDMPError("clock_source 'partner' follows an observed leader; this run's leader is the "
+                                 "model's primitive (leader_source)")
+            plan_model = copy.deepcopy(model)
             # prepared here, off the control loop: a model's first reset builds its forcing tables
-            # (10 ms and more for 1000 basis functions), which the run's first tick would do. Now
-            # and with the leader as it is, as the model's first step would: a tick may step it
-            # before the run restarts.
+            # (10 ms and more for 1000 basis functions), which the run's first tick would do
             leader = self._leader.copy() if self._leader_arrival_ns is not None else _IDENTITY_POSE
             model.reset(ros_now_s(self), leader_pose=leader if use_topic else None)
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
-            return False, f"cannot load {path!r} ({keep}): {first_line(exc)}"
-        with self._lock:
-            self.model = model
-            self._plan_model = plan_model
-            self._use_topic = use_topic
-            self._model_path_loaded = path
+            return False, f"cannot load {path!r} ({keep}): {first_line(exc)}", None
         src = f"topic {self.params['leader_topic']}" if use_topic else "the model's primitive"
-        self._plan(None, None, ros_now_s(self))
-        return True, f"loaded {path} (mode {model.mode}, leader from {src})"
+        return True, f"loaded {path} (mode {model.mode}, leader from {src})", (model, plan_model, use_topic)
+
+    def _install(self, path: str, prepared) -> None:
+        """Make a prepared model the node's (under the lock, with the state change that follows it)."""
+        self.model, self._plan_model, self._use_topic = prepared
+        self._model_path_loaded = path
 
     def _plan(self, follower_start, leader_pose, t: float) -> None:
         """Publish the planned path of a run starting at ``t`` (computed in the planner's thread)."""
@@ -660,16 +682,18 @@ class CCDMPNode(Node):
             response.success = False
             response.message = "model_path is empty: set it to a model file first"
             return response
-        was_active = self.state in ACTIVE
-        ok, message = self._load(path)  # outside the lock: the control loop runs on meanwhile
+        ok, message, prepared = self._load(path)  # outside the lock: the control loop runs on meanwhile
         response.success = ok
         if ok:
-            with self._lock:
+            with self._lock:  # the new model and the run's restart in one step: no tick in between
+                was_active = self.state in ACTIVE
+                self._install(path, prepared)
                 if was_active or (self.state is IDLE and self.params["autostart"]):
-                    self._begin_waiting()
+                    self._begin_waiting()  # the run's start publishes the planned path
                     message += "; run restarts"
                 else:
                     self._set_state(IDLE)
+                    self._plan(None, None, ros_now_s(self))
         response.message = message
         _log_result(self._log, ok, message)
         return response

@@ -43,7 +43,9 @@ __all__ = ["GoalStream", "PathPlanner", "TWIST_TOPIC", "PHASE_TOPIC", "PATH_TOPI
 TWIST_TOPIC = "~/follower_twist"
 PHASE_TOPIC = "~/phase"  # private: /ccdmp/phase, /left/ccdmp/phase under a namespace
 PATH_TOPIC = "~/planned_path"
-PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start"
+#: Longest tick the goal limits allow for (s).
+MAX_TICK_S = 0.1
+PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start,partner_phase,partner_rate_hz"
 
 
 class GoalStream:
@@ -78,7 +80,7 @@ class GoalStream:
         self._twist_pub = node.create_publisher(TwistStamped, TWIST_TOPIC, STREAM_PUB_QOS)
         self._phase_pub = node.create_publisher(Float64MultiArray, PHASE_TOPIC, STREAM_PUB_QOS)
         phase = Float64MultiArray()
-        fill_float64_multi_array(phase, [0.0, 0.0, 0.0], label=PHASE_LABEL)
+        fill_float64_multi_array(phase, [0.0] * 5, label=PHASE_LABEL)
         self._phase_enc = Float64ArrayEncoder(phase)
         self.set_frame_id(frame_id)
 
@@ -112,10 +114,12 @@ class GoalStream:
         Bound, express and publish one tick's goal, twist and phase.
 
         ``pose`` and ``twist`` are the CCDMP's (world frame); the tick's length for the limits is
-        the time since the last goal, at most two periods (after a gap the goal moves from rest).
+        the time since the last goal (the target moved over all of it: a late tick is no faster),
+        at most :data:`MAX_TICK_S` (after a longer stall the goal moves as if that long had passed;
+        after a pause or a stop, :meth:`hold`, it moves on from rest).
         """
         last = self._last_ns
-        dt = period_s if last is None else min((now_ns - last) * 1e-9, 2.0 * period_s)
+        dt = period_s if last is None else min((now_ns - last) * 1e-9, max(2.0 * period_s, MAX_TICK_S))
         self._last_ns = now_ns
         goal, goal_twist = self.limiter.step(pose, twist, dt)
         self._goal_pub.publish(self._goal_enc.encode_ns(self._frame.pose(goal, self._goal), now_ns))
