@@ -214,6 +214,43 @@ class CanonicalClock:
             p[i] += h / 6.0 * (ga + 4.0 * gm + gb)
         p[0] = sb
 
+    def drive(self, t: float, leader_progress: float, leader_speed: float) -> list[float]:
+        """
+        Move the clock to time ``t`` (s) with the leader's progress given: a partner's, estimated.
+
+        The leader's dimension is set to ``leader_progress`` (never backwards: a smaller value
+        holds it) and its speed factor to ``leader_speed`` (its rate over the demonstrated one);
+        every other dimension is driven through it as always (the module docstring), its increment
+        ``ds_i = c_i(t) w_i(s_0) r_i / r_0 ds_0`` evaluated at the step's midpoint. The leader's
+        own rate factor does not apply: the partner sets the pace. While paused nothing moves.
+        Returns the clock's progress list, as :meth:`advance` does.
+        """
+        if not t >= self.time:
+            raise CCDMPError(f"canonical clock: time {t!r} is before the last one ({self.time!r}) or not a number")
+        p = self.progress
+        if self.paused:
+            self.time = t
+            return p
+        ds0 = leader_progress - p[0]
+        if not ds0 > 0.0:
+            ds0 = 0.0  # also refuses NaN: the leader's progress holds
+        tm = 0.5 * (self.time + t)
+        sm = p[0] + 0.5 * ds0
+        r0 = self.rates[0]
+        sf = self.speed_factors
+        sf[0] = leader_speed
+        for i in range(1, self._n):
+            w = self.warps[i]
+            k = self.rates[i] / r0 * self._factor(i, tm)
+            p[i] += k * (1.0 if w is None else w(sm)) * ds0
+            sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0))
+        p[0] += ds0
+        self.time = t
+        # a later advance() continues from here on time
+        self._anchor_time = t
+        self._anchor_progress[:] = p
+        return p
+
     def _reanchor(self, t):
         self.advance(t)
         self._anchor_time = self.time

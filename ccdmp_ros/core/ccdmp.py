@@ -34,6 +34,13 @@ pose is passed to :meth:`CCDMP.step`), every next level runs in the frame of the
 canonical clock; the *temporal factor ratio* (Fig. 6) is the last level's clock rate relative to
 the demonstration's, so a larger ratio draws proportionally more periodic cycles over the same
 leader motion (and a discrete follower finishes its local motion sooner).
+
+The clock's leader dimension runs on time by default (``clock_source`` ``"time"``). With an
+observed leader it can be driven by the partner instead (``"partner"``, :meth:`CCDMP.set_clock_source`):
+an estimator of the partner's phase (periodic leader, :mod:`ccdmp_ros.core.partner_phase`) or
+progress (discrete leader, :mod:`ccdmp_ros.core.partner_progress`) along the learned leader
+primitive gives the leader's progress each step (:meth:`CanonicalClock.drive`), and the followers
+keep pace with the partner through the temporal factor ratio.
 """
 from __future__ import annotations
 
@@ -51,11 +58,16 @@ from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.primitive import check_even_grid
 from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
 
-__all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S"]
+__all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S", "CLOCK_SOURCES"]
 
 MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
 #: Seconds over which a temporal factor ratio changed during a run is ramped (velocity continuity).
 RATIO_RAMP_S = 0.5
+#: An observed leader whose pose has not changed for this long (s) is at rest (its velocity 0),
+#: whatever the interval between its last two poses was (a partner that jumped and stood still).
+REST_AFTER_S = 0.3
+#: What drives the canonical clock's leader dimension: elapsed time, or the observed partner.
+CLOCK_SOURCES = ("time", "partner")
 
 
 class Level:
@@ -114,7 +126,9 @@ class CCDMP:
         self._twists = np.zeros((n, 6))
         self.pose = self._poses[-1]
         self.twist = self._twists[-1]
-        self._phase = np.zeros(3)
+        self._phase = np.zeros(5)
+        self.clock_source = "time"
+        self.estimator = None  # the partner's phase or progress estimator (clock_source "partner")
         # the last two distinct observed leader poses and their times (velocity estimate)
         self._obs = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]
         self._obs_t = [None, None]
@@ -150,12 +164,30 @@ class CCDMP:
 
     @property
     def phase(self) -> NDArray[np.float64]:
-        """Canonical clock state (3,): leader phase, follower phase, seconds since the start."""
+        """
+        Return the canonical clock's state (5,).
+
+        Leader phase, follower phase, seconds since the start, the partner's phase and its rate:
+        ``u`` or ``phi`` in radians as the clock's phases, and Hz (cycles, or demonstration durations,
+        per second). With ``clock_source`` ``"time"`` the last two are the clock's own leader phase and
+        rate; with ``"partner"`` the estimator's.
+        """
         c = self.clock
-        self._phase[0] = c.phase(0)
-        self._phase[1] = c.phase(len(self.levels) - 1)
-        self._phase[2] = c.elapsed
-        return self._phase
+        ph = self._phase
+        ph[0] = c.phase(0)
+        ph[1] = c.phase(len(self.levels) - 1)
+        ph[2] = c.elapsed
+        est = self.estimator
+        if est is None:
+            ph[3] = ph[0]
+            ph[4] = c.rates[0] * c.speed_factors[0]
+        elif c.kinds[0] == "periodic":
+            ph[3] = 2.0 * math.pi * est.phase
+            ph[4] = est.frequency
+        else:
+            ph[3] = math.exp(-c.alpha * est.progress)
+            ph[4] = c.rates[0] * est.speed
+        return ph
 
     # --- configuration -----------------------------------------------------------------------
     def set_temporal_factor_ratio(self, ratio: float, t: float | None = None, ramp_s: float = RATIO_RAMP_S) -> None:
@@ -190,6 +222,37 @@ class CCDMP:
             lv.primitive.primitive.set_amplitude(self.amplitude_scale)
             if lv.amplitude_profile is not None:
                 lv.primitive.primitive.set_gain(lv.amplitude_profile(self.clock.progress[0]))
+
+    def set_clock_source(self, source: str) -> None:
+        """
+        Drive the canonical clock's leader dimension by elapsed ``"time"`` or by the ``"partner"``.
+
+        ``"partner"`` needs an observed leader with its learned primitive: its phase (periodic) or
+        progress (discrete) along that primitive is estimated from the poses given to :meth:`step`.
+        Applies from the next :meth:`reset`.
+        """
+        if source not in CLOCK_SOURCES:
+            raise CCDMPError(f"clock source must be one of {', '.join(CLOCK_SOURCES)}, got {source!r}")
+        estimator = None
+        if source == "partner":
+            lv0 = self.levels[0]
+            if not lv0.observed:
+                raise CCDMPError("clock source 'partner' needs an observed leader; this model's leader is "
+                                 "its own primitive (use 'time')")
+            if lv0.primitive is None:
+                raise CCDMPError("clock source 'partner' needs the leader's learned primitive; this model "
+                                 "has none (learn it again, or use 'time')")
+            if lv0.kind == "periodic":
+                from ccdmp_ros.core.partner_phase import PeriodicPhaseEstimator
+
+                estimator = PeriodicPhaseEstimator(lv0.primitive)
+            else:
+                from ccdmp_ros.core.partner_progress import DiscreteProgressEstimator
+
+                estimator = DiscreteProgressEstimator(lv0.primitive)
+        self.clock_source = source
+        self.estimator = estimator
+        self._started = False  # the next step or reset starts the estimator too
 
     def set_leader_goal(self, position: ArrayLike) -> None:
         """Move the leader primitive's goal (discrete) or anchor (periodic) position (3,)."""
@@ -236,6 +299,8 @@ class CCDMP:
             self._twists[0] = tw
         self._obs[0][:] = self._poses[0].tolist()
         self._obs_t[0], self._obs_t[1] = float(t0), None
+        if self.estimator is not None:
+            self.estimator.reset(float(t0), self._poses[0] if leader_pose is not None else None)
         # intermediate levels from their demonstrated starts
         for i in range(1, len(self.levels)):
             prim = self.levels[i].primitive
@@ -302,7 +367,12 @@ class CCDMP:
         """
         if not self._started:
             self.reset(t, leader_pose=leader_pose)
-        prog = self.clock.advance(t)
+        est = self.estimator
+        if est is not None and leader_pose is not None:
+            # the partner drives the leader's dimension: its estimated progress along the primitive
+            prog = self.clock.drive(t, est.update(t, leader_pose), est.speed)
+        else:
+            prog = self.clock.advance(t)
         factors = self.clock.speed_factors
         lv0 = self.levels[0]
         if leader_pose is not None:
@@ -329,13 +399,15 @@ class CCDMP:
         The derivative at ``t`` of the quadratic through them (exact for a constant acceleration; a backward difference
         would lag half a sample). It amplifies white pose noise about 2.5 times as much as a backward difference. A pose
         equal to the last one is the same observation again (a tracker slower than the control loop) and keeps the
-        estimate; no new observation for 2.5 sample intervals means the leader is at rest.
+        estimate; no new observation for 2.5 sample intervals (at most :data:`REST_AFTER_S`) means the leader is
+        at rest.
         """
         pose = poses.normalized_scalar(leader_pose, "leader pose")
         self._poses[0] = pose
         (p1, p2), (t1, t2) = self._obs, self._obs_t
         if list(pose) == p1:
-            if t1 is not None and t2 is not None and t - t1 > 2.5 * (t1 - t2):
+            # no new observation for 2.5 sample intervals (at most REST_AFTER_S): at rest
+            if t1 is not None and t2 is not None and t - t1 > min(2.5 * (t1 - t2), REST_AFTER_S):
                 self._twists[0] = 0.0
             return
         h1 = t - t1
@@ -367,10 +439,27 @@ class CCDMP:
         self.clock.pause(t)
 
     def resume(self, t: float) -> None:
-        """Let the canonical clock run again from ``t``."""
+        """Let the canonical clock run again from ``t`` (a partner's estimate picks up from there, no jump)."""
         self.clock.resume(t)
+        if self.estimator is not None:
+            self.estimator.skip_to(t)
 
     # --- offline --------------------------------------------------------------------------------
+    def _rollout_stepped(self, t, leader_poses, follower_start):
+        """
+        Roll out through :meth:`step`, sample by sample: a partner-driven clock's estimate is sequential.
+
+        The same arithmetic as a node stepping the model on the same times and poses (identical results).
+        """
+        self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
+        out = [np.empty((t.size, 7)) for _ in self.levels]
+        for k in range(t.size):
+            self.step(float(t[k]), leader_poses[k])
+            for i, lv_out in enumerate(out):
+                lv_out[k] = self._poses[i]
+        self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
+        return out[-1], out[0], out
+
     def rollout(self, t: ArrayLike, leader_poses: ArrayLike | None = None, follower_start: ArrayLike | None = None
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
         """
@@ -406,6 +495,8 @@ class CCDMP:
             if leader_poses.shape != (t.size, 7):
                 raise CCDMPError(f"rollout: leader poses must have shape ({t.size}, 7), got {leader_poses.shape}")
             leader_poses = poses.normalize_poses(leader_poses, "rollout: leader poses")
+            if self.estimator is not None:
+                return self._rollout_stepped(t, leader_poses, follower_start)
             self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
         else:
             if self.levels[0].primitive is None:

@@ -280,6 +280,13 @@ class DiscreteProgressEstimator:
         self._v_prev = 0.0
         self.reason = "no motion in the demonstration" if self.degenerate else None
 
+    def skip_to(self, t: float) -> None:
+        """Continue from time ``t`` without integrating the time since the last update (a pause)."""
+        t = max(float(t), self._t_call)
+        self._t_call = self._t_obs = self._t_new = t
+        if self.mode == TIME:
+            self._time_from = (t, 0.0)  # from rest again, ramped
+
     # --- one observation ---------------------------------------------------------------------
     def update(self, t: float, pose: ArrayLike) -> float:
         """
