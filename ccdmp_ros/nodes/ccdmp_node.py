@@ -114,6 +114,7 @@ last report) with a throttled warning, and publishes the diagnostics.
 from __future__ import annotations
 
 import copy
+import gc
 import sys
 import threading
 import time
@@ -125,6 +126,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType, JumpThreshold
 from rclpy.duration import Duration
 from rclpy.node import Node
+import scipy.signal  # noqa: F401 - here, before the control loop runs: a first import in the planner's thread stalls it
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -381,7 +383,13 @@ class CCDMPNode(Node):
         failure it is None and the current model stays.
         """
         try:
-            model, use_topic = load_run_model(path, self.params["leader_source"])
+            # no cyclic collection while the file's objects are made: a full one holds the interpreter
+            # for tens of milliseconds (the control loop's thread with it); reference counting frees them
+            gc.disable()
+            try:
+                model, use_topic = load_run_model(path, self.params["leader_source"])
+            finally:
+                gc.enable()
             if use_topic:
                 model.set_clock_source(self.params["clock_source"])
             elif self.params["clock_source"] == "partner":
