@@ -313,6 +313,15 @@ def test_balls_one_model_wipes_every_size_at_its_surface():
 
 # --- 8. through the real nodes --------------------------------------------------------------------------
 
+def test_partner_clock_keeps_phase_and_arrival_where_the_time_clock_does_not():
+    """Stirring at 0.7x and 1.3x: within 0.05 cycles; handover at 0.7x and 1.3x: arrival within 10 %."""
+    from ccdmp_ros.experiments import partner_clock
+
+    r = partner_clock.compute()
+    failed = [c for c in partner_clock.claims(r) if not c["holds"]]
+    assert not failed, failed
+
+
 def test_nodes_over_dds_match_the_offline_rollout(node_run):
     x = node_run
     why = json.dumps(x)  # all of it: the node's input age tells a stalled stream from a wrong step

@@ -45,11 +45,15 @@ def add_arguments(parser):
     parser.add_argument("--amplitude", type=float, default=None, metavar="A",
                         help="scale of the periodic follower's amplitude (default 1); refused for a discrete "
                              "follower")
+    parser.add_argument("--clock", choices=("time", "partner"), default="time",
+                        help="what drives the canonical clock: elapsed time at the demonstrated pace (default), or "
+                             "the partner given by --leader (its phase or progress, estimated from its poses "
+                             "exactly as the ccdmp node does with clock_source partner)")
     return parser
 
 
 def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=None, leader_goal=None, tfr=1.0,
-            amplitude=None) -> dict:
+            amplitude=None, clock="time") -> dict:
     """
     Roll the model file ``model`` out and write the poses to the CSV ``output``.
 
@@ -67,6 +71,8 @@ def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=N
     tfr, amplitude : float
         Temporal factor ratio (Fig. 6) and the periodic follower's amplitude scale (None: 1, and
         no check that the follower is periodic).
+    clock : {"time", "partner"}
+        What drives the canonical clock (``partner`` needs ``leader``).
 
     Raises
     ------
@@ -83,13 +89,14 @@ def rollout(model, output, leader=None, dt=0.01, duration=None, follower_start=N
     from ccdmp_ros.io.jobs import rollout_to_file
 
     return rollout_to_file(str(model), str(output), leader=leader, dt=dt, duration=duration,
-                           follower_start=follower_start, leader_goal=leader_goal, tfr=tfr, amplitude=amplitude)
+                           follower_start=follower_start, leader_goal=leader_goal, tfr=tfr, amplitude=amplitude,
+                           clock=clock)
 
 
 def main(args) -> int:
     """Run :func:`rollout` and print its JSON object; return 0 (the argparse adapter)."""
     result = rollout(args.model, args.output, leader=args.leader, dt=args.dt, duration=args.duration,
                      follower_start=args.follower_start, leader_goal=args.leader_goal, tfr=args.tfr,
-                     amplitude=args.amplitude)
+                     amplitude=args.amplitude, clock=args.clock)
     print(json.dumps(result))
     return 0

@@ -40,7 +40,9 @@ from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = ["add_arguments", "topic_list", "echo", "main"]
 
-DEFAULT_WAIT = 1.0
+DEFAULT_WAIT = 2.0
+#: ``list`` goes on past ``--wait`` while the graph still changed within this long (s).
+SETTLE_S = 0.5
 DEFAULT_APPEAR_WAIT = 5.0
 
 
@@ -78,10 +80,21 @@ def topic_list(wait: float = DEFAULT_WAIT, stop_event: threading.Event | None = 
     wait = positive_option("--wait", wait)
     stop = stop_event or threading.Event()
     with stop_on_signals(stop), _session(stop) as session:
-        session.wait_for(lambda: False, wait)
+        # at least `wait`, and on while the graph still grows (discovery is not instantaneous): until
+        # nothing new for SETTLE_S, at most three times `wait`
+        start = time.monotonic()
+        seen, changed = {}, start
+        while not stop.is_set():
+            now = time.monotonic()
+            if now - start >= wait and (now - changed >= SETTLE_S or now - start >= 3 * wait):
+                break
+            session.wait_for(lambda: False, 0.1)
+            names = session.topic_names_and_types()
+            if names != seen:
+                seen, changed = names, time.monotonic()
         if stop.is_set():
             raise KeyboardInterrupt
-        return session.topic_names_and_types()
+        return seen
 
 
 def _topic_type(session, topic: str, wait: float) -> str:

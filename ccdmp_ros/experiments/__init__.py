@@ -28,7 +28,7 @@ import time
 from ccdmp_ros.core.errors import CCDMPError
 
 #: Experiment names in the order of the issue; each is a module of this package.
-EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposition", "balls", "nodes")
+EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposition", "balls", "partner_clock", "nodes")
 
 
 def module(name):

@@ -67,9 +67,13 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
 def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,
                     duration: float | None = None, follower_start: ArrayLike | None = None,
                     leader_goal: ArrayLike | None = None, tfr: float = 1.0,
-                    amplitude: float | None = None) -> dict:
+                    amplitude: float | None = None, clock: str = "time") -> dict:
     """
     Roll a model out and write the follower's and the leader's poses to a pose CSV.
+
+    ``clock`` ``"partner"`` drives the canonical clock by the observed ``leader`` (required): the
+    model is stepped sample by sample with the estimator of the ccdmp node's ``clock_source``
+    ``partner``, so the CSV is what the node publishes for the same poses at the same times.
 
     With ``leader`` (a source), the leader is that observed trajectory, held at its last sample;
     otherwise the model's leader primitive generates it. ``duration`` defaults to the observed
@@ -84,9 +88,12 @@ def rollout_to_file(model_path: str, output: str, leader: Source | None = None, 
     if leader_goal is not None and leader is not None:
         raise CCDMPError("--leader-goal moves the leader primitive's goal; with --leader the leader is the observed "
                          "trajectory, which has none: give one or the other")
+    if clock == "partner" and leader is None:
+        raise CCDMPError("--clock partner drives the clock by the observed partner: give it with --leader")
     check_parent_folder(output)
     model = load_model(model_path)
     check_model_options(model, model_path, leader_goal, amplitude)
+    model.set_clock_source(clock)
     model.set_temporal_factor_ratio(tfr, 0.0)
     model.set_amplitude_scale(1.0 if amplitude is None else amplitude)
     if leader_goal is not None:
