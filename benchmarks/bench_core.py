@@ -28,14 +28,17 @@ Cases (all 6-D unless said, the same demonstration for everyone):
 - rollout: 1000 steps of 1 ms offline (ours: the IIR-filter rollout; theirs: open_loop / rollout);
 - CCDMP step: one step of our CCDMP (a leader pose primitive and a follower pose primitive in
   the leader's moving, turning frame) beside movement_primitives' DualCartesianDMP step (two
-  poses, ``dt = int_dt = 1 ms``); and our step with an observed leader pose passed in.
+  poses, ``dt = int_dt = 1 ms``); and our step with an observed leader pose passed in;
+- CCDMP step with an observed leader, the clock on time and driven by the partner (the partner's
+  progress estimated from its pose every step, :mod:`ccdmp_ros.core.partner_progress`), beside
+  one ``CartesianDMP.step`` of movement_primitives (one pose, ``dt = int_dt = 1 ms``).
 """
 import os
 import sys
 import time
 import warnings
 
-from movement_primitives.dmp import DMP, DualCartesianDMP
+from movement_primitives.dmp import CartesianDMP, DMP, DualCartesianDMP
 import numpy as np
 from pydmps.dmp_discrete import DMPs_discrete
 
@@ -212,7 +215,33 @@ def main():
             dstate[0], dstate[1] = dual.start_y.copy(), np.zeros(12)
         dstate[0], dstate[1] = dual.step(dstate[0], dstate[1])
 
-    cstep = interleaved({"ours": ccdmp_step, "ours_observed": ccdmp_step_observed, "mp": dual_step}, number=1000)
+    # an observed leader with its learned primitive: the clock on time, and driven by the partner
+    partner_driven = CCDMP([Level(lead, observed=True), Level(PosePrimitive.fit("discrete", t, local, NB))])
+    partner_driven.set_clock_source("partner")
+    partner_driven.reset(0.0, leader_pose=L[0])
+    k_par = [0, 0.0]
+
+    def ccdmp_step_partner():
+        k = k_par[0] = (k_par[0] + 1) % N
+        if k == 0:
+            k_par[1] = 0.0
+            partner_driven.reset(0.0, leader_pose=L[0])
+        k_par[1] += DT
+        partner_driven.step(k_par[1], L[k])
+
+    cart = CartesianDMP(execution_time=1.0, dt=DT, n_weights_per_dim=NB, int_dt=DT)
+    cart.imitate(t, global_follower[:, [0, 1, 2, 6, 3, 4, 5]])
+    cart.configure()
+    cstate = [cart.start_y.copy(), np.zeros(6)]
+
+    def cartesian_step():
+        if cart.t >= 0.99:
+            cart.reset()
+            cstate[0], cstate[1] = cart.start_y.copy(), np.zeros(6)
+        cstate[0], cstate[1] = cart.step(cstate[0], cstate[1])
+
+    cstep = interleaved({"ours": ccdmp_step, "ours_observed": ccdmp_step_observed, "ours_partner": ccdmp_step_partner,
+                         "mp": dual_step, "mp_cartesian": cartesian_step}, number=1000)
 
     rows = [
         ("fit 6-D, 1000 samples, 50 basis (weights)", fit["ours"], fit["mp"], fit["pydmps"]),
@@ -221,6 +250,10 @@ def main():
         ("offline rollout, 1000 steps (6-D)", roll["ours"], roll["mp"], roll["pydmps"]),
         ("CCDMP step (leader + follower poses) vs DualCartesianDMP step", cstep["ours"], cstep["mp"], None),
         ("CCDMP step, observed leader pose vs DualCartesianDMP step", cstep["ours_observed"], cstep["mp"], None),
+        ("CCDMP step, observed leader, clock on time vs CartesianDMP step", cstep["ours_observed"],
+         cstep["mp_cartesian"], None),
+        ("CCDMP step, observed leader, clock driven by the partner (estimator) vs CartesianDMP step",
+         cstep["ours_partner"], cstep["mp_cartesian"], None),
     ]
 
     def fmt(x):

@@ -178,3 +178,47 @@ def test_partner_clock_needs_an_observed_leader_with_a_primitive(model):
         model.set_clock_source("wall")
     with pytest.raises(CCDMPError, match="periodic primitive"):
         PeriodicPhaseEstimator(None)
+
+
+# --------------------------------------------------------------------------- a discrete partner (item 2)
+
+@pytest.fixture(scope="module")
+def handover():
+    from ccdmp_ros.experiments.partner_clock import learn_models
+
+    return learn_models()[1]
+
+
+def _handover_run(model, pace, pause=None):
+    """Return (t, partner arrival, follower local distance to its local goal) for a partner at ``pace``."""
+    from ccdmp_ros.core.poses import to_frame
+    from ccdmp_ros.experiments.partner_clock import DEMO_S, hand
+
+    duration = DEMO_S / pace
+    t = np.arange(0, duration + 3.0, 1 / RATE_HZ)
+    motion_t = t if pause is None else np.where(t < pause[0], t, np.maximum(pause[0], t - pause[1]))
+    p1 = np.array([0.55, 0.1, 1.0])
+    partner = hand(motion_t, duration, (0.8, 0.5, 1.05), p1, np.radians(-10), np.radians(20))
+    model.set_clock_source("partner")
+    model.reset(0.0, leader_pose=partner[0])
+    follower = np.array([model.step(float(ti), p)[0].copy() for ti, p in zip(t, partner)])
+    goal = to_frame(model.demonstration["leader"][-1], model.demonstration["follower"][-1])
+    local = to_frame(partner, follower)
+    return t, partner, np.linalg.norm(local[:, :3] - goal[:3], axis=1), np.linalg.norm(partner[:, :3] - p1, axis=1)
+
+
+@pytest.mark.parametrize("pace", [0.5, 2.0])
+def test_a_discrete_partner_at_half_or_twice_the_pace_brings_the_follower_with_it(handover, pace):
+    t, _partner, robot, hand_to_goal = _handover_run(handover, pace)
+    duration = 2.0 / pace
+    partner_at = t[np.argmax(hand_to_goal <= 0.005)]
+    robot_at = t[np.argmax(robot <= 0.005)]
+    assert abs(robot_at - partner_at) <= 0.10 * duration, (robot_at, partner_at, duration)
+    assert handover.estimator.mode == "partner"
+
+
+def test_a_discrete_partner_that_pauses_halfway_pauses_the_follower_in_its_frame(handover):
+    t, _partner, robot, _ = _handover_run(handover, 1.0, pause=(1.0, 1.0))
+    paused = (t > 1.15) & (t < 2.0)  # the partner holds still from 1 s to 2 s
+    assert np.ptp(robot[paused]) < 0.005  # the follower holds in the partner's frame (within 5 mm)
+    assert robot[t > 2.0].min() < 0.005  # and arrives after the partner went on
