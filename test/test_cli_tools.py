@@ -56,6 +56,14 @@ def ccdmp(*args, domain=None, timeout=60):
                           timeout=timeout, cwd=REPO)
 
 
+def ccdmp_all(*calls, domain=None):
+    """Run independent ``ccdmp`` calls (argument tuples) side by side; return their CompletedProcesses in order."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=len(calls)) as pool:
+        return list(pool.map(lambda args: ccdmp(*args, domain=domain), calls))
+
+
 def refused(r, verb, *words):
     """Check a refusal: exit 2, one line ``ccdmp <verb>: error: ...`` with ``words``, no traceback, no output."""
     lines = r.stderr.strip().splitlines()
@@ -254,8 +262,8 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
     r = ccdmp("param", "describe", node, "partner_topics", domain=domain)
     assert "Read only: true" in r.stdout and "Type: string_array" in r.stdout
 
-    assert ccdmp("param", "get", node, "rate_hz", domain=domain).stdout.strip() == "100.0"
-    assert ccdmp("param", "get", node, "world_frame", domain=domain).stdout.strip() == "world"
+    rate, frame = ccdmp_all(("param", "get", node, "rate_hz"), ("param", "get", node, "world_frame"), domain=domain)
+    assert rate.stdout.strip() == "100.0" and frame.stdout.strip() == "world"
     assert 80 < _rate(log) < 120  # the tracker publishes at its rate_hz, 100 Hz
     # set changes what the node reports and what it does
     r = ccdmp("param", "set", node, "rate_hz", "20", domain=domain)
@@ -264,17 +272,21 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
     assert 15 < _rate(log) < 25
 
     # refusals: one line with the reason, and the value stays
-    refused(ccdmp("param", "set", node, "rate_hz", "-5", domain=domain), "param", "rate_hz", "> 0")
-    refused(ccdmp("param", "set", node, "rate_hz", "fast", domain=domain), "param", "rate_hz", "double")
-    refused(ccdmp("param", "set", node, "partner_topics", "[/a]", domain=domain), "param", "read-only")
+    negative, word, read_only = ccdmp_all(("param", "set", node, "rate_hz", "-5"), ("param", "set", node, "rate_hz",
+                                          "fast"), ("param", "set", node, "partner_topics", "[/a]"), domain=domain)
+    refused(negative, "param", "rate_hz", "> 0")
+    refused(word, "param", "rate_hz", "double")
+    refused(read_only, "param", "read-only")
     assert ccdmp("param", "get", node, "rate_hz", domain=domain).stdout.strip() == "20.0"
     assert 15 < _rate(log, 1.0) < 25
-    refused(ccdmp("param", "get", node, "no_such_param", domain=domain), "param", "no parameter 'no_such_param'")
-    refused(ccdmp("param", "describe", node, "no_such_param", domain=domain), "param", "no_such_param")
-    refused(ccdmp("param", "set", node, "no_such_param", "1", domain=domain), "param", "no_such_param")
-    refused(ccdmp("param", "get", "/ghost", "rate_hz", "--timeout", "1", domain=domain), "param", "/ghost not found")
-    refused(ccdmp("param", "list", "/ghost", "--timeout", "1", domain=domain), "param", "/ghost not found")
-    refused(ccdmp("param", "get", "bad name!", "x", domain=domain), "param", "not a valid ROS node name")
+    calls = {("param", "get", node, "no_such_param"): "no parameter 'no_such_param'",
+             ("param", "describe", node, "no_such_param"): "no_such_param",
+             ("param", "set", node, "no_such_param", "1"): "no_such_param",
+             ("param", "get", "/ghost", "rate_hz", "--timeout", "1"): "/ghost not found",
+             ("param", "list", "/ghost", "--timeout", "1"): "/ghost not found",
+             ("param", "get", "bad name!", "x"): "not a valid ROS node name"}
+    for r, words in zip(ccdmp_all(*calls, domain=domain), calls.values()):
+        refused(r, "param", words)
 
 
 def test_param_reaches_a_node_in_a_namespace(ros_domain):
@@ -292,11 +304,12 @@ def test_param_reaches_a_node_in_a_namespace(ros_domain):
 
 def test_topic_list_and_echo_print_the_published_values(tracker):
     domain, session, log, proc = tracker
-    r = ccdmp("topic", "list", domain=domain)
+    # a fresh participant discovers the others in about a second; under the suite's load it can take longer
+    r = ccdmp("topic", "list", "--wait", "5", domain=domain)
     assert r.returncode == 0, r.stderr
     names = r.stdout.split()
     assert "/ccdmp/leader_pose" in names and "/partner/pose" in names and names == sorted(names)
-    r = ccdmp("topic", "list", "-t", domain=domain)
+    r = ccdmp("topic", "list", "-t", "--wait", "5", domain=domain)
     assert "/ccdmp/leader_pose [geometry_msgs/msg/PoseStamped]" in r.stdout.splitlines()
 
     r = ccdmp("topic", "echo", "/ccdmp/leader_pose", "--count", "3", domain=domain)
@@ -339,30 +352,32 @@ def test_call_set_is_all_or_nothing_across_nodes(ros_domain):
     tracker = start_exe("leader_tracker", ros_domain)
     node = start_exe("ccdmp_node", ros_domain, "-p", "autostart:=false")
     try:
-        def get(name_node, name):
-            r = ccdmp("param", "get", name_node, name, "--timeout", "20", domain=ros_domain)
-            assert r.returncode == 0, (r.stderr, process_output(tracker), process_output(node))
-            return r.stdout.strip()
+        def get(*pairs):
+            """Return the values of ``(node, name)`` pairs, read side by side."""
+            out = ccdmp_all(*[("param", "get", n, name, "--timeout", "20") for n, name in pairs], domain=ros_domain)
+            for r in out:
+                assert r.returncode == 0, (r.stderr, process_output(tracker), process_output(node))
+            return tuple(r.stdout.strip() for r in out)
 
-        assert get("/ccdmp", "temporal_factor_ratio") == "1.0" and get("/leader_tracker", "rate_hz") == "100.0"
+        assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("1.0", "100.0")
         # the last value is refused by the node: nothing of the list is set, on either node
         r = ccdmp("call", "/ccdmp/stop", "--set", "leader_tracker:rate_hz=50", "--set", "ccdmp:temporal_factor_ratio=2",
                   "--set", "ccdmp:rate_hz=-1", domain=ros_domain)
         line = refused(r, "call", "rate_hz=-1", "refused", "nothing set")
         assert "temporal_factor_ratio" in line  # the node's set, named, and why
-        assert get("/ccdmp", "temporal_factor_ratio") == "1.0"
-        assert get("/ccdmp", "rate_hz") == "100.0"
-        assert get("/leader_tracker", "rate_hz") == "100.0"  # set first, then put back
+        # the tracker's value was set first, then put back
+        assert get(("/ccdmp", "temporal_factor_ratio"), ("/ccdmp", "rate_hz"), ("/leader_tracker", "rate_hz")) == (
+            "1.0", "100.0", "100.0")
         # a value of the wrong type is found before anything is set
         r = ccdmp("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set", "ccdmp:autostart=maybe",
                   domain=ros_domain)
         refused(r, "call", "autostart", "bool")
-        assert get("/ccdmp", "temporal_factor_ratio") == "1.0"
+        assert get(("/ccdmp", "temporal_factor_ratio")) == ("1.0",)
         # all good: all set, then the service is called
         r = ccdmp("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set", "leader_tracker:rate_hz=50",
                   domain=ros_domain)
         assert r.returncode in (0, 1) and '"success"' in r.stdout, r.stderr
-        assert get("/ccdmp", "temporal_factor_ratio") == "2.0" and get("/leader_tracker", "rate_hz") == "50.0"
+        assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("2.0", "50.0")
     finally:
         stop_process(node)
         stop_process(tracker)
