@@ -43,6 +43,7 @@ from std_msgs.msg import String
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.poses import angle_between
+from ccdmp_ros.nodes import ccdmp_node
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
 from ccdmp_ros.ros.frames import tf2_available
 from msg_adapters import pose_stamped_to_array
@@ -60,8 +61,9 @@ ALL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=Re
 #: What RViz asks for to get latched topics (Durability "Transient Local"), deep enough to keep every change.
 LATCHED_SUB_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
-#: The default limits (m/s, rad/s, m/s^2).
-V_MAX, W_MAX, A_MAX = 2.0, 8.0, 50.0
+#: The default limits (m/s, rad/s, m/s^2), as the node declares them.
+V_MAX, W_MAX, A_MAX = ({s.name: s.default for s in ccdmp_node.PARAMS}[name]
+                       for name in ("max_linear_speed", "max_angular_speed", "max_linear_acceleration"))
 
 
 @pytest.fixture(scope="module")
@@ -295,6 +297,8 @@ def test_partner_jump_of_2_m_is_followed_within_the_limits(model_path):
         assert h.wait_for(lambda: np.linalg.norm(goals.last()[3][:3] - target[:3]) < 1e-3, 5), goals.last()
         time.sleep(1.3)
         rows, trows = goals.snapshot(), twists.snapshot()
+        n = min(len(rows), len(trows))  # the stream runs on: one log may already hold the next tick
+        rows, trows = rows[:n], trows[:n]
         ns, pose = rows_array(rows, 1), rows_array(rows, 3)
         tw = rows_array(trows, 3)
         assert np.array_equal(rows_array(trows, 1), ns)

@@ -53,7 +53,7 @@ goal_frame_pose : double array, default empty
     ``x y z qx qy qz qw``: the pose of ``goal_frame`` in ``world_frame`` (static).
 max_linear_speed : double, default 2.0 (m/s; 0: no limit)
 max_angular_speed : double, default 8.0 (rad/s; 0: no limit)
-max_linear_acceleration : double, default 50.0 (m/s^2; 0: no limit)
+max_linear_acceleration : double, default 250.0 (m/s^2; 0: no limit)
     The goal moves towards the CCDMP's pose no faster than this; every tick a limit changes the
     goal is counted, reported in ``/diagnostics`` and warned about (throttled). The robot's last
     line of defence against a jumping goal (a tracker glitch, a partner that teleports), not a
@@ -199,7 +199,7 @@ PARAMS = (
               check_non_negative(100.0), constraints="0 <= v <= 100"),
     ParamSpec("max_angular_speed", 8.0, "Largest angular speed of the goal (rad/s; 0: no limit).",
               check_non_negative(1000.0), constraints="0 <= w <= 1000"),
-    ParamSpec("max_linear_acceleration", 50.0, "Largest acceleration of the goal (m/s^2; 0: no limit).",
+    ParamSpec("max_linear_acceleration", 250.0, "Largest acceleration of the goal (m/s^2; 0: no limit).",
               check_non_negative(10000.0), constraints="0 <= a <= 10000"),
     ParamSpec("temporal_factor_ratio", 1.0, "Follower/leader temporal factor ratio.",
               check_positive(1000.0), constraints="0 < r <= 1000"),
