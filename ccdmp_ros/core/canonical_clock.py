@@ -163,8 +163,7 @@ class CanonicalClock:
         Times before the last one are refused: the clock never runs backwards. The returned
         list is the clock's own and changes with the next call.
         """
-        if not t >= self.time:  # also refuses NaN
-            raise CCDMPError(f"canonical clock: time {t!r} is before the last one ({self.time!r}) or not a number")
+        self._check_time(t)
         if self.paused:
             self.time = t
         elif not self._integrating:
@@ -176,6 +175,11 @@ class CanonicalClock:
         else:
             self._integrate(t)
         return self.progress
+
+    def _check_time(self, t: float) -> None:
+        """Refuse a time before the last one: the clock never runs backwards (also refuses NaN)."""
+        if not t >= self.time:
+            raise CCDMPError(f"canonical clock: time {t!r} is before the last one ({self.time!r}) or not a number")
 
     def _integrate(self, t):
         """Simpson steps from :attr:`time` to ``t``, split where ramps end."""
@@ -225,8 +229,7 @@ class CanonicalClock:
         own rate factor does not apply: the partner sets the pace. While paused nothing moves.
         Returns the clock's progress list, as :meth:`advance` does.
         """
-        if not t >= self.time:
-            raise CCDMPError(f"canonical clock: time {t!r} is before the last one ({self.time!r}) or not a number")
+        self._check_time(t)
         p = self.progress
         if self.paused:
             self.time = t

@@ -118,13 +118,10 @@ class GoalLimiter:
     def clear(self) -> None:
         """Forget the goal: the next target is taken as it is (nothing to move from)."""
         self._goal = None  # [x, y, z, qx, qy, qz, qw]
-        self._hold()
+        self.hold()
 
     def hold(self) -> None:
         """Say the goal stood still (a pause, a stop, between runs): it moves on from rest."""
-        self._hold()
-
-    def _hold(self) -> None:
         self._v = [0.0, 0.0, 0.0]
         self._prev_target = None
         self._turn_lagging = False

@@ -249,10 +249,7 @@ class PeriodicPhaseEstimator:
             return
         w = self._window
         k = max(3, len(w) // 16)  # a sixteenth of a cycle: a velocity that noise does not swamp
-        t1, x1, y1, z1 = w[-1]
-        t0, x0, y0, z0 = w[-1 - k]
-        v = ((x1 - x0) / (t1 - t0), (y1 - y0) / (t1 - t0), (z1 - z0) / (t1 - t0))
-        phi = self._acquire(self._centred(), v)
+        phi = self._acquire(self._centred(), _velocity(w, k))
         # unwrap to the cycle nearest the clock's own progress: the shortest catch-up
         phi += round(self.progress - phi)
         self._phi = phi
@@ -297,10 +294,7 @@ class PeriodicPhaseEstimator:
         k = max(3, int(RESTART_BASELINE * self.f_demo ** -1 / max(dt, 1e-6)))
         if len(w) <= k:
             return
-        t1, x1, y1, z1 = w[-1]
-        t0, x0, y0, z0 = w[-1 - k]
-        h = t1 - t0
-        v = ((x1 - x0) / h, (y1 - y0) / h, (z1 - z0) / h)
+        v = _velocity(w, k)
         phi_a = self._acquire(self._centred(), v)
         _, (gx, gy, gz) = self._pattern(phi_a)
         rate = (v[0] * gx + v[1] * gy + v[2] * gz) / (gx * gx + gy * gy + gz * gz + self._eps)  # cycles/s
@@ -335,3 +329,11 @@ class PeriodicPhaseEstimator:
         self.progress += rate * dt
         self.speed = rate / self.f_demo
         self.phase = self._phi % 1.0
+
+
+def _velocity(samples, k: int) -> tuple[float, float, float]:
+    """Return the velocity (m/s) over the last ``k`` intervals of ``(t, x, y, z)`` samples."""
+    t1, x1, y1, z1 = samples[-1]
+    t0, x0, y0, z0 = samples[-1 - k]
+    h = t1 - t0
+    return (x1 - x0) / h, (y1 - y0) / h, (z1 - z0) / h

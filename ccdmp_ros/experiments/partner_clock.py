@@ -62,15 +62,13 @@ def ellipse(phi, center=(0.5, 0.0, 1.0), radius=0.05):
 
 def hand(t, duration, p0, p1, yaw0, yaw1):
     """Return the partner's hand poses (n, 7) on a minimum-jerk move of ``duration`` s."""
-    s = demos.min_jerk(np.clip(np.asarray(t) / duration, 0.0, 1.0))[:, None]
-    pos = np.asarray(p0) + s * (np.asarray(p1) - np.asarray(p0))
-    return np.hstack([pos, np.array([demos.yaw_quat(a) for a in yaw0 + s[:, 0] * (yaw1 - yaw0)])])
+    s = demos.min_jerk(np.asarray(t) / duration)
+    return demos.poses(demos.min_jerk_path(t, p0, p1, duration), demos.yaw_quat(yaw0 + s * (yaw1 - yaw0)))
 
 
 def noisy(poses, seed):
-    out = poses.copy()
-    out[:, :3] += np.random.default_rng(seed).normal(0.0, NOISE_M, (len(poses), 3))
-    return out
+    """Return ``poses`` with :data:`NOISE_M` of position noise (the orientation as it is)."""
+    return demos.noisy(poses, np.random.default_rng(seed), NOISE_M, 0.0)
 
 
 def learn_models():
@@ -83,8 +81,7 @@ def learn_models():
     goal = compose(lead[-1], HANDOVER_OFFSET)
     s = demos.min_jerk(t / DEMO_S)[:, None]
     start = np.array([0.1, -0.1, 0.9])
-    follower = np.hstack([start + s * (goal[:3] - start),
-                          np.array([demos.yaw_quat(a) for a in s[:, 0] * 2 * np.arctan2(goal[5], goal[6])])])
+    follower = demos.poses(start + s * (goal[:3] - start), demos.yaw_quat(s[:, 0] * 2 * np.arctan2(goal[5], goal[6])))
     handover, _ = learn_ccdmp("discrete-discrete", (t, follower), leader=(t, lead), n_basis=30)
     return stirring, handover
 

@@ -132,7 +132,8 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.ccdmp import CLOCK_SOURCES
 from ccdmp_ros.core.errors import CCDMPError, first_line
-from ccdmp_ros.core.poses import normalized_scalar
+from ccdmp_ros.core.limits import LimitHits
+from ccdmp_ros.core.poses import IDENTITY, normalized_scalar
 from ccdmp_ros.nodes.goal_stream import GoalStream, PathPlanner
 from ccdmp_ros.nodes.run_state import (ACTIVE, diagnostic_status, load_run_model, RunState, RunStats,
                                        state_text)
@@ -150,7 +151,6 @@ STATE_TOPIC = "~/state"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as every ROS diagnostics publisher
 #: How often a goal frame's pose is looked up with tf2 (Hz).
 TF2_REFRESH_HZ = 20.0
-_IDENTITY_POSE = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
                                            RunState.PAUSED, RunState.STOPPED)
@@ -271,7 +271,7 @@ class CCDMPNode(Node):
         self._use_topic = True
         self.stats = RunStats()
         self._reported = RunStats()
-        self._hits_reported = None
+        self._hits_reported = LimitHits()
         self._report_t = time.monotonic()
         self._init_streams()
         self._init_frames()
@@ -398,7 +398,7 @@ class CCDMPNode(Node):
             plan_model = copy.deepcopy(model)
             # prepared here, off the control loop: a model's first reset builds its forcing tables
             # (10 ms and more for 1000 basis functions), which the run's first tick would do
-            leader = self._leader.copy() if self._leader_arrival_ns is not None else _IDENTITY_POSE
+            leader = self._leader.copy() if self._leader_arrival_ns is not None else IDENTITY
             model.reset(ros_now_s(self), leader_pose=leader if use_topic else None)
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
@@ -544,7 +544,7 @@ class CCDMPNode(Node):
         with self._lock:
             now = time.monotonic()
             stats, hits = self.stats, self.goals.limiter.hits
-            hits_before = self._hits_reported if self._hits_reported is not None else type(hits)()
+            hits_before = self._hits_reported
             message = stats.overrun_report(self._reported, self.params["rate_hz"])
             limited = hits.total() - hits_before.total()
             leader_age = (None if self._leader_arrival_ns is None

@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.poses import normalized_scalar
+from ccdmp_ros.core.poses import IDENTITY, normalized_scalar
 
 __all__ = ["FrameLookup", "parse_static_frame", "tf2_available"]
 
@@ -103,7 +103,7 @@ class FrameLookup:
     def pose_of(self, frame: str) -> np.ndarray | None:
         """Return the pose (7,) of ``frame`` in the world frame, or None if it is not known (yet)."""
         if frame == self.world_frame:
-            return np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+            return IDENTITY.copy()
         if frame in self.static:
             return self.static[frame]
         if self._buffer is None:
