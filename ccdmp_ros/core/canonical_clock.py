@@ -116,6 +116,7 @@ class CanonicalClock:
         self._t0 = [0.0] * n
         self._t1 = [-math.inf] * n
         self._integrating = False  # a ramp runs or a warp is set: Simpson steps
+        self._drive_ratios = [r / self.rates[0] for r in self.rates]
         self.time = 0.0
         self.paused = False
 
@@ -144,6 +145,8 @@ class CanonicalClock:
             self._speeds[i] = self.rates[i] * self.rate_factors[i] * c0
         ramping = any(t1 > self.time for t1 in self._t1)
         self._integrating = ramping or any(w is not None for w in self.warps)
+        # drive()'s constant ds_i / ds_0 while nothing ramps or warps
+        self._drive_ratios = [self.rates[i] / self.rates[0] * self.rate_factors[i] for i in range(self._n)]
         if not self.paused:
             self._set_speed_factors(self.time)
 
@@ -242,11 +245,17 @@ class CanonicalClock:
         r0 = self.rates[0]
         sf = self.speed_factors
         sf[0] = leader_speed
-        for i in range(1, self._n):
-            w = self.warps[i]
-            k = self.rates[i] / r0 * self._factor(i, tm)
-            p[i] += k * (1.0 if w is None else w(sm)) * ds0
-            sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0))
+        if not self._integrating:
+            ratios, factors = self._drive_ratios, self.rate_factors
+            for i in range(1, self._n):
+                p[i] += ratios[i] * ds0
+                sf[i] = factors[i] * leader_speed
+        else:
+            for i in range(1, self._n):
+                w = self.warps[i]
+                k = self.rates[i] / r0 * self._factor(i, tm)
+                p[i] += k * (1.0 if w is None else w(sm)) * ds0
+                sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0))
         p[0] += ds0
         self.time = t
         # a later advance() continues from here on time

@@ -126,11 +126,15 @@ class CCDMP:
         self._twists = np.zeros((n, 6))
         self.pose = self._poses[-1]
         self.twist = self._twists[-1]
+        # every level's global pose and twist as float tuples: what the online step composes; the
+        # arrays above are written from them (the follower's each step, the others when read)
+        self._level_pose = [tuple(row) for row in self._poses.tolist()]
+        self._level_twist = [tuple(row) for row in self._twists.tolist()]
         self._phase = np.zeros(5)
         self.clock_source = "time"
         self.estimator = None  # the partner's phase or progress estimator (clock_source "partner")
         # the last two distinct observed leader poses and their times (velocity estimate)
-        self._obs = [[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]]
+        self._obs = [(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)]
         self._obs_t = [None, None]
         self._started = False
         #: The demonstration on its even grid (``t``, ``leader``, ``follower``) when learned here.
@@ -160,6 +164,7 @@ class CCDMP:
     @property
     def leader_pose(self) -> NDArray[np.float64]:
         """Leader's pose (7,) used by the last step."""
+        self._poses[0] = self._level_pose[0]
         return self._poses[0]
 
     @property
@@ -289,49 +294,50 @@ class CCDMP:
         self._apply_amplitude()
         lv0 = self.levels[0]
         if leader_pose is not None:
-            self._poses[0] = poses.normalized_scalar(leader_pose, "leader pose")
-            self._twists[0] = 0.0
+            self._level_pose[0] = poses.normalized_scalar(leader_pose, "leader pose")
+            self._level_twist[0] = (0.0,) * 6
         elif lv0.primitive is None:
             raise CCDMPError("this CCDMP's leader is an observed agent: reset needs leader_pose")
         else:
             p, tw = lv0.primitive.start()
-            self._poses[0] = p
-            self._twists[0] = tw
-        self._obs[0][:] = self._poses[0].tolist()
+            self._level_pose[0], self._level_twist[0] = tuple(p.tolist()), tuple(tw.tolist())
+        self._obs[0] = self._level_pose[0]
         self._obs_t[0], self._obs_t[1] = float(t0), None
         if self.estimator is not None:
-            self.estimator.reset(float(t0), self._poses[0] if leader_pose is not None else None)
+            self.estimator.reset(float(t0), self._level_pose[0] if leader_pose is not None else None)
         # intermediate levels from their demonstrated starts
         for i in range(1, len(self.levels)):
             prim = self.levels[i].primitive
             if i == len(self.levels) - 1 and follower_start is not None:
                 start = poses.normalize_poses(follower_start, "follower start")
-                prim.start(poses.to_frame(self._poses[i - 1], start))
+                prim.start(poses.to_frame(np.array(self._level_pose[i - 1]), start))
             else:
                 prim.start()
-            self._compose(i, prim.pose, prim.twist)
+            self._compose(i, tuple(prim.pose.tolist()), tuple(prim.twist.tolist()))
+        self._poses[:] = self._level_pose
+        self._twists[:] = self._level_twist
         self._started = True
         return self.pose, self.twist
 
-    def _compose(self, i: int, local_pose: NDArray[np.float64], local_twist: NDArray[np.float64]) -> None:
+    def _compose(self, i: int, local_pose: tuple[float, ...], local_twist: tuple[float, ...]) -> None:
         """
-        Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats.
+        Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats (eq. 5).
 
-        The online step's innermost work, allocation-free. Its three rotations are
-        :func:`ccdmp_ros.core.poses.rotate_scalar` written out: a call per rotation is extra work
-        on every step of every level (``benchmarks/bench_core.py`` times the step).
+        The online step's innermost work, on float tuples (no array is read or written). Its three
+        rotations are :func:`ccdmp_ros.core.poses.rotate_scalar` written out: a call per rotation
+        is extra work on every step of every level (``benchmarks/bench_core.py`` times the step).
         """
-        px, py, pz, qx, qy, qz, qw = self._poses[i - 1].tolist()
-        vx, vy, vz, wx, wy, wz = self._twists[i - 1].tolist()
-        lx, ly, lz, lqx, lqy, lqz, lqw = local_pose.tolist()
-        ax, ay, az, bx, by, bz = local_twist.tolist()
+        px, py, pz, qx, qy, qz, qw = self._level_pose[i - 1]
+        vx, vy, vz, wx, wy, wz = self._level_twist[i - 1]
+        lx, ly, lz, lqx, lqy, lqz, lqw = local_pose
+        ax, ay, az, bx, by, bz = local_twist
         # R l = l + w t + u x t with t = 2 u x l (u, w: the quaternion's vector and scalar parts)
         tx, ty, tz = 2.0 * (qy * lz - qz * ly), 2.0 * (qz * lx - qx * lz), 2.0 * (qx * ly - qy * lx)
         rx = lx + qw * tx + (qy * tz - qz * ty)
         ry = ly + qw * ty + (qz * tx - qx * tz)
         rz = lz + qw * tz + (qx * ty - qy * tx)
         ox, oy, oz, ow = quat.mul_scalar(qx, qy, qz, qw, lqx, lqy, lqz, lqw)
-        self._poses[i] = (px + rx, py + ry, pz + rz, ox, oy, oz, ow)
+        self._level_pose[i] = (px + rx, py + ry, pz + rz, ox, oy, oz, ow)
         # v = v_p + w_p x (R l) + R v_l,   w = w_p + R w_l
         tx, ty, tz = 2.0 * (qy * az - qz * ay), 2.0 * (qz * ax - qx * az), 2.0 * (qx * ay - qy * ax)
         vlx = ax + qw * tx + (qy * tz - qz * ty)
@@ -341,8 +347,8 @@ class CCDMP:
         wlx = bx + qw * tx + (qy * tz - qz * ty)
         wly = by + qw * ty + (qz * tx - qx * tz)
         wlz = bz + qw * tz + (qx * ty - qy * tx)
-        self._twists[i] = (vx + (wy * rz - wz * ry) + vlx, vy + (wz * rx - wx * rz) + vly,
-                           vz + (wx * ry - wy * rx) + vlz, wx + wlx, wy + wly, wz + wlz)
+        self._level_twist[i] = (vx + (wy * rz - wz * ry) + vlx, vy + (wz * rx - wx * rz) + vly,
+                                vz + (wx * ry - wy * rx) + vlz, wx + wlx, wy + wly, wz + wlz)
 
     def step(self, t: float, leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """
@@ -367,32 +373,36 @@ class CCDMP:
         """
         if not self._started:
             self.reset(t, leader_pose=leader_pose)
-        est = self.estimator
-        if est is not None and leader_pose is not None:
-            # the partner drives the leader's dimension: its estimated progress along the primitive
-            prog = self.clock.drive(t, est.update(t, leader_pose), est.speed)
-        else:
-            prog = self.clock.advance(t)
-        factors = self.clock.speed_factors
-        lv0 = self.levels[0]
+        clock = self.clock
         if leader_pose is not None:
-            self._observe_leader(t, leader_pose)
-        elif lv0.primitive is None:
+            # checked first: a refused pose changes nothing (no clock step, no estimate)
+            observed = poses.normalized_scalar(leader_pose, "leader pose")
+            est = self.estimator
+            if est is not None:
+                # the partner drives the leader's dimension: its estimated progress along the primitive
+                prog = clock.drive(t, est.update(t, observed), est.speed)
+            else:
+                prog = clock.advance(t)
+            self._observe_leader(t, observed)
+        elif self.levels[0].primitive is None:
             raise CCDMPError("this CCDMP's leader is an observed agent: step needs leader_pose")
         else:
-            p, tw = lv0.primitive.advance_to(prog[0], factors[0])
-            self._poses[0] = p
-            self._twists[0] = tw
-        last = len(self.levels) - 1
-        for i in range(1, last + 1):
-            lv = self.levels[i]
+            prog = clock.advance(t)
+            self._level_pose[0], self._level_twist[0] = self.levels[0].primitive.advance_floats(
+                prog[0], clock.speed_factors[0])
+        factors = clock.speed_factors
+        levels = self.levels
+        for i in range(1, len(levels)):
+            lv = levels[i]
             if lv.amplitude_profile is not None:
                 lv.primitive.primitive.set_gain(lv.amplitude_profile(prog[0]))
-            p, tw = lv.primitive.advance_to(prog[i], factors[i])
+            p, tw = lv.primitive.advance_floats(prog[i], factors[i])
             self._compose(i, p, tw)
+        self._poses[-1] = self._level_pose[-1]
+        self._twists[-1] = self._level_twist[-1]
         return self.pose, self.twist
 
-    def _observe_leader(self, t: float, leader_pose: ArrayLike) -> None:
+    def _observe_leader(self, t: float, pose: tuple[float, ...]) -> None:
         """
         Take the observed leader's pose, and estimate its velocity from the last three distinct poses.
 
@@ -402,21 +412,20 @@ class CCDMP:
         estimate; no new observation for 2.5 sample intervals (at most :data:`REST_AFTER_S`) means the leader is
         at rest.
         """
-        pose = poses.normalized_scalar(leader_pose, "leader pose")
-        self._poses[0] = pose
+        self._level_pose[0] = pose
         (p1, p2), (t1, t2) = self._obs, self._obs_t
-        if list(pose) == p1:
+        if pose == p1:
             # no new observation for 2.5 sample intervals (at most REST_AFTER_S): at rest
             if t1 is not None and t2 is not None and t - t1 > min(2.5 * (t1 - t2), REST_AFTER_S):
-                self._twists[0] = 0.0
+                self._level_twist[0] = (0.0,) * 6
             return
         h1 = t - t1
         if h1 <= 1e-9:
-            p1[:] = pose
+            self._obs[0] = pose
             return
         x, y, z, qx, qy, qz, qw = pose
         # rotation vectors of the earlier orientations relative to the current one (world frame)
-        r1 = quat.log_scalar(*quat.mul_scalar(p1[3], p1[4], p1[5], p1[6], -qx, -qy, -qz, qw))
+        r1 = quat.log_relative_scalar(p1[3], p1[4], p1[5], p1[6], qx, qy, qz, qw)
         if t2 is None or t1 - t2 <= 1e-9:
             c0, c1, c2 = 1.0 / h1, -1.0 / h1, 0.0
             r2 = (0.0, 0.0, 0.0)
@@ -425,13 +434,11 @@ class CCDMP:
             c0 = (2.0 * h1 + h2) / (h1 * (h1 + h2))
             c1 = -(h1 + h2) / (h1 * h2)
             c2 = h1 / (h2 * (h1 + h2))
-            r2 = quat.log_scalar(*quat.mul_scalar(p2[3], p2[4], p2[5], p2[6], -qx, -qy, -qz, qw))
-        self._twists[0] = (c0 * x + c1 * p1[0] + c2 * p2[0], c0 * y + c1 * p1[1] + c2 * p2[1],
-                           c0 * z + c1 * p1[2] + c2 * p2[2],
-                           c1 * r1[0] + c2 * r2[0], c1 * r1[1] + c2 * r2[1], c1 * r1[2] + c2 * r2[2])
-        # shift the history without allocating: the older list is reused for the new pose
-        self._obs[0], self._obs[1] = p2, p1
-        p2[:] = pose
+            r2 = quat.log_relative_scalar(p2[3], p2[4], p2[5], p2[6], qx, qy, qz, qw)
+        self._level_twist[0] = (c0 * x + c1 * p1[0] + c2 * p2[0], c0 * y + c1 * p1[1] + c2 * p2[1],
+                                c0 * z + c1 * p1[2] + c2 * p2[2],
+                                c1 * r1[0] + c2 * r2[0], c1 * r1[1] + c2 * r2[1], c1 * r1[2] + c2 * r2[2])
+        self._obs[0], self._obs[1] = pose, p1
         self._obs_t[0], self._obs_t[1] = t, t1
 
     def pause(self, t: float) -> None:
@@ -456,7 +463,7 @@ class CCDMP:
         for k in range(t.size):
             self.step(float(t[k]), leader_poses[k])
             for i, lv_out in enumerate(out):
-                lv_out[k] = self._poses[i]
+                lv_out[k] = self._level_pose[i]
         self.reset(t[0], follower_start=follower_start, leader_pose=leader_poses[0])
         return out[-1], out[0], out
 

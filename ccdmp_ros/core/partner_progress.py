@@ -121,6 +121,8 @@ __all__ = ["DiscreteProgressEstimator", "DEFAULTS", "PARTNER", "TIME"]
 
 PARTNER = "partner"
 TIME = "time"
+#: s: low-pass of the reported :attr:`DiscreteProgressEstimator.speed` (the clock's speed factor).
+SPEED_FILTER_S = 0.1
 
 #: The estimator's parameters and their defaults (see the module docstring).
 DEFAULTS = {
@@ -160,12 +162,6 @@ def _lookup(table, x):
     i = int(f)
     a = table[i]
     return a + (f - i) * (table[i + 1] - a)
-
-
-def _angle(ax, ay, az, aw, bx, by, bz, bw):
-    """Rotation angle (rad) between two unit quaternions."""
-    d = abs(ax * bx + ay * by + az * bz + aw * bw)
-    return 2.0 * math.acos(d) if d < 1.0 else 0.0
 
 
 def _tables(primitive: PosePrimitive, rho: float, n: int):
@@ -278,6 +274,7 @@ class DiscreteProgressEstimator:
         self._time_from = (t0, 0.0)        # time fallback: (start time, start speed)
         self._resuming = False             # after a pause: the speed profile waits for the speed's new peak
         self._v_prev = 0.0
+        self._gains_dt = self._speed_gain_dt = None  # the filters' gains, for the last update interval
         self.reason = "no motion in the demonstration" if self.degenerate else None
 
     def skip_to(self, t: float) -> None:
@@ -320,9 +317,13 @@ class DiscreteProgressEstimator:
         self._dt_obs = dt
         self._t_obs = self._t_new = t
         f = self._f
-        a = 1.0 - math.exp(-dt / self._filter_s) if self._filter_s > 0 else 1.0
+        if dt != self._gains_dt:
+            self._set_filter_gains(dt)
+        a = self._gain_pose
         q0 = self._q0
-        ang = _angle(q0[0], q0[1], q0[2], q0[3], x[3], x[4], x[5], x[6])
+        # the rotation angle (rad) from the start orientation
+        d = abs(q0[0] * x[3] + q0[1] * x[4] + q0[2] * x[5] + q0[3] * x[6])
+        ang = 2.0 * math.acos(d) if d < 1.0 else 0.0
         f[0] += a * (x[0] - f[0])
         f[1] += a * (x[1] - f[1])
         f[2] += a * (x[2] - f[2])
@@ -335,10 +336,15 @@ class DiscreteProgressEstimator:
             self._before_onset(t, dt, e)
             return
         xn = e / self.demo_excursion
-        b = 1.0 - math.exp(-dt / self._speed_filter_s) if self._speed_filter_s > 0 else 1.0
-        self._v += b * ((xn - self._x) / dt - self._v)
+        self._v += self._gain_speed * ((xn - self._x) / dt - self._v)
         self._x = xn
         self._evidence(t, dt)
+
+    def _set_filter_gains(self, dt):
+        """Set the low-passes' gains ``1 - exp(-dt / T)`` for an update interval ``dt`` (kept while it repeats)."""
+        self._gains_dt = dt
+        self._gain_pose = 1.0 - math.exp(-dt / self._filter_s) if self._filter_s > 0 else 1.0
+        self._gain_speed = 1.0 - math.exp(-dt / self._speed_filter_s) if self._speed_filter_s > 0 else 1.0
 
     def _before_onset(self, t, dt, e):
         """Anchor the start on the filtered pose at rest; detect the onset or the start timeout."""
@@ -369,7 +375,12 @@ class DiscreteProgressEstimator:
             # the pace, from the time from the onset to the speed peak (scale-free)
             self._pace = min((self.s_peak - self._s_on) / max(t - self._lag - self._t_onset, 1e-3), self._max_rate)
         gain = self._x - self._x_max  # new excursion (uncompensated: the lag compensation overshoots)
-        if self._moving_back(t, v, gain) or self._arrived:
+        if gain > 0.0:
+            self._x_max = self._x  # _moving_back's first case, written out: most poses add excursion
+            self._t_back = None
+        elif self._moving_back(t, v, gain):
+            return None
+        if self._arrived:
             return None
         self._s_a = max(self._s_a, min(_lookup(self._x_inv, x), self.s_peak))
         if self._resuming and v < self._v_prev:
@@ -443,8 +454,9 @@ class DiscreteProgressEstimator:
             step = min(max(target - s, 0.0), self._max_rate * dt, self._max_step)
         self.progress = s + step
         if dt > 0.0:
-            a = 1.0 - math.exp(-dt / 0.1)
-            self.speed += a * (step / (self.rate * dt) - self.speed)
+            if dt != self._speed_gain_dt:
+                self._speed_gain_dt, self._speed_gain = dt, 1.0 - math.exp(-dt / SPEED_FILTER_S)
+            self.speed += self._speed_gain * (step / (self.rate * dt) - self.speed)
         return self.progress
 
     def _fall_back(self, t, reason):

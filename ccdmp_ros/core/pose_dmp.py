@@ -173,8 +173,11 @@ def angular_velocity_of(r: Sequence[float], dr: Sequence[float]) -> tuple[float,
 
     ``J_l(r) = I + (1 - cos a)/a^2 [r]x + (a - sin a)/a^3 [r]x^2`` is the left Jacobian of SO(3).
     """
-    rx, ry, rz = r
-    ax, ay, az = dr
+    return _angular_velocity(*r, *dr)
+
+
+def _angular_velocity(rx: float, ry: float, rz: float, ax: float, ay: float, az: float) -> tuple[float, float, float]:
+    """:func:`angular_velocity_of` on six floats (the online step's form)."""
     a2 = rx * rx + ry * ry + rz * rz
     if a2 < 1e-12:
         c1, c2 = 0.5, 1.0 / 6.0
@@ -232,22 +235,27 @@ class PosePrimitive:
     # --- conversions, on floats for the online path ---------------------------------------------
     def pose_from_state(self, y: NDArray[np.float64], dy: NDArray[np.float64],
                         rate_factor: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """
-        Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied).
+        """Fill :attr:`pose` and :attr:`twist` (linear, angular; the clock's rate applied); return them."""
+        pose, twist = self.floats_from_state(y, dy, rate_factor)
+        self.pose[:] = pose
+        self.twist[:] = twist
+        return self.pose, self.twist
 
-        Scalar math on Python floats, not numpy scalars: the online step's path, where no array
-        is allocated.
+    def floats_from_state(self, y: NDArray[np.float64], dy: NDArray[np.float64],
+                          rate_factor: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """
+        Return the pose (7 floats) and twist (6 floats, the clock's rate applied) of a state.
+
+        ``q = exp(r) q_ref`` and ``w = J_l(r) dr/dt`` on Python floats, not numpy scalars: the
+        online step's path, where no array is allocated or written (:meth:`advance_floats`).
         """
         y0, y1, y2, r0, r1, r2 = y.tolist()
         d0, d1, d2, e0, e1, e2 = dy.tolist()
-        qx, qy, qz, qw = quat.exp_scalar(r0, r1, r2)
         rx, ry, rz, rw = self._ref
-        x, yq, z, w = quat.mul_scalar(qx, qy, qz, qw, rx, ry, rz, rw)
-        self.pose[:] = (y0, y1, y2, x, yq, z, w)
-        wx, wy, wz = angular_velocity_of((r0, r1, r2), (e0, e1, e2))
+        x, yq, z, w = quat.exp_mul_scalar(r0, r1, r2, rx, ry, rz, rw)
+        wx, wy, wz = _angular_velocity(r0, r1, r2, e0, e1, e2)
         k = rate_factor
-        self.twist[:] = (d0 * k, d1 * k, d2 * k, wx * k, wy * k, wz * k)
-        return self.pose, self.twist
+        return (y0, y1, y2, x, yq, z, w), (d0 * k, d1 * k, d2 * k, wx * k, wy * k, wz * k)
 
     def state_from_pose(self, pose: ArrayLike) -> NDArray[np.float64]:
         """
@@ -271,6 +279,16 @@ class PosePrimitive:
         """Integrate to progress ``s``; return views ``(pose, twist)`` in the primitive's frame."""
         y, dy = self.primitive.advance_to(s)
         return self.pose_from_state(y, dy, rate_factor)
+
+    def advance_floats(self, s: float, rate_factor: float = 1.0) -> tuple[tuple[float, ...], tuple[float, ...]]:
+        """
+        Integrate to progress ``s``; return the pose and twist in the primitive's frame as floats.
+
+        :meth:`advance_to` without writing :attr:`pose` and :attr:`twist` (which then keep the
+        values of the last :meth:`start` or :meth:`advance_to`): the CCDMP's step composes floats.
+        """
+        y, dy = self.primitive.advance_to(s)
+        return self.floats_from_state(y, dy, rate_factor)
 
     def rollout_progress(self, s: ArrayLike, rate_factor: float = 1.0,
                          gain: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

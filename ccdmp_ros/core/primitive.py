@@ -105,7 +105,8 @@ class Primitive:
         # one (2 x 5) matrix product per step, no copies, no allocation.
         self._B = np.zeros((7, self.dim))
         self._B[4] = self.attractor
-        self._coeffs = (np.zeros((2, 5)), np.zeros((2, 5)))
+        self._coeff_values = np.zeros(20)  # both parities' (2, 5) coefficients, in one buffer
+        self._coeffs = (self._coeff_values[:10].reshape(2, 5), self._coeff_values[10:].reshape(2, 5))
         self._src = (self._B[0:5], self._B[2:7])
         self._dst = (self._B[5:7], self._B[0:2])
         self._new_force = (self._B[3], self._B[2])
@@ -205,16 +206,15 @@ class Primitive:
     # --- online integration ------------------------------------------------------------------
     def _set_coefficients(self, h):
         self._ensure_table()
-        C = transformation.step_coefficients(self.K, h)
+        c00, c01, c02, c03, c10, c11, c12, c13 = transformation.step_coefficient_values(self.K, h)
         k = self.time_scale / self.duration  # d theta / dt at the base rate
         # (y, dy/dt) form of C: y - g = z, dy/dt = k z'
-        row_y = (C[0, 0], C[0, 1] / k, C[0, 2], C[0, 3], 1.0 - C[0, 0])
-        row_dy = (k * C[1, 0], C[1, 1], k * C[1, 2], k * C[1, 3], -k * C[1, 0])
-        even, odd = self._coeffs
-        # even steps read [y, dy, F_prev, F_new, g]; odd steps read [F_new, F_prev, g, y, dy]
-        for r, row in enumerate((row_y, row_dy)):
-            even[r, :] = row
-            odd[r, :] = (row[3], row[2], row[4], row[0], row[1])
+        y0, y1, y2, y3, y4 = c00, c01 / k, c02, c03, 1.0 - c00
+        d0, d1, d2, d3, d4 = k * c10, c11, k * c12, k * c13, -k * c10
+        # even steps read [y, dy, F_prev, F_new, g]; odd steps read [F_new, F_prev, g, y, dy];
+        # one write of both: h changes every step when a partner drives the clock
+        self._coeff_values[:] = (y0, y1, y2, y3, y4, d0, d1, d2, d3, d4,
+                                 y3, y2, y4, y0, y1, d3, d2, d4, d0, d1)
         self._h = h
 
     def set_state(self, s: float, y: ArrayLike, dy: ArrayLike) -> None:

@@ -39,7 +39,7 @@ __all__ = [
     "norm", "quaternion_problem", "unit_scalar", "normalize",
     "multiply", "conjugate", "rotate", "to_matrix", "log", "exp", "make_continuous", "slerp",
     "angular_velocity", "rotation_plane", "rotation_in_plane", "rotation_between",
-    "mul_scalar", "exp_scalar", "log_scalar",
+    "mul_scalar", "exp_scalar", "log_scalar", "exp_mul_scalar", "log_relative_scalar",
 ]
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
@@ -289,6 +289,42 @@ def exp_scalar(rx: float, ry: float, rz: float) -> tuple[float, float, float, fl
 
 def log_scalar(x: float, y: float, z: float, w: float) -> tuple[float, float, float]:
     """Rotation vector of a unit quaternion, on floats (shortest rotation)."""
+    if w < 0.0:
+        x, y, z, w = -x, -y, -z, -w
+    s = math.sqrt(x * x + y * y + z * z)
+    if s < 1e-12:
+        return 2.0 * x, 2.0 * y, 2.0 * z
+    k = 2.0 * math.atan2(s, w) / s
+    return k * x, k * y, k * z
+
+
+def exp_mul_scalar(rx: float, ry: float, rz: float,
+                   bx: float, by: float, bz: float, bw: float) -> tuple[float, float, float, float]:
+    """``exp(r) b`` on floats: :func:`exp_scalar` then :func:`mul_scalar`, in one call (the online step's)."""
+    angle = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if angle < 1e-12:
+        ax, ay, az, aw = 0.5 * rx, 0.5 * ry, 0.5 * rz, 1.0
+    else:
+        k = math.sin(0.5 * angle) / angle
+        ax, ay, az, aw = k * rx, k * ry, k * rz, math.cos(0.5 * angle)
+    return (aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz)
+
+
+def log_relative_scalar(ax: float, ay: float, az: float, aw: float,
+                        bx: float, by: float, bz: float, bw: float) -> tuple[float, float, float]:
+    """
+    Rotation vector of ``a b*`` (from unit ``b`` to unit ``a``, world frame) on floats.
+
+    :func:`log_scalar` of :func:`mul_scalar` with the conjugate, in one call (the online step's).
+    """
+    bx, by, bz = -bx, -by, -bz
+    x = aw * bx + ax * bw + ay * bz - az * by
+    y = aw * by - ax * bz + ay * bw + az * bx
+    z = aw * bz + ax * by - ay * bx + az * bw
+    w = aw * bw - ax * bx - ay * by - az * bz
     if w < 0.0:
         x, y, z, w = -x, -y, -z, -w
     s = math.sqrt(x * x + y * y + z * z)

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-__all__ = ["DEFAULT_K", "step_coefficients", "rollout"]
+__all__ = ["DEFAULT_K", "step_coefficients", "step_coefficient_values", "rollout"]
 
 DEFAULT_K = 156.25  # alpha_y = 25, beta_y = alpha_y / 4: the usual critically damped DMP gains
 
@@ -49,23 +49,29 @@ def step_coefficients(K: float, h: float, out: NDArray[np.float64] | None = None
     """
     Exact first-order-hold coefficients ``C(h)`` (2, 4) of the system ``z'' + D z' + K z = F``.
 
-    Rows give ``z`` and ``z'`` after the step; columns weigh ``z, z', F_k, F_{k+1}``.
+    Rows give ``z`` and ``z'`` after the step; columns weigh ``z, z', F_k, F_{k+1}``
+    (:func:`step_coefficient_values` as an array).
     """
     c = np.empty((2, 4)) if out is None else out
+    c.flat[:] = step_coefficient_values(K, h)
+    return c
+
+
+def step_coefficient_values(K: float, h: float) -> tuple[float, float, float, float, float, float, float, float]:
+    """
+    Return :func:`step_coefficients` as 8 floats, row by row: the online step's form (no array).
+
+    A clock driven by a partner, or a control loop with jitter, changes ``h`` every step, so these
+    are recomputed every step there.
+    """
     w = math.sqrt(K)
     wh = w * h
     if wh < 1e-3:
         # Taylor series (third order in h): the closed form below cancels badly for tiny steps.
         h2 = h * h
-        c[0, 0] = 1.0 - K * h2 / 2.0 + w * K * h2 * h / 3.0
-        c[0, 1] = h - w * h2 + K * h2 * h / 2.0
-        c[0, 2] = h2 / 3.0 - w * h2 * h / 3.0
-        c[0, 3] = h2 / 6.0
-        c[1, 0] = -K * h + w * K * h2
-        c[1, 1] = 1.0 - 2.0 * w * h + 1.5 * K * h2
-        c[1, 2] = h / 2.0 - w * h2
-        c[1, 3] = h / 2.0
-        return c
+        return (1.0 - K * h2 / 2.0 + w * K * h2 * h / 3.0, h - w * h2 + K * h2 * h / 2.0,
+                h2 / 3.0 - w * h2 * h / 3.0, h2 / 6.0,
+                -K * h + w * K * h2, 1.0 - 2.0 * w * h + 1.5 * K * h2, h / 2.0 - w * h2, h / 2.0)
     E = math.exp(-wh)
     P = 1.0 - (1.0 + wh) * E
     Q = h * (1.0 - E)
@@ -74,15 +80,8 @@ def step_coefficients(K: float, h: float, out: NDArray[np.float64] | None = None
     iw2 = 1.0 / K
     ihw2 = 1.0 / (h * K)
     ihw3 = 1.0 / (h * K * w)
-    c[0, 0] = (1.0 + wh) * E
-    c[0, 1] = h * E
-    c[0, 2] = P * (iw2 + 2.0 * ihw3) - Q * ihw2
-    c[0, 3] = -2.0 * P * ihw3 + Q * ihw2
-    c[1, 0] = -K * h * E
-    c[1, 1] = (1.0 - wh) * E
-    c[1, 2] = S * (iw2 + 2.0 * ihw3) - R * ihw2
-    c[1, 3] = -2.0 * S * ihw3 + R * ihw2
-    return c
+    return ((1.0 + wh) * E, h * E, P * (iw2 + 2.0 * ihw3) - Q * ihw2, -2.0 * P * ihw3 + Q * ihw2,
+            -K * h * E, (1.0 - wh) * E, S * (iw2 + 2.0 * ihw3) - R * ihw2, -2.0 * S * ihw3 + R * ihw2)
 
 
 def rollout(K: float, h: float, z0: ArrayLike, dz0: ArrayLike,
