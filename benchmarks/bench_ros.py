@@ -161,6 +161,37 @@ def timer_relay_main() -> None:
 
 
 # --------------------------------------------------------------------------- helpers
+def _hand(t: np.ndarray) -> np.ndarray:
+    """Return the demonstrated partner's hand (n, 7) at times ``t`` (s): a 2 s minimum-jerk reach."""
+    s = np.clip(np.asarray(t, dtype=float) / 2.0, 0, 1)
+    s = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
+    return np.hstack([np.array([0.9, 0.4, 1.0]) + s * np.array([-0.3, -0.4, 0.1]),
+                      np.tile([0.0, 0.0, 0.0, 1.0], (s.shape[0], 1))])
+
+
+class HandoverRepeats:
+    """
+    The partner's hand doing the demonstrated reach at ``pace`` times its speed, again and again.
+
+    Each repetition: ``REST_S`` still at the start, the reach, ``REST_S`` still at its end; then the
+    hand is back at the start (the bench resets the run there, a new handover).
+    """
+
+    REST_S = 0.5
+
+    def __init__(self, pace: float) -> None:
+        self.pace = pace
+        self.period = 2.0 / pace + 2 * self.REST_S
+        self._cycle = -1
+
+    def __call__(self, t: float):
+        """Return the pose at ``t`` (s from the first start) and whether a repetition began."""
+        cycle, u = divmod(t, self.period)
+        again = int(cycle) != self._cycle
+        self._cycle = int(cycle)
+        return _hand(np.array([max(u - self.REST_S, 0.0) * self.pace]))[0], again
+
+
 def _handover_model(folder: str) -> str:
     """Learn a handover model from a synthetic minimum-jerk demonstration."""
     from ccdmp_ros.io import jobs
@@ -168,8 +199,7 @@ def _handover_model(folder: str) -> str:
     t = np.arange(201) / 100.0
     s = np.clip(t / 2.0, 0, 1)
     s = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
-    leader = np.hstack([np.array([0.9, 0.4, 1.0]) + s * np.array([-0.3, -0.4, 0.1]),
-                        np.tile([0.0, 0.0, 0.0, 1.0], (t.size, 1))])
+    leader = _hand(t)
     end = leader[-1, :3] + np.array([0.12, 0.0, 0.02])
     follower = np.hstack([np.array([0.1, -0.1, 0.9]) + s * (end - np.array([0.1, -0.1, 0.9])),
                           np.tile([0.0, 0.0, 0.0, 1.0], (t.size, 1))])
@@ -233,6 +263,9 @@ class Partner:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
         self.pose = np.array([X0, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
+        self.motion = None  # a function of time (s) -> pose (7,), instead of the toggles
+        self.motion_t0 = 0.0
+        self.repeats = threading.Event()  # set when the motion starts over (the bench resets the run)
 
     def start(self):
         self._thread.start()
@@ -249,10 +282,16 @@ class Partner:
             if rate != self.rate:
                 rate, k, t_next = self.rate, 0, time.monotonic()
             every = max(1, int(round(rate / TOGGLE_HZ)))
-            toggled = k % every == 0
-            if toggled:
+            motion = self.motion
+            toggled = motion is None and k % every == 0
+            if motion is not None:
+                pose, again = motion(time.monotonic() - self.motion_t0)
+                self.pose[:] = pose
+                if again:
+                    self.repeats.set()
+            elif toggled:
                 side = 1 - side
-            self.pose[0] = X0 + STEP_M * side
+                self.pose[0] = X0 + STEP_M * side
             self._fill(self.msg, self.pose, time.time(), "world")
             t_pub = time.monotonic_ns()
             self.pubs[self.target].publish(self.msg)
@@ -309,6 +348,75 @@ def _row(rate, name, stream, toggles, x_ref, cpu):
 
 
 # --------------------------------------------------------------------------- bench
+PARTNER_PACE = 0.8
+
+
+def _partner_clock_row(node, params_client, partner, goals, procs, loads) -> str:
+    """
+    Measure the goal stream at the last rate with ``clock_source: partner`` (the estimator in every tick).
+
+    The partner does the demonstrated reach at :data:`PARTNER_PACE` times its speed, again and
+    again (:class:`HandoverRepeats`); each repetition is a new run (``~/reset``). Besides rate,
+    jitter and CPU it reports the pace the node estimated while the hand moved (``~/phase``'s
+    partner rate over the demonstrated one), which shows the estimator followed the partner.
+    """
+    from rcl_interfaces.msg import Parameter as ParameterMsg
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.parameter import Parameter
+    from std_msgs.msg import Float64MultiArray
+    from std_srvs.srv import Trigger
+
+    from ccdmp_ros.ros.qos import STREAM_SUB_QOS
+
+    rate = RATES[-1]
+    req = SetParameters.Request(parameters=[ParameterMsg(
+        name="clock_source", value=Parameter("clock_source", value="partner").get_parameter_value())])
+    res = params_client.call(req, timeout_sec=10)
+    if res is None or not res.results[0].successful:
+        raise RuntimeError("could not set the ccdmp node's clock_source to partner")
+    reload, reset = (node.create_client(Trigger, f"/ccdmp/{name}") for name in ("reload", "reset"))
+    for client in (reload, reset):
+        client.wait_for_service(timeout_sec=30)
+    motion = HandoverRepeats(PARTNER_PACE)
+    seen = []  # (arrival s since the motion's start, estimated pace)
+
+    def on_phase(msg):
+        if goals.recording:
+            seen.append((time.monotonic() - partner.motion_t0, msg.data[4] * 2.0))  # demonstrated: 0.5 Hz
+
+    node.create_subscription(Float64MultiArray, "/ccdmp/phase", on_phase, STREAM_SUB_QOS)
+    partner.repeats.clear()
+    partner.motion_t0 = time.monotonic()
+    partner.motion = motion
+    partner.target = "goal"
+    res = reload.call(Trigger.Request(), timeout_sec=30)
+    if res is None or not res.success:
+        raise RuntimeError(f"ccdmp ~/reload failed: {None if res is None else res.message}")
+    t_end = time.monotonic() + SETTLE_S + MEASURE_S
+    t_rec = t_end - MEASURE_S
+    cpu0 = None
+    while time.monotonic() < t_end:
+        if partner.repeats.wait(0.01):
+            partner.repeats.clear()
+            reset.call_async(Trigger.Request())  # a new handover: the run starts over
+        if cpu0 is None and time.monotonic() >= t_rec:
+            goals.reset()
+            cpu0 = {n: _cpu_s(p.pid) for n, p in procs.items()}
+            load0 = os.getloadavg()[0]
+            goals.recording = True
+    goals.recording = False
+    cpu = {n: 100 * (_cpu_s(p.pid) - cpu0[n]) / MEASURE_S for n, p in procs.items()}
+    loads.append(max(load0, os.getloadavg()[0]))
+    partner.motion = None
+    # the pace estimated while the hand moves (the middle of the reach: the estimate settles after the onset)
+    reach = 2.0 / PARTNER_PACE
+    mid = [v for t, v in seen if 0.35 * reach < (t % motion.period) - motion.REST_S < 0.65 * reach]
+    pace = f"{np.median(mid):.2f}" if mid else "-"
+    return (_row(rate, f"tracker + ccdmp, clock driven by a partner at {PARTNER_PACE:g}x (estimated "
+                       f"{pace}x)", goals, [], 0.0, f"{cpu['leader_tracker']:.0f} + {cpu['ccdmp']:.0f}")
+            .replace("| 0/0 |", "| - |"))
+
+
 def bench() -> str:
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.srv import SetParameters
@@ -397,6 +505,8 @@ def bench() -> str:
                     rows.append(_row(rate, "timer relay", timer_relay, toggles, X0,
                                      f"{cpu['timer_relay']:.0f}"))
                 print(rows[-1], flush=True)
+        rows.append(_partner_clock_row(node, clients["ccdmp"], partner, goals, procs, loads))
+        print(rows[-1], flush=True)
     finally:
         partner.stop() if partner._thread.is_alive() else None
         stop.set()

@@ -66,6 +66,9 @@ RATIO_RAMP_S = 0.5
 #: An observed leader whose pose has not changed for this long (s) is at rest (its velocity 0),
 #: whatever the interval between its last two poses was (a partner that jumped and stood still).
 REST_AFTER_S = 0.3
+#: ... and a silence shorter than this (s) is a gap in the tracking, not a stop (a tracker at the
+#: control rate, 1 kHz, that misses a few samples under load keeps its velocity).
+TRACKING_GAP_S = 0.04
 #: What drives the canonical clock's leader dimension: elapsed time, or the observed partner.
 CLOCK_SOURCES = ("time", "partner")
 
@@ -409,14 +412,15 @@ class CCDMP:
         The derivative at ``t`` of the quadratic through them (exact for a constant acceleration; a backward difference
         would lag half a sample). It amplifies white pose noise about 2.5 times as much as a backward difference. A pose
         equal to the last one is the same observation again (a tracker slower than the control loop) and keeps the
-        estimate; no new observation for 2.5 sample intervals (at most :data:`REST_AFTER_S`) means the leader is
-        at rest.
+        estimate; no new observation for 2.5 sample intervals (at least :data:`TRACKING_GAP_S`, at most
+        :data:`REST_AFTER_S`) means the leader is at rest.
         """
         self._level_pose[0] = pose
         (p1, p2), (t1, t2) = self._obs, self._obs_t
         if pose == p1:
-            # no new observation for 2.5 sample intervals (at most REST_AFTER_S): at rest
-            if t1 is not None and t2 is not None and t - t1 > min(2.5 * (t1 - t2), REST_AFTER_S):
+            # no new observation for 2.5 sample intervals (TRACKING_GAP_S to REST_AFTER_S): at rest
+            silence = min(max(2.5 * (t1 - t2), TRACKING_GAP_S), REST_AFTER_S) if t2 is not None else None
+            if t1 is not None and silence is not None and t - t1 > silence:
                 self._level_twist[0] = (0.0,) * 6
             return
         h1 = t - t1

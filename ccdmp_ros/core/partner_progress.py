@@ -63,7 +63,7 @@ Two pieces of evidence about ``s``, each blind where the other sees:
   ``s_B`` is read that much later (``+ lag c_hat``).
 
 The target is ``s* = max(s_A, s_B)``. **Arrival**: once the partner is at rest (its speed below
-``rest_fraction`` of its peak, or no new pose for 2.5 sample intervals) with ``s_B >= arrive``,
+``rest_fraction`` of its peak, or no new pose for ``silence_s`` and 2.5 sample intervals) with ``s_B >= arrive``,
 the target is 1 (the end of the demonstrated motion, where the demonstrated speed is 0); at rest
 with ``s_B`` below that it is a **pause**: the target holds. After reaching 1 the progress runs
 on at the demonstrated pace (``speed`` 1), as the time clock does past the demonstration's end,
@@ -139,6 +139,7 @@ DEFAULTS = {
     "k_lo": 0.25,             # smallest plausible scale (partner's excursion / demonstrated)
     "pace_margin": 3.0,       # the speed profile's progress may run this much faster than the pace
     "k_hi": 2.5,              # largest plausible scale; beyond: off path
+    "silence_s": 0.04,        # s: no new pose for this long is a partner at rest (shorter: a tracking gap)
     "max_speed": 4.0,         # largest progress speed, in demonstrated paces
     "max_step": 0.03,         # largest progress step per update
     "start_timeout": 1.0,     # demonstration durations without onset: time fallback
@@ -236,7 +237,7 @@ class DiscreteProgressEstimator:
         self._r_inv = r_inv.tolist()
         self._g_floor = 0.05 * float(G.max())
         for key in ("rotation_length", "filter_s", "anchor_s", "onset", "gate", "arrive", "k_lo", "max_step",
-                    "pace_margin", "speed_filter_s", "gate_progress"):
+                    "pace_margin", "speed_filter_s", "gate_progress", "silence_s"):
             setattr(self, "_" + key, float(p[key]))
         self._rest_fraction, self._rest_speed = float(p["rest_fraction"]), float(p["rest_speed"])
         self._max_rate = float(p["max_speed"]) * self.rate
@@ -290,7 +291,7 @@ class DiscreteProgressEstimator:
         Take the partner's pose (7,) at time ``t`` (s, non-decreasing); return the progress.
 
         A pose equal to the last one is no new information (a tracker slower than the caller); no
-        new pose for 2.5 sample intervals means the partner is at rest.
+        new pose for ``silence_s`` and 2.5 sample intervals means the partner is at rest.
         """
         if not t >= self._t_call:
             raise CCDMPError(f"partner progress: time {t!r} is before the last one ({self._t_call!r})")
@@ -304,7 +305,7 @@ class DiscreteProgressEstimator:
             dt = t - self._t_obs
             if dt > 0.0:
                 self._observe(t, dt, x)
-        elif t - self._t_new > 2.5 * self._dt_obs and self._v != 0.0:
+        elif t - self._t_new > max(2.5 * self._dt_obs, self._silence_s) and self._v != 0.0:
             self._v = 0.0  # silent: at rest
             self._classify(t)
         if self.mode == TIME:
