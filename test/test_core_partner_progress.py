@@ -243,3 +243,29 @@ def test_update_is_cheap(leader):
         best = min(best, (time.perf_counter() - t0) / len(t))
     print(f"update: {best * 1e6:.2f} us per call (1 kHz, a new pose every call)")
     assert best < 20e-6
+
+
+@pytest.mark.parametrize("pace", (0.8, 1.25))
+def test_tracking_gaps_at_1khz_are_not_pauses(leader, pace):
+    """
+    A 1 kHz stream that repeats the last pose for 15 ms now and then (a loaded tracker) keeps pace.
+
+    Every 150 ms the partner's pose is held for 15 ms (the caller gets the last pose again, as a
+    control loop faster than its tracker does), and the motion goes on where it would be. Taken for
+    a pause, each gap would hold the speed profile until the speed came back to its peak, which a
+    decelerating partner never does: the follower would arrive late by far more than 10 %.
+    """
+    dt = 0.001
+    est = DiscreteProgressEstimator(leader)
+    duration = leader.duration / pace
+    t = np.arange(0.0, T_ON + duration + 1.5, dt)
+    poses = partner(t, duration, *PARTNERS["new_turned"])
+    k = np.arange(t.size)
+    held = (k % 150) < 15
+    last = np.maximum.accumulate(np.where(held, 0, k))  # the index of the last fresh pose
+    s, modes = run(est, t, poses[last])
+    err = arrival_error(t, s, T_ON + duration, duration)
+    print(f"pace {pace}, 15 ms gaps every 150 ms at 1 kHz: arrival error {err:.1f} % of the motion time")
+    assert abs(err) < 10.0, err
+    assert modes[-1] == "partner"
+    check_bounded(s)
