@@ -182,3 +182,17 @@ def test_frame_change_is_to_frame():
     ident = FrameChange(None)
     pose = np.r_[1.0, 2.0, 3.0, 0, 0, 0, 1]
     assert np.array_equal(ident.pose(pose, np.zeros(7)), pose)
+
+
+def test_a_new_start_keeps_the_published_quaternions_sign():
+    """After clear() (a run from the robot's own pose) the first goal is on the last goal's sign."""
+    lim = GoalLimiter(V_MAX, W_MAX, A_MAX)
+    q = yaw_pose([0, 0, 0], 0.3)
+    lim.step(q, np.zeros(6), 0.01)
+    lim.clear()
+    start = yaw_pose([0.01, 0, 0], 0.31)
+    start[3:] *= -1  # the robot's pose as its driver sends it, on the other sign
+    pose, _ = lim.step(start, np.zeros(6), 0.01)
+    assert float(np.dot(pose[3:], q[3:])) > 0.99
+    assert float(angle_between(pose[3:], start[3:])) < 1e-12  # the same rotation, taken as it is
+    assert np.allclose(pose[:3], start[:3])

@@ -107,6 +107,8 @@ class GoalLimiter:
         self.hits = LimitHits()
         self.limited = False
         self.set_limits(max_linear_speed, max_angular_speed, max_linear_acceleration)
+        self._sign_ref = None  # the last published orientation: its sign outlives clear()
+        self._goal = None
         self.clear()
 
     def set_limits(self, max_linear_speed: float, max_angular_speed: float, max_linear_acceleration: float) -> None:
@@ -116,7 +118,9 @@ class GoalLimiter:
         self.a_max = _limit("max_linear_acceleration", max_linear_acceleration)
 
     def clear(self) -> None:
-        """Forget the goal: the next target is taken as it is (nothing to move from)."""
+        """Forget the goal: the next target is taken as it is (nothing to move from), on the last one's sign."""
+        if self._goal is not None:
+            self._sign_ref = self._goal[3:]
         self._goal = None  # [x, y, z, qx, qy, qz, qw]
         self.hold()
 
@@ -155,6 +159,9 @@ class GoalLimiter:
         tw = target_twist.tolist() if hasattr(target_twist, "tolist") else list(target_twist)
         g = self._goal
         if g is None:
+            ref = self._sign_ref
+            if ref is not None and ref[0] * t[3] + ref[1] * t[4] + ref[2] * t[5] + ref[3] * t[6] < 0.0:
+                t[3], t[4], t[5], t[6] = -t[3], -t[4], -t[5], -t[6]  # a new start keeps the sign too
             self._goal = list(t)
             self._prev_target = t[:3]
             self._v = tw[:3]
