@@ -18,10 +18,12 @@ import tracemalloc
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pytest
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.trajectory import derivatives
@@ -306,6 +308,65 @@ def test_amplitude_triples_local_pattern():
     loc, _ = local_pattern(model, t)
     assert np.max(np.abs((loc[:, :3] - anchor) - 3.0 * (base[:, :3] - anchor))) < 1e-9
     assert np.max(quat_dist(loc[:, 3:], base[:, 3:])) < 1e-9, "amplitude scales the position only"
+
+
+def _goal_steps(model, t, change_at=None, scale=None):
+    """Goal steps (m) and velocity changes (m per tick) over 10 ms ticks, the amplitude changed at ``change_at``."""
+    model.reset(0.0)
+    goals = []
+    for tt in t:
+        if change_at is not None and abs(tt - change_at) < 1e-9:
+            model.set_amplitude_scale(scale, float(tt))
+        goals.append(model.step(float(tt))[0][:3].copy())
+    goals = np.array(goals)
+    return np.linalg.norm(np.diff(goals, axis=0), axis=1), np.linalg.norm(np.diff(goals, 2, axis=0), axis=1)
+
+
+def test_an_amplitude_change_during_a_run_is_ramped_without_a_step():
+    """
+    1 -> 3 during a run: no tick moves or accelerates the goal more than the steady pattern at 3 does.
+
+    Applied at once, the forcing term jumps: at 2.75 s a 14.4 mm step and a velocity change of
+    6.7 mm per tick, against 7.8 mm and 0.38 mm of the pattern drawn at scale 3 all along.
+    """
+    model, t = wiping_model()
+    model.set_amplitude_scale(3.0)
+    steps3, dv3 = (x[100:].max() for x in _goal_steps(model, t))
+    model.set_amplitude_scale(1.0)
+    steps, dv = _goal_steps(model, t, change_at=2.75, scale=3.0)
+    k = int(round(2.75 / DT))
+    print(f"10 ms ticks: steady at scale 3 step {steps3 * 1e3:.2f} mm, velocity change {dv3 * 1e3:.3f} mm; "
+          f"around the change {steps[k - 3:k + 60].max() * 1e3:.2f} mm, {dv[k - 3:k + 60].max() * 1e3:.3f} mm")
+    assert steps[k - 3:k + 60].max() <= 1.05 * steps3
+    assert dv[k - 3:k + 60].max() <= dv3
+    # and the pattern is drawn at scale 3 once the ramp is over: the last two cycles, in the leader's frame
+    model.reset(0.0)
+    online = []
+    for tt in t:
+        if abs(tt - 2.75) < 1e-9:
+            model.set_amplitude_scale(3.0, float(tt))
+        online.append(model.step(float(tt))[0].copy())
+    leader = model.rollout(t)[1]
+    loc3, _ = local_pattern(model, t)  # offline at scale 3 from the start
+    model.set_amplitude_scale(1.0)
+    late = t > 4.0
+    tail = to_frame_all(leader[late], np.array(online)[late])
+    assert np.max(np.abs(tail[:, :3] - loc3[late, :3])) < 1e-3, "scale 3 after the ramp"
+
+
+def test_an_amplitude_that_leaves_the_workspace_is_refused():
+    from ccdmp_ros.core.ccdmp import MAX_PATTERN_REACH_M
+
+    model, t = wiping_model()
+    reach = model.pattern_reach()
+    assert 0.04 < reach < 0.08  # the demonstrated pattern's 5 cm half-width and its offset
+    model.reset(0.0)
+    before = model.step(0.5)[0].copy()
+    with pytest.raises(CCDMPError, match="at most 1.5 m"):
+        model.set_amplitude_scale(1000.0, 0.5)
+    assert model.amplitude_scale == 1.0  # nothing changed
+    assert np.allclose(model.step(0.51)[0][:3], before[:3], atol=0.01)
+    model.set_amplitude_scale(0.99 * MAX_PATTERN_REACH_M / reach, 0.51)  # just inside: accepted
 
 
 def test_online_step_equals_offline_rollout_with_leader_primitive():

@@ -44,6 +44,7 @@ keep pace with the partner through the temporal factor ratio.
 """
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 
@@ -58,7 +59,8 @@ from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.primitive import check_even_grid
 from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
 
-__all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S", "CLOCK_SOURCES"]
+__all__ = ["CCDMP", "Level", "AmplitudeProfile", "TempoProfile", "MODES", "RATIO_RAMP_S", "CLOCK_SOURCES",
+           "AMPLITUDE_RAMP_S", "MAX_PATTERN_REACH_M"]
 
 MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
 #: Seconds over which a temporal factor ratio changed during a run is ramped (velocity continuity).
@@ -69,6 +71,11 @@ REST_AFTER_S = 0.3
 #: ... and a silence shorter than this (s) is a gap in the tracking, not a stop (a tracker at the
 #: control rate, 1 kHz, that misses a few samples under load keeps its velocity).
 TRACKING_GAP_S = 0.04
+#: Seconds over which an amplitude scale changed during a run is ramped (no step in the goal).
+AMPLITUDE_RAMP_S = 0.5
+#: The farthest (m) a scaled periodic pattern may reach from its anchor: an arm's workspace. A larger
+#: amplitude scale is refused, not clipped.
+MAX_PATTERN_REACH_M = 1.5
 #: What drives the canonical clock's leader dimension: elapsed time, or the observed partner.
 CLOCK_SOURCES = ("time", "partner")
 
@@ -123,6 +130,8 @@ class CCDMP:
                 self.clock.set_warp(i, lv.tempo_profile)
         self.temporal_factor_ratio = 1.0
         self.amplitude_scale = 1.0
+        self._amplitude_ramp = None  # (scale from, scale to, t0, t1) while a changed scale ramps
+        self._pattern_reach = None   # m: the periodic follower's farthest point from its anchor at scale 1
         n = len(levels)
         self._poses = np.zeros((n, 7))
         self._poses[:, 6] = 1.0
@@ -213,23 +222,87 @@ class CCDMP:
             self.clock.set_rate_factor(len(self.levels) - 1, ratio, self.clock.time if t is None else t,
                                        ramp_s=ramp_s)
 
-    def set_amplitude_scale(self, scale: float, t: float | None = None) -> None:
+    def set_amplitude_scale(self, scale: float, t: float | None = None, ramp_s: float = AMPLITUDE_RAMP_S) -> None:
         """
-        Scale the periodic follower's amplitude around its anchor (Fig.
+        Scale the periodic follower's amplitude around its anchor (Fig. 6), from time ``t`` on (default: now).
 
-        6) from the next step (``t`` is accepted for symmetry with :meth:`set_temporal_factor_ratio`).
+        During a run the scale moves linearly to its new value over ``ramp_s`` seconds
+        (:data:`AMPLITUDE_RAMP_S`): the forcing term changes gradually, so the goal does not step.
+        Before the first :meth:`reset` it is only stored, and :meth:`reset` applies it from the start.
+        A scale that would draw the pattern farther than :data:`MAX_PATTERN_REACH_M` from its anchor
+        is refused.
         """
         if not (isinstance(scale, numbers.Real) and math.isfinite(scale) and scale > 0):
             raise CCDMPError(f"amplitude scale must be finite and positive, got {scale!r}")
-        self.amplitude_scale = float(scale)
-        self._apply_amplitude()
+        if not (math.isfinite(ramp_s) and ramp_s >= 0):
+            raise CCDMPError(f"amplitude ramp time must be finite and >= 0, got {ramp_s!r}")
+        reach = self.pattern_reach() * scale
+        if reach > MAX_PATTERN_REACH_M:
+            raise CCDMPError(f"amplitude scale {scale:g} would draw the periodic pattern {reach:.2f} m from its "
+                             f"anchor; at most {MAX_PATTERN_REACH_M:g} m (scale <= "
+                             f"{MAX_PATTERN_REACH_M / self.pattern_reach():.3g})")
+        scale = float(scale)
+        now = self.clock.time if t is None else float(t)
+        self._amplitude_ramp = None
+        if self._started and ramp_s > 0 and self.levels[-1].kind == "periodic" and scale != self.amplitude_scale:
+            start = self._ramped_amplitude(now)
+            self._amplitude_ramp = (start, scale, now, now + ramp_s)
+        self.amplitude_scale = scale
+        self._apply_amplitude(now)
 
-    def _apply_amplitude(self):
+    def pattern_reach(self) -> float:
+        """
+        Return the periodic follower's farthest point from its anchor (m) at amplitude scale 1.
+
+        0 for a discrete follower (the scale does not apply). From one cycle of its primitive
+        (a copy), computed once.
+        """
+        if self._pattern_reach is None:
+            lv = self.levels[-1]
+            reach = 0.0
+            if lv.kind == "periodic":
+                prim = copy.deepcopy(lv.primitive)
+                prim.primitive.set_amplitude(1.0)
+                prim.start()
+                p, _ = prim.rollout_progress(np.linspace(0.0, 1.0, 257))
+                reach = float(np.max(np.linalg.norm(p[:, :3] - prim.primitive.attractor[:3], axis=1)))
+            self._pattern_reach = reach
+        return self._pattern_reach
+
+    def _ramped_amplitude(self, t: float) -> float:
+        """Return the amplitude scale in effect at ``t``: a ramp's value while one runs."""
+        ramp = self._amplitude_ramp
+        if ramp is None:
+            return self.amplitude_scale
+        a0, a1, t0, t1 = ramp
+        return a1 if t >= t1 else a0 + (a1 - a0) * max(t - t0, 0.0) / (t1 - t0)
+
+    def _follower_gain(self, t: float, leader_progress: float) -> float:
+        """Return the periodic follower's forcing gain: its amplitude profile, times the ramp's share."""
+        lv = self.levels[-1]
+        gain = 1.0 if lv.amplitude_profile is None else lv.amplitude_profile(leader_progress)
+        ramp = self._amplitude_ramp
+        if ramp is not None:
+            if t >= ramp[3]:
+                self._amplitude_ramp = None  # ramped: the primitive's own amplitude is the scale
+            else:
+                gain *= self._ramped_amplitude(t) / self.amplitude_scale
+        return gain
+
+    def _set_follower_gain(self, t: float, leader_progress: float) -> None:
+        lv = self.levels[-1]
+        gain = self._follower_gain(t, leader_progress)
+        if lv.amplitude_profile is None and self._amplitude_ramp is None:
+            lv.primitive.primitive.clear_gain()  # none: no product per step
+        else:
+            lv.primitive.primitive.set_gain(gain)
+
+    def _apply_amplitude(self, t: float | None = None):
         lv = self.levels[-1]
         if lv.kind == "periodic":
+            # the gain first: the primitive's current forcing sample is refreshed with it (no jump)
+            self._set_follower_gain(self.clock.time if t is None else t, self.clock.progress[0])
             lv.primitive.primitive.set_amplitude(self.amplitude_scale)
-            if lv.amplitude_profile is not None:
-                lv.primitive.primitive.set_gain(lv.amplitude_profile(self.clock.progress[0]))
 
     def set_clock_source(self, source: str) -> None:
         """
@@ -294,7 +367,8 @@ class CCDMP:
         self.clock.reset(t0)
         if self.clock.rate_factors[-1] != self.temporal_factor_ratio:
             self.clock.set_rate_factor(len(self.levels) - 1, self.temporal_factor_ratio, t0)
-        self._apply_amplitude()
+        self._amplitude_ramp = None  # a run starts at its scale
+        self._apply_amplitude(t0)
         lv0 = self.levels[0]
         if leader_pose is not None:
             self._level_pose[0] = poses.normalized_scalar(leader_pose, "leader pose")
@@ -395,9 +469,13 @@ class CCDMP:
                 prog[0], clock.speed_factors[0])
         factors = clock.speed_factors
         levels = self.levels
-        for i in range(1, len(levels)):
+        last = len(levels) - 1
+        for i in range(1, last + 1):
             lv = levels[i]
-            if lv.amplitude_profile is not None:
+            if i == last:
+                if lv.amplitude_profile is not None or self._amplitude_ramp is not None:
+                    self._set_follower_gain(t, prog[0])
+            elif lv.amplitude_profile is not None:
                 lv.primitive.primitive.set_gain(lv.amplitude_profile(prog[0]))
             p, tw = lv.primitive.advance_floats(prog[i], factors[i])
             self._compose(i, p, tw)

@@ -245,6 +245,10 @@ class Primitive:
             self._gain = np.ones(self.dim)
         self._gain[self._gain_rows() if rows is None else rows] = gain
 
+    def clear_gain(self) -> None:
+        """Forget the gain: the forcing samples from now on are the table's (no product per step)."""
+        self._gain = None
+
     def _gain_rows(self):
         """Return the rows an amplitude or gain acts on: ``amplitude_rows`` where a subclass has them."""
         rows = getattr(self, "amplitude_rows", None)

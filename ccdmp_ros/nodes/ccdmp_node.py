@@ -66,7 +66,9 @@ clock_source : ``time`` | ``partner``, default ``time``
 temporal_factor_ratio : double, default 1.0 (> 0)
     Follower/leader temporal factor ratio; applied at run time without a phase jump.
 amplitude_scale : double, default 1.0 (> 0)
-    Periodic follower amplitude scale; applied at run time.
+    Periodic follower amplitude scale; a change during a run is ramped over 0.5 s (no step in the
+    goal). Refused when it would draw the model's pattern farther than 1.5 m from its anchor
+    (:data:`ccdmp_ros.core.ccdmp.MAX_PATTERN_REACH_M`), at run time and at load.
 autostart : bool, default true
     Start a run as soon as a model is loaded (at start-up or after a reload).
 stale_timeout_s : double, default 0.5
@@ -130,7 +132,7 @@ import scipy.signal  # noqa: F401 - here, before the control loop runs: a first 
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
-from ccdmp_ros.core.ccdmp import CLOCK_SOURCES
+from ccdmp_ros.core.ccdmp import CLOCK_SOURCES, MAX_PATTERN_REACH_M
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.limits import LimitHits
 from ccdmp_ros.core.poses import IDENTITY, normalized_scalar
@@ -258,6 +260,7 @@ class CCDMPNode(Node):
         self._lock = threading.RLock()
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
         self.add_on_set_parameters_callback(self._check_goal_frame)
+        self.add_on_set_parameters_callback(self._check_amplitude_scale)
         p = self.params
         problem = goal_frame_problem(p.values)
         if problem is not None:
@@ -370,6 +373,18 @@ class CCDMPNode(Node):
         problem = goal_frame_problem(values)
         return SetParametersResult(successful=problem is None, reason=problem or "")
 
+    def _check_amplitude_scale(self, parameters) -> SetParametersResult:
+        """Refuse an amplitude scale that would draw the loaded model's periodic pattern out of reach."""
+        model = self.model
+        for q in parameters:
+            if q.name == "amplitude_scale" and model is not None and isinstance(q.value, float) and q.value > 0:
+                reach = model.pattern_reach() * q.value
+                if reach > MAX_PATTERN_REACH_M:
+                    return SetParametersResult(successful=False, reason=(
+                        f"amplitude_scale {q.value:g} would draw the periodic pattern {reach:.2f} m from its "
+                        f"anchor; at most {MAX_PATTERN_REACH_M:g} m for this model"))
+        return SetParametersResult(successful=True)
+
     # ------------------------------------------------------------------ model and runs
     def _set_period(self, rate_hz: float) -> None:
         self._period_s = 1.0 / rate_hz
@@ -395,6 +410,8 @@ class CCDMPNode(Node):
             elif self.params["clock_source"] == "partner":
                 raise CCDMPError("clock_source 'partner' follows an observed leader; this run's leader is the "
                                  "model's primitive (leader_source)")
+            # the scale checked against this model's pattern (its reach is computed here, off the loop)
+            model.set_amplitude_scale(self.params["amplitude_scale"], ramp_s=0.0)
             plan_model = copy.deepcopy(model)
             # prepared here, off the control loop: a model's first reset builds its forcing tables
             # (10 ms and more for 1000 basis functions), which the run's first tick would do
@@ -463,7 +480,7 @@ class CCDMPNode(Node):
         m.reset(t, follower_start=start, leader_pose=leader)
         # from the run's first instant: no ramp at the beginning
         m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
-        m.set_amplitude_scale(self.params["amplitude_scale"], t)
+        m.set_amplitude_scale(self.params["amplitude_scale"], t, ramp_s=0.0)
         if start is not None:
             self.goals.restart()  # the run begins where the robot is
         else:

@@ -193,7 +193,7 @@ def plan_run(model, follower_start=None, leader_pose=None, ratio: float = 1.0, a
     n = max(2, int(math.ceil(duration / dt)) + 1)
     t = np.arange(n) * dt
     model.set_temporal_factor_ratio(ratio, 0.0, ramp_s=0.0)
-    model.set_amplitude_scale(amplitude, 0.0)
+    model.set_amplitude_scale(amplitude, 0.0, ramp_s=0.0)
     leader = None if leader_pose is None else np.tile(np.asarray(leader_pose, dtype=float), (n, 1))
     follower, _, _ = model.rollout(t, leader_poses=leader, follower_start=follower_start)
     return t, follower
