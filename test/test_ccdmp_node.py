@@ -416,3 +416,38 @@ def test_bad_leader_poses_are_dropped_and_change_nothing(harness, handover_model
         assert max(np.linalg.norm(p[:3] - settled[:3]) for _, _, p in after) < 1e-3
     finally:
         stop.set()
+
+
+def test_a_restart_at_the_handover_pose_stays_there(harness, handover_model):
+    """
+    ~/reset once the follower is at the handover pose (no follower_state_topic): the goal stays.
+
+    The new run begins where the robot was sent last, so its approach has nothing left to do:
+    the goal keeps within 2 mm and 1 degree of the handover pose for the whole new run. (From
+    the demonstrated start it swung back 0.5 m and round by the demonstration's turn, then came
+    again.)
+    """
+    h = harness
+    hand = np.array([0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
+    node = make_node(h, model_path=handover_model, rate_hz=100.0)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", hand)
+    goals = Goals(h)
+    leader.start()
+    try:
+        handover = compose(hand, HANDOVER_OFFSET)
+        assert h.wait_for(lambda: goals.count() > 0, 10)
+        # the first run's approach (2 s) ends at the handover pose
+        assert h.wait_for(lambda: np.linalg.norm(goals.since(0)[-1][2][:3] - handover[:3]) < 0.002, 8)
+        time.sleep(0.5)
+        t_reset = time.monotonic()
+        assert h.trigger("/ccdmp/reset").success
+        time.sleep(3.0)
+        after = np.array([g for _t, _s, g in goals.since(t_reset)])
+        assert len(after) > 200
+        dist = np.linalg.norm(after[:, :3] - handover[:3], axis=1).max()
+        turn = max(angle_between(q, handover[3:]) for q in after[:, 3:])
+        print(f"after ~/reset at the handover pose: farthest {dist * 1e3:.2f} mm, {np.degrees(turn):.3f} deg away")
+        assert dist < 0.002 and np.degrees(turn) < 1.0
+        assert node.state is RunState.RUNNING and node.stats.runs == 2
+    finally:
+        leader.stop()

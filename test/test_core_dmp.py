@@ -16,6 +16,7 @@
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
+import pytest
 
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
@@ -350,3 +351,41 @@ def test_set_amplitude_on_constructed_periodic_dmp():
     p.reset(0.0)
     q.reset(0.0)
     assert np.max(np.abs(p.rollout(t)[0] - q.rollout(t)[0])) < 1e-12
+
+
+@pytest.mark.parametrize("away_m", (0.0, 0.001))
+def test_an_orientation_that_turns_and_comes_back_is_not_replayed_at_the_goal(away_m):
+    """
+    A demonstration whose orientation turns by 65 degrees and back (its own start->goal is no size).
+
+    The orientation block borrows the position's share of the motion still to do: started at the
+    goal (or 1 mm from it) the hand does not turn on the spot; from the demonstrated start it turns
+    as demonstrated, half-way it turns half as far. (Kept at ``S = I``, it turned 65 degrees from
+    every start.)
+    """
+    from ccdmp_ros.core.pose_dmp import PosePrimitive
+
+    t = np.linspace(0.0, 2.0, 201)
+    s = np.clip(t / 2.0, 0.0, 1.0)
+    mj = 10 * s**3 - 15 * s**4 + 6 * s**5
+    ang = np.radians(65.0) * np.sin(np.pi * mj)
+    demo = np.column_stack([0.5 * mj, 0.1 * mj, 0.0 * mj, 0 * ang, 0 * ang, np.sin(ang / 2), np.cos(ang / 2)])
+    prim = PosePrimitive.fit("discrete", t, demo, 30)
+    goal = demo[-1]
+
+    def largest_turn_and_distance(start):
+        prim.start(start)
+        p, _ = prim.rollout_progress(np.linspace(0.0, 1.5, 301))
+        turn = np.degrees(2 * np.arccos(np.clip(np.abs(p[:, 3:] @ goal[3:]), 0.0, 1.0))).max()
+        return turn, np.linalg.norm(p[:, :3] - goal[:3], axis=1).max()
+
+    start = goal.copy()
+    start[0] += away_m
+    turn, dist = largest_turn_and_distance(start)
+    assert turn < 0.5 and dist < away_m + 1e-4, (turn, dist)
+    turn, _ = largest_turn_and_distance(demo[0])
+    assert abs(turn - 65.0) < 1.0
+    half = demo[0].copy()
+    half[:3] = 0.5 * (demo[0, :3] + goal[:3])
+    turn, _ = largest_turn_and_distance(half)
+    assert abs(turn - 32.5) < 2.0

@@ -57,7 +57,10 @@ is capped at :data:`MAX_SCALE` (a demonstration is not stretched into noise; the
 start decays with Eq. 1's response), and ``S = I`` is kept for a demonstration whose start->goal
 distance is below its block's floor (it did not move: a noise-level distance is no direction) or
 under :data:`LOOP_RATIO` of its largest excursion from the goal (a loop: that distance does not
-measure its size).
+measure its size). Such a block, when another has a start->goal of its own, is scaled by the
+share of the demonstrated motion still to do, that block's ``|b| / |a|`` (at most 1): a pose whose
+orientation turns and comes back, started at its position's goal, does not turn on the spot, and
+from the demonstrated start it turns as demonstrated.
 """
 from __future__ import annotations
 
@@ -257,10 +260,23 @@ class DiscreteDMP(Primitive):
         a = self.demo_goal - self.demo_start
         b = self.attractor - self.start
         self._planes = []
+        unsized, sizes = [], []
         for (rows, mode), excursion, floor in zip(self._blocks, self.excursions(), self.floors):
             S[rows, rows], plane = block_scaling(mode, a[rows], b[rows], excursion, floor)
             if plane is not None:
                 self._planes.append((rows, S[rows, rows][0, 0], plane))
+            la = float(np.linalg.norm(a[rows]))
+            if mode in ("none", "per-axis"):
+                continue
+            if la < max(floor, DEGENERATE) or la < LOOP_RATIO * excursion:
+                unsized.append(rows)  # no start->goal of its own: a loop, or a block that did not move
+            else:
+                sizes.append(min(float(np.linalg.norm(b[rows])) / la, 1.0))
+        if unsized and sizes:
+            # such a block borrows the share of the demonstrated motion still to do from the other
+            # one: started at the goal, a pose's orientation loop is not replayed on the spot
+            for rows in unsized:
+                S[rows, rows] *= min(sizes)
         self.scaling = S
         self._apply_scaling()
 

@@ -98,8 +98,11 @@ where it stopped; ``~/reset`` discards the run (the next one starts from the beg
 at the current time, at once if one was active); ``~/reload`` loads ``model_path`` and
 restarts an active run with the new model, or keeps the old model and says why it failed.
 A backward jump of the ROS clock (a restarted simulation) restarts an active run. The goal
-stream is continuous across runs: a run that begins away from the last goal is approached
-within the limits (a run from ``follower_state_topic`` begins where the robot is).
+stream is continuous across runs: a run from ``follower_state_topic`` begins where the robot
+is; without it a discrete follower's run begins at the last goal published (where the robot was
+sent: restarted at the handover pose, it stays there), or, before the first, at the demonstrated
+start; a run that begins away from the last goal (a periodic pattern's cycle) is approached
+within the limits.
 
 Real-time behaviour
 -------------------
@@ -475,16 +478,20 @@ class CCDMPNode(Node):
 
     def _begin_run(self, t: float) -> None:
         m = self.model
-        start = self._follower.copy() if self._have_follower else None
+        from_robot = self._have_follower
+        start = self._follower.copy() if from_robot else None
+        if start is None and self.goals.limiter.has_goal and m.follower.kind == "discrete":
+            # where the robot was sent last: a new approach from there (restarted at the goal, it stays)
+            start = self.goals.limiter.pose.copy()
         leader = self._leader.copy() if self._use_topic else None
         m.reset(t, follower_start=start, leader_pose=leader)
         # from the run's first instant: no ramp at the beginning
         m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
         m.set_amplitude_scale(self.params["amplitude_scale"], t, ramp_s=0.0)
-        if start is not None:
+        if from_robot:
             self.goals.restart()  # the run begins where the robot is
         else:
-            self.goals.hold()  # from the last goal, if any, within the limits
+            self.goals.hold()  # from the last goal, if any (where a discrete run begins), within the limits
         self._set_state(RUNNING)
         self.stats.runs += 1
         self._plan(start, leader, t)
