@@ -19,7 +19,7 @@
 # shared values come first and the per-arm ones (the models) last.
 #
 # Learn each arm's handover: in /left, /left/ccdmp_learner/record_start, hand the object over to
-# the left hand, record_stop, /left/ccdmp_learner/learn (writes ccdmp_models/left_handover.yaml),
+# the left hand, record_stop, /left/ccdmp_learner/learn (writes ccdmp_models/left/handover.yaml),
 # /left/ccdmp/reload; the same in /right.
 
 /**:
@@ -57,18 +57,18 @@
 
 /left/ccdmp:
   ros__parameters:
-    model_path: ccdmp_models/left_handover.yaml
+    model_path: ccdmp_models/left/handover.yaml
 
 /right/ccdmp:
   ros__parameters:
-    model_path: ccdmp_models/right_handover.yaml
+    model_path: ccdmp_models/right/handover.yaml
 
 /left/ccdmp_learner:
   ros__parameters:
-    output_path: ccdmp_models/left_handover.yaml
+    output_path: ccdmp_models/left/handover.yaml
     model_dir: ccdmp_models/left
 
 /right/ccdmp_learner:
   ros__parameters:
-    output_path: ccdmp_models/right_handover.yaml
+    output_path: ccdmp_models/right/handover.yaml
     model_dir: ccdmp_models/right

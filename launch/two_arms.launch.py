@@ -148,10 +148,10 @@ def generate_launch_description():
                         "/right/NODE for one)"),
         DeclareLaunchArgument(
             "left_model_path", default_value="",
-            description="Model file of /left/ccdmp; empty: the params file's (ccdmp_models/left_handover.yaml)"),
+            description="Model file of /left/ccdmp; empty: the params file's (ccdmp_models/left/handover.yaml)"),
         DeclareLaunchArgument(
             "right_model_path", default_value="",
-            description="Model file of /right/ccdmp; empty: the params file's (ccdmp_models/right_handover.yaml)"),
+            description="Model file of /right/ccdmp; empty: the params file's (ccdmp_models/right/handover.yaml)"),
         DeclareLaunchArgument(
             "use_sim_time", default_value="false",
             description="true: every node runs on /clock (a simulator or `ccdmp play BAG --clock`)"),

@@ -67,7 +67,7 @@ def check_handover_model(path):
 def test_learn_round_trip_and_failures(learner, tmp_path):
     h, proc = learner
     bag = write_handover_bag(str(tmp_path / "demo"))
-    output = tmp_path / "handover.yaml"
+    output = tmp_path / "models" / "handover.yaml"  # the learner writes only under its model_dir
     h.set_params("ccdmp_learner", {"bag_path": bag, "output_path": str(output)})
     r = h.trigger("/ccdmp_learner/learn")
     assert r.success, r.message + process_output(proc)
@@ -116,7 +116,7 @@ def test_learning_options_reach_the_model(learner, tmp_path):
 
     h, proc = learner
     bag = write_handover_bag(str(tmp_path / "demo"))
-    output = tmp_path / "options.yaml"
+    output = tmp_path / "models" / "options.yaml"
     results = h.set_params("ccdmp_learner", {"bag_path": bag, "output_path": str(output), "smoothing_s": 0.2,
                                              "follower_scaling": "rotation", "leader_scaling": "none"})
     assert all(r.successful for r in results), [r.reason for r in results]
@@ -180,7 +180,7 @@ def test_record_then_learn(learner, tmp_path):
     np.testing.assert_allclose(poses[:, :3], follower[:, :3], atol=1e-12)
     np.testing.assert_allclose(tr - tr[0], t, atol=1e-6)
 
-    output = tmp_path / "recorded.yaml"
+    output = tmp_path / "models" / "recorded.yaml"
     h.set_params("ccdmp_learner", {"output_path": str(output)})
     r = h.trigger("/ccdmp_learner/learn")
     assert r.success, r.message

@@ -449,7 +449,7 @@ LIVE_CASES = [
       "/leader_tracker": {"partner_topics": ["/back/pose"]}}),
     ("two_arms.launch.py", {"right_model_path": "other/right.yaml"},
      {(ns, name) for ns in ("/left", "/right") for name in ("leader_tracker", "ccdmp", "ccdmp_learner")},
-     {"/left/ccdmp": {"model_path": "ccdmp_models/left_handover.yaml"},
+     {"/left/ccdmp": {"model_path": "ccdmp_models/left/handover.yaml"},
       "/right/ccdmp": {"model_path": "other/right.yaml"},
       "/left/ccdmp_learner": {"model_dir": "ccdmp_models/left"}}),
 ]

@@ -70,14 +70,14 @@ def handover_demo(offset, start, duration=1.0, rate_hz=100.0):
 
 @pytest.fixture(scope="module")
 def models_dir(tmp_path_factory):
-    """Return a folder with ``ccdmp_models/left_handover.yaml`` and ``right_handover.yaml`` (the config's paths)."""
+    """Return a folder with ``ccdmp_models/left/handover.yaml`` and ``right/handover.yaml`` (the config's paths)."""
     from ccdmp_ros.io import jobs
 
     root = tmp_path_factory.mktemp("two_arms")
     for ns, offset in OFFSETS.items():
         t, leader, follower = handover_demo(offset, STARTS[ns])
-        out = root / "ccdmp_models" / f"{ns.strip('/')}_handover.yaml"
-        out.parent.mkdir(exist_ok=True)
+        out = root / "ccdmp_models" / ns.strip("/") / "handover.yaml"  # inside each learner's model_dir
+        out.parent.mkdir(parents=True, exist_ok=True)
         result = jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader),
                                     n_basis=30, output=str(out))
         assert result["rmse_m"] < 0.005, result

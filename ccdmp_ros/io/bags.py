@@ -18,7 +18,7 @@ rosbag2 input and output without rclpy, with the ``rosbags`` library.
 Bags are read from a rosbag2 folder (with ``metadata.yaml``), or from a single
 ``.db3`` (sqlite3) or ``.mcap`` storage file, and written as rosbag2 folders
 (metadata version 9, what ROS 2 Jazzy's ``ros2 bag`` writes and reads) in
-sqlite3 or mcap storage.
+sqlite3 or mcap storage, with the modes of the user's new files and folders (umask).
 
 Pose topics
 -----------
@@ -63,6 +63,7 @@ from numpy.typing import NDArray
 
 from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.poses import first_pose_problem, normalize_poses
+from ccdmp_ros.io.files import apply_user_modes
 
 if TYPE_CHECKING:  # rosbags is imported when a bag is opened
     from rosbags.interfaces import Qos
@@ -263,6 +264,13 @@ def _resolve_bag_path(bag_path: str | os.PathLike) -> Path:
     return path
 
 
+def _reason(exc: BaseException) -> str:
+    """Return the one-line reason of a storage library's error (a bare KeyError's message is only the key)."""
+    if isinstance(exc, KeyError):
+        return f"missing entry {first_line(exc)}"
+    return first_line(exc)
+
+
 class _OpenBag:
     """Context manager opening a rosbags Reader with one-line errors."""
 
@@ -279,7 +287,7 @@ class _OpenBag:
             reader.open()
         except Exception as exc:  # noqa: B902 - rosbags, sqlite3 and mcap errors alike become a CCDMPError
             raise CCDMPError(
-                f"bag {self.display!r} is not a readable rosbag2 bag: {first_line(exc)}"
+                f"bag {self.display!r} is not a readable rosbag2 bag: {_reason(exc)}"
             ) from exc
         self.reader = reader
         return reader
@@ -432,7 +440,7 @@ def iter_raw_messages(bag_path: str | os.PathLike,
             raise
         except Exception as exc:  # noqa: B902 - any rosbags/storage error becomes a CCDMPError, chained
             raise CCDMPError(
-                f"bag {bag.display!r} could not be read: {first_line(exc)}"
+                f"bag {bag.display!r} could not be read: {_reason(exc)}"
             ) from exc
     for ts, _, topic, msgtype, raw in items:
         yield topic, msgtype, ts, raw
@@ -519,7 +527,7 @@ def _read_pose_messages(where: str, reader, conns: list) -> _PoseMessages:
             out.rows.append((p.x, p.y, p.z, q.x, q.y, q.z, q.w))
             out.frames.append(msg.header.frame_id)
     except Exception as exc:  # noqa: B902 - any deserialization error becomes a CCDMPError, chained
-        raise CCDMPError(f"{where} could not be read: {first_line(exc)}") from exc
+        raise CCDMPError(f"{where} could not be read: {_reason(exc)}") from exc
     return out
 
 
@@ -699,6 +707,7 @@ def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sq
                 writer.write(conns[topic], ts, store.serialize_cdr(msg, POSE_STAMPED))
         finally:
             writer.close()
+        apply_user_modes(path)
     except Exception as exc:  # noqa: B902 - no partial bag is left; any error becomes a CCDMPError, chained
         shutil.rmtree(path, ignore_errors=True)
         raise CCDMPError(f"bag {str(path)!r} could not be written: {first_line(exc)}") from exc
@@ -845,10 +854,14 @@ class RawBagWriter:
         self.counts[topic] += 1
 
     def close(self) -> None:
-        """Finish the bag (writes ``metadata.yaml``); safe to call twice."""
+        """Finish the bag (writes ``metadata.yaml``, gives it the user's file modes); safe to call twice."""
         if not self._closed:
             self._closed = True
             self._writer.close()
+            try:
+                apply_user_modes(self.path)
+            except OSError as exc:
+                raise CCDMPError(f"bag {str(self.path)!r}: cannot set its file modes ({exc.strerror})") from exc
 
     def __enter__(self):
         return self

@@ -20,6 +20,16 @@ Writing the files a user asked for: atomically, with the user's umask, never int
 mode any new file of the user has: ``0o666 & ~umask`` (``tempfile.mkstemp`` alone makes 0600).
 :func:`check_parent_folder` refuses a target whose folder does not exist: a typo in ``-o`` must
 not create folders silently.
+
+Guards of the places a program writes to:
+
+* :func:`folder_problem` / :func:`ensure_folder`: a folder to write into that is a file, cannot be
+  created or is read-only is refused with the reason (``ccdmp_learner``'s ``model_dir``);
+* :func:`check_inside`: a path that leaves its folder (absolute elsewhere, ``..``, or a symlink that
+  climbs out; compared after resolving every symlink) is refused;
+* :func:`check_not_an_input`: an output that is one of the command's inputs (the same file by
+  ``os.path.samefile``, through symlinks or hard links, or a file inside an input bag folder) is
+  refused, so a command never replaces its own input.
 """
 from __future__ import annotations
 
@@ -29,7 +39,8 @@ from typing import Callable, IO
 
 from ccdmp_ros.core.errors import CCDMPError
 
-__all__ = ["current_umask", "new_file_mode", "check_parent_folder", "atomic_write"]
+__all__ = ["current_umask", "new_file_mode", "new_folder_mode", "apply_user_modes", "check_parent_folder",
+           "atomic_write", "folder_problem", "ensure_folder", "check_inside", "check_not_an_input"]
 
 
 def current_umask() -> int:
@@ -54,6 +65,27 @@ def current_umask() -> int:
 def new_file_mode() -> int:
     """Return the mode of a new regular file of this process: ``0o666 & ~umask``."""
     return 0o666 & ~current_umask()
+
+
+def new_folder_mode() -> int:
+    """Return the mode of a new folder of this process: ``0o777 & ~umask``."""
+    return 0o777 & ~current_umask()
+
+
+def apply_user_modes(folder: str | os.PathLike) -> None:
+    """
+    Give a folder this process just wrote, and the files in it, the modes of the user's new files.
+
+    For writers that choose modes of their own: ``rosbags`` makes a bag's folder 0755 and sqlite3
+    its ``.db3`` 0644 whatever the umask, so a group-writable umask (002) was not honoured.
+    Symlinks and subfolders are left alone.
+    """
+    os.chmod(folder, new_folder_mode())
+    mode = new_file_mode()
+    with os.scandir(folder) as entries:
+        for entry in entries:
+            if entry.is_file(follow_symlinks=False):
+                os.chmod(entry.path, mode)
 
 
 def check_parent_folder(path: str | os.PathLike, what: str = "") -> str:
@@ -107,7 +139,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], what: str
     except OSError as exc:
         raise CCDMPError(f"{path}: cannot write the {what} ({exc.strerror})") from exc
     try:
-        with os.fdopen(fd, "w", newline=newline) as f:
+        with os.fdopen(fd, "w", newline=newline, encoding="utf-8") as f:
             os.fchmod(f.fileno(), new_file_mode())
             write(f)
             if sync:
@@ -123,3 +155,124 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], what: str
             raise CCDMPError(f"{path}: cannot write the {what} ({exc.strerror})") from exc
         raise
     return path
+
+
+def folder_problem(folder: str | os.PathLike) -> str | None:
+    """
+    Return why files cannot be written into ``folder`` (created if missing), or None.
+
+    The reasons: it is not a folder; it does not exist and cannot be created (the nearest existing
+    folder above it is a file or not writable); it is read-only (``os.access``: a mode without write
+    permission, or a read-only file system). Nothing is created.
+    """
+    path = os.path.abspath(os.fspath(folder))
+    if os.path.lexists(path) and not os.path.isdir(path):
+        return f"{path} is not a folder" + (" (a dangling symlink)" if not os.path.exists(path) else "")
+    if os.path.isdir(path):
+        if not os.access(path, os.W_OK | os.X_OK):
+            return f"{path} is read-only"
+        return None
+    above = os.path.dirname(path)
+    while not os.path.lexists(above):
+        above = os.path.dirname(above)
+    if not os.path.isdir(above):
+        return f"{path} cannot be created: {above} is not a folder"
+    if not os.access(above, os.W_OK | os.X_OK):
+        return f"{path} cannot be created: {above} is read-only"
+    return None
+
+
+def ensure_folder(folder: str | os.PathLike, what: str) -> str:
+    """
+    Create ``folder`` (and the folders above it) if missing; return its resolved path.
+
+    Raises
+    ------
+    CCDMPError
+        ``"<what> <reason>"`` (:func:`folder_problem`), or the reason the system gave.
+
+    """
+    problem = folder_problem(folder)
+    if problem is not None:
+        raise CCDMPError(f"{what}: {problem}")
+    try:
+        os.makedirs(folder, exist_ok=True)
+    except OSError as exc:
+        raise CCDMPError(f"{what}: {os.path.abspath(os.fspath(folder))} cannot be created "
+                         f"({exc.strerror or exc})") from exc
+    return os.path.realpath(folder)
+
+
+def _is_within(path: str, folder: str) -> bool:
+    """Whether the resolved ``path`` is ``folder`` or below it (both resolved)."""
+    try:
+        return os.path.commonpath([path, folder]) == folder
+    except ValueError:  # different drives (not on POSIX)
+        return False
+
+
+def check_inside(folder: str | os.PathLike, path: str | os.PathLike, what: str) -> str:
+    """
+    Return ``path`` resolved, refused unless it lies strictly inside ``folder``.
+
+    Both are compared after resolving every symlink (``os.path.realpath``), so ``..`` and a symlink
+    that points out of ``folder`` are refused like an absolute path elsewhere. A relative ``path``
+    is relative to the working directory, as anywhere else.
+
+    Raises
+    ------
+    CCDMPError
+        ``"<what> <path> is outside <folder> (...)"``.
+
+    """
+    root = os.path.realpath(folder)
+    resolved = os.path.realpath(path)
+    shown = os.fspath(path)
+    if resolved == root:
+        raise CCDMPError(f"{what} {shown!r} is the folder {root} itself, not a file in it")
+    if not _is_within(resolved, root):
+        via = "" if resolved == os.path.abspath(shown) else f" (resolved: {resolved})"
+        raise CCDMPError(f"{what} {shown!r}{via} is outside {root}: only files under it are written")
+    return resolved
+
+
+def _same_file(a: str, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def check_not_an_input(output: str | os.PathLike, inputs, what: str = "output") -> None:
+    """
+    Refuse an ``output`` that is one of the ``inputs``: writing it would destroy that input.
+
+    Parameters
+    ----------
+    output : str or os.PathLike
+        The file to be written.
+    inputs : iterable of (str, str or None)
+        ``(label, path)`` of each input file or bag folder (None: not given, skipped).
+    what : str
+        How the output is named in the message (``output``, ``-o``).
+
+    Raises
+    ------
+    CCDMPError
+        If ``output`` is the same file as an input (``os.path.samefile``: through symlinks and hard
+        links), resolves to the same path, or lies inside an input folder (a bag).
+
+    """
+    out = os.fspath(output)
+    resolved = os.path.realpath(out)
+    for label, path in inputs:
+        if path is None:
+            continue
+        path = os.fspath(path)
+        src = os.path.realpath(path)
+        if resolved == src or _same_file(out, path):
+            raise CCDMPError(f"{what} {out} is the {label} input {path}: writing it would destroy the input; "
+                             "give another output file")
+        if os.path.isdir(src) and _is_within(resolved, src):
+            raise CCDMPError(f"{what} {out} is inside the {label} input {path}: writing it would change that bag; "
+                             "give a file outside it")

@@ -12,7 +12,25 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The jobs behind ``ccdmp learn`` / ``ccdmp rollout``, shared with the learner node."""
+"""
+The jobs behind ``ccdmp learn`` / ``ccdmp rollout``, shared with the learner node.
+
+What they refuse besides what the core refuses (each a one-line :class:`CCDMPError`):
+
+* an output that is one of the inputs (:func:`ccdmp_ros.io.files.check_not_an_input`): the
+  follower or leader CSV or bag of ``learn``, the model or leader of ``rollout``;
+* a demonstration with fewer samples than basis functions, naming the file or ``BAG:TOPIC``;
+* rollouts that cannot be computed in memory: more than :data:`MAX_ROLLOUT_SAMPLES` samples, or
+  more than :data:`MAX_ROLLOUT_STEPS` integration steps (a fast follower, ``--tfr``, is integrated
+  in sub-steps), a ratio ``--tfr`` or ``--amplitude`` above :data:`MAX_RATIO` (the ccdmp node's
+  bounds of ``temporal_factor_ratio`` and ``amplitude_scale``);
+* positions ``--follower-start`` and ``--leader-goal`` farther than :data:`MAX_COORDINATE_M` from
+  the world origin on an axis (a workspace of people and robots spans metres; 1e3 m is far beyond it
+  and far inside where float64 arithmetic of the rollout stays finite).
+
+A rollout that yields a non-finite pose anyway is refused by
+:func:`ccdmp_ros.io.pose_csv.write_pose_csv`: no CSV with NaN or Inf is written.
+"""
 from __future__ import annotations
 
 import math
@@ -21,17 +39,29 @@ import os
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ccdmp_ros.core.basis import TABLE_RESOLUTION
 from ccdmp_ros.core.ccdmp import CCDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
+from ccdmp_ros.core.primitive import MAX_STEP_ROWS
 from ccdmp_ros.core.trajectory import resample_poses
-from ccdmp_ros.io.files import check_parent_folder
+from ccdmp_ros.io.files import check_not_an_input, check_parent_folder
 from ccdmp_ros.io.model_file import load_model, save_model
 from ccdmp_ros.io.pose_csv import write_pose_csv
-from ccdmp_ros.io.sources import read_source, Source
+from ccdmp_ros.io.sources import parse_source, read_source, Source
 
-__all__ = ["LEARN_RESULT_KEYS", "learn_to_file", "rollout_to_file", "check_rollout_options", "check_model_options",
+__all__ = ["LEARN_RESULT_KEYS", "MAX_ROLLOUT_SAMPLES", "MAX_ROLLOUT_STEPS", "MAX_RATIO", "MAX_COORDINATE_M",
+           "learn_to_file", "rollout_to_file", "check_rollout_options", "check_model_options", "check_position",
            "natural_duration", "rollout_grid", "follower_start_pose"]
+
+#: Most samples a rollout writes (1e6 samples took 38 s and 1.0 GB on the CI machine).
+MAX_ROLLOUT_SAMPLES = 10_000_000
+#: Most integration steps of a level over a rollout (about 140 bytes each: 1.4 GB).
+MAX_ROLLOUT_STEPS = 10_000_000
+#: Largest ``--tfr`` and ``--amplitude``: the ccdmp node's bounds of the same ratios.
+MAX_RATIO = 1000.0
+#: Largest distance of a given position from the world origin along an axis (m).
+MAX_COORDINATE_M = 1e3
 
 #: Keys of the learn report copied into the JSON object of ``ccdmp learn`` when present.
 LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg", "leader_rmse_m",
@@ -51,10 +81,18 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     a folder of ``output`` that does not exist is refused before anything is read.
     """
     check_parent_folder(output)
-    f = read_source(follower)
-    lead = None if leader is None else read_source(leader)
-    model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
-                                follower_scaling=follower_scaling, smoothing_s=smoothing_s)
+    check_not_an_input(output, [("follower", _source_path(follower)), ("leader", _source_path(leader))])
+    f = _read_demonstration(follower, n_basis)
+    lead = None if leader is None else _read_demonstration(leader, n_basis)
+    try:
+        model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
+                                    follower_scaling=follower_scaling, smoothing_s=smoothing_s)
+    except CCDMPError as exc:
+        if "fewer than the" not in str(exc):
+            raise
+        # the core does not know the sources: name them (the time both cover was too short)
+        names = _source_name(follower) + ("" if leader is None else f" and leader {_source_name(leader)}")
+        raise CCDMPError(f"follower {names}: {exc}") from exc
     source = {"follower": follower if isinstance(follower, str) else "array",
               "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
               "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
@@ -62,6 +100,28 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     out = {"model": os.path.abspath(output)}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
     return out
+
+
+def _source_path(source: Source | None) -> str | None:
+    """Return the file or bag a source reads (None for poses in memory or no source)."""
+    if source is None or isinstance(source, tuple):
+        return None
+    parsed = parse_source(source)
+    return parsed[1]
+
+
+def _source_name(source: Source) -> str:
+    return source if isinstance(source, str) else "(poses in memory)"
+
+
+def _read_demonstration(source: Source, n_basis: int) -> tuple:
+    """Read a source for learning, refused (naming it) when it has fewer samples than basis functions."""
+    t, poses = read_source(source)
+    n = len(t)
+    if isinstance(n_basis, int) and n < n_basis:
+        raise CCDMPError(f"{_source_name(source)}: demonstration has {n} samples, fewer than the {n_basis} "
+                         "basis functions (record a longer one or use fewer basis functions)")
+    return t, poses
 
 
 def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,
@@ -84,13 +144,8 @@ def rollout_to_file(model_path: str, output: str, leader: Source | None = None, 
     ``leader`` (the observed trajectory has no goal to move), ``amplitude`` on a model whose follower
     is not periodic; so is an ``output`` whose folder does not exist.
     """
-    check_rollout_options(dt, tfr, amplitude, duration)
-    if leader_goal is not None and leader is not None:
-        raise CCDMPError("--leader-goal moves the leader primitive's goal; with --leader the leader is the observed "
-                         "trajectory, which has none: give one or the other")
-    if clock == "partner" and leader is None:
-        raise CCDMPError("--clock partner drives the clock by the observed partner: give it with --leader")
-    check_parent_folder(output)
+    _check_rollout_request(model_path, output, leader, dt, duration, follower_start, leader_goal, tfr, amplitude,
+                           clock)
     model = load_model(model_path)
     check_model_options(model, model_path, leader_goal, amplitude)
     model.set_clock_source(clock)
@@ -110,11 +165,58 @@ def rollout_to_file(model_path: str, output: str, leader: Source | None = None, 
             "final_leader": [float(v) for v in lead[-1, :3]]}
 
 
+def _check_rollout_request(model_path, output, leader, dt, duration, follower_start, leader_goal, tfr, amplitude,
+                           clock) -> None:
+    """Refuse the options of :func:`rollout_to_file` that are bad or clash, before anything is read."""
+    check_rollout_options(dt, tfr, amplitude, duration)
+    if leader_goal is not None and leader is not None:
+        raise CCDMPError("--leader-goal moves the leader primitive's goal; with --leader the leader is the observed "
+                         "trajectory, which has none: give one or the other")
+    if clock == "partner" and leader is None:
+        raise CCDMPError("--clock partner drives the clock by the observed partner: give it with --leader")
+    check_parent_folder(output)
+    check_not_an_input(output, [("model", model_path), ("leader", _source_path(leader))])
+    if follower_start is not None:
+        check_position("--follower-start", follower_start)
+    if leader_goal is not None:
+        check_position("--leader-goal", leader_goal)
+
+
 def check_rollout_options(dt: float, tfr: float, amplitude: float | None, duration: float | None) -> None:
-    """Refuse a step, ratio, amplitude or duration that is not a finite positive number (None: not given)."""
+    """
+    Refuse a step, ratio, amplitude or duration that is not a finite positive number (None: not given).
+
+    The ratios ``tfr`` and ``amplitude`` are at most :data:`MAX_RATIO`; ``duration / dt`` samples at
+    most :data:`MAX_ROLLOUT_SAMPLES`.
+    """
     for name, v in (("dt", dt), ("tfr", tfr), ("amplitude", amplitude), ("duration", duration)):
         if v is not None and not (math.isfinite(v) and v > 0):
             raise CCDMPError(f"--{name} must be a finite positive number, got {v!r}")
+    for name, v in (("tfr", tfr), ("amplitude", amplitude)):
+        if v is not None and v > MAX_RATIO:
+            raise CCDMPError(f"--{name} must be at most {MAX_RATIO:g} (as the ccdmp node's parameter), got {v!r}")
+    if duration is not None:
+        _check_samples(duration, dt, "--duration")
+
+
+def _check_samples(duration: float, dt: float, what: str) -> int:
+    """Return the number of samples of ``duration`` every ``dt`` seconds, refused above :data:`MAX_ROLLOUT_SAMPLES`."""
+    n = duration / dt + 1
+    if not (math.isfinite(n) and n <= MAX_ROLLOUT_SAMPLES):
+        raise CCDMPError(f"{what} {duration:g} s every --dt {dt:g} s would be {n:.3g} samples, more than the "
+                         f"{MAX_ROLLOUT_SAMPLES:.0e} a rollout writes: shorten it or raise --dt")
+    return int(round(duration / dt)) + 1
+
+
+def check_position(name: str, position: ArrayLike) -> NDArray[np.float64]:
+    """Return ``position`` (3,), refused unless 3 finite numbers within :data:`MAX_COORDINATE_M` of the origin."""
+    p = np.asarray(position, dtype=float)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise CCDMPError(f"{name}: expected 3 finite numbers X Y Z")
+    if np.max(np.abs(p)) > MAX_COORDINATE_M:
+        raise CCDMPError(f"{name}: {float(np.max(np.abs(p))):g} m from the world origin on an axis is not a "
+                         f"plausible position (at most {MAX_COORDINATE_M:g} m)")
+    return p
 
 
 def check_model_options(model: CCDMP, model_path: str, leader_goal: ArrayLike | None,
@@ -153,11 +255,31 @@ def rollout_grid(model: CCDMP, observed: tuple[ArrayLike, ArrayLike] | None, dt:
     """
     if duration is None:
         duration = (observed[0][-1] - observed[0][0]) if observed is not None else natural_duration(model) * 1.2
-    t = np.arange(int(round(duration / dt)) + 1) * dt
+    what = "--duration" if observed is None else "the observed leader's duration"
+    n = _check_samples(float(duration), dt, what)
+    _check_steps(model, float(duration))
+    t = np.arange(n) * dt
     if observed is None:
         return t, None
     lt, lp = observed
     return t + lt[0], resample_poses(lt, lp, lt[0] + t)
+
+
+def _check_steps(model: CCDMP, duration: float) -> None:
+    """
+    Refuse a rollout whose levels would take more than :data:`MAX_ROLLOUT_STEPS` integration steps.
+
+    A level is integrated in steps of at most ``MAX_STEP_ROWS`` forcing-table rows
+    (``TABLE_RESOLUTION`` rows per demonstration or cycle), however long ``dt`` is; the follower
+    runs ``tfr`` times as fast, so a large ``tfr`` over a long duration means many steps.
+    """
+    for i, lv in enumerate(model.levels):
+        rate = model.temporal_factor_ratio if i == len(model.levels) - 1 else 1.0
+        steps = duration * rate / lv.duration * TABLE_RESOLUTION / MAX_STEP_ROWS
+        if not steps <= MAX_ROLLOUT_STEPS:
+            raise CCDMPError(f"a rollout of {duration:g} s with --tfr {model.temporal_factor_ratio:g} would take "
+                             f"{steps:.3g} integration steps, more than {MAX_ROLLOUT_STEPS:.0e}: shorten --duration "
+                             "or lower --tfr")
 
 
 def follower_start_pose(model: CCDMP, t0: float, position: ArrayLike,
@@ -167,9 +289,7 @@ def follower_start_pose(model: CCDMP, t0: float, position: ArrayLike,
 
     The position with the orientation the follower has at its demonstrated start relative to the leader at ``t0``.
     """
-    fs = np.asarray(position, dtype=float)
-    if fs.shape != (3,) or not np.all(np.isfinite(fs)):
-        raise CCDMPError("--follower-start: expected 3 finite numbers X Y Z")
+    fs = check_position("--follower-start", position)
     model.reset(t0, leader_pose=None if leader_poses is None else leader_poses[0])
     start = model.pose.copy()
     start[:3] = fs

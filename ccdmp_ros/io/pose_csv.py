@@ -18,6 +18,12 @@ Pose CSV files: a header ``t,x,y,z,qx,qy,qz,qw`` (more columns may follow), one 
 ``t`` in seconds, strictly increasing; positions in metres in the world frame; quaternions in ROS
 order, refused and normalised as everywhere else (:mod:`ccdmp_ros.core.poses`). Every refusal is a
 :class:`CCDMPError` naming the file, the row (1-based, the header is row 1) and the problem.
+
+Encoding: UTF-8, with or without a byte order mark (spreadsheets write one). Anything else is
+refused, naming the byte offset and the line of the first byte that is not UTF-8 (a Latin-1
+``é`` in a comment column, a binary file), or the byte order mark of UTF-16 or UTF-32: save the
+file as UTF-8. Files are written in UTF-8 without a byte order mark, and never with a non-finite
+number.
 """
 from __future__ import annotations
 
@@ -39,10 +45,15 @@ POSE_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
 LEADER_COLUMNS = tuple("leader_" + c for c in POSE_COLUMNS[1:])
 
 
+#: Byte order marks of encodings other than UTF-8, longest first (UTF-32 LE starts with UTF-16 LE's).
+_OTHER_BOMS = ((b"\xff\xfe\x00\x00", "UTF-32"), (b"\x00\x00\xfe\xff", "UTF-32"),
+               (b"\xff\xfe", "UTF-16"), (b"\xfe\xff", "UTF-16"))
+
+
 def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Read a pose CSV; returns ``t`` (n,) and ``poses`` (n, 7) with unit quaternions."""
+    """Read a pose CSV (UTF-8, a byte order mark allowed); return ``t`` (n,) and ``poses`` (n, 7), unit quaternions."""
     try:
-        f = open(path, newline="")
+        f = open(path, newline="", encoding="utf-8-sig")
     except OSError as exc:
         raise CCDMPError(f"{path}: cannot read ({exc.strerror})") from exc
     with f:
@@ -52,7 +63,35 @@ def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray
             rows, numbers = _read_rows(path, reader, columns, width)
         except csv.Error as exc:
             raise CCDMPError(f"{path}: row {reader.line_num}: {exc}") from exc
+        except UnicodeDecodeError as exc:
+            raise CCDMPError(f"{path}: {_encoding_problem(path)}") from exc
+        except OSError as exc:  # a folder, or a read error half way
+            raise CCDMPError(f"{path}: cannot read ({exc.strerror})") from exc
     return _checked_samples(path, rows, numbers)
+
+
+def _encoding_problem(path) -> str:
+    """
+    Say where ``path`` stops being UTF-8 (only called once decoding failed).
+
+    The text reader decodes in chunks and reports offsets within a chunk, so the bytes are decoded
+    again here as a whole to find the first bad byte's offset in the file and its line.
+    """
+    import codecs
+
+    with open(path, "rb") as f:
+        data = f.read()
+    for bom, name in _OTHER_BOMS:
+        if data.startswith(bom):
+            return f"the file is {name} (it starts with a {name} byte order mark); save it as UTF-8"
+    skip = len(codecs.BOM_UTF8) if data.startswith(codecs.BOM_UTF8) else 0
+    try:
+        data[skip:].decode("utf-8")
+    except UnicodeDecodeError as exc:
+        bad = skip + exc.start
+        line = data.count(b"\n", 0, bad) + 1
+        return f"line {line}: byte {bad} (0x{data[bad]:02x}) is not UTF-8; save the file as UTF-8"
+    return "not UTF-8; save the file as UTF-8"  # pragma: no cover - the reader failed on it
 
 
 def _pose_columns(path, reader: Iterator[list[str]]) -> tuple[list[int], int]:
@@ -115,11 +154,17 @@ def write_pose_csv(path: str | os.PathLike, t: ArrayLike, poses: ArrayLike,
     """
     Write ``t,x,y,z,qx,qy,qz,qw`` (and ``leader_*`` columns with ``leader``) atomically.
 
-    The file gets the user's mode (``0o666 & ~umask``); a folder that does not exist is refused.
+    The file gets the user's mode (``0o666 & ~umask``); a folder that does not exist is refused, and
+    so are values that are not finite (nothing is written).
     """
     t = np.asarray(t, dtype=float)
     data = np.column_stack([t, poses] + ([leader] if leader is not None else []))
     header = list(POSE_COLUMNS) + (list(LEADER_COLUMNS) if leader is not None else [])
+    finite = np.isfinite(data)
+    if not finite.all():
+        r, c = np.argwhere(~finite)[0]
+        raise CCDMPError(f"{path}: not written: row {int(r) + 2} ({header[c]} at t = {float(t[r])!r}) would be "
+                         f"{float(data[r, c])!r}; the rollout left the range of finite numbers")
 
     def write(f) -> None:
         w = csv.writer(f)

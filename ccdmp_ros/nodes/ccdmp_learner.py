@@ -29,11 +29,16 @@ mode : string, default ``discrete-discrete``
 n_basis : integer, default 30
     Basis functions per primitive, in [2, 1000].
 output_path : string, default empty
-    Model file to write; empty: a new file ``model-<mode>-<date>-<time>.yaml`` under
-    ``model_dir``.
+    Model file to write, inside ``model_dir`` (a relative path is relative to the working
+    directory, like ``model_dir``: ``ccdmp_models/handover.yaml``); empty: a new file
+    ``model-<mode>-<date>-<time>.yaml`` under ``model_dir``. A path that leaves ``model_dir``
+    (absolute elsewhere, ``..``, a symlink pointing out; compared with every symlink resolved)
+    is refused at ``learn``, and so is one naming the bag learnt from.
 model_dir : string, default ``ccdmp_models``
-    Folder for new models and recorded bags (relative paths are relative to the working
-    directory of the node); created when needed.
+    The only folder the node writes into: new models and recorded bags (relative paths are
+    relative to the working directory of the node); created when needed. A folder that is a
+    file, cannot be created or is read-only is refused: at start-up (exit 2 with the reason), when
+    set, and at ``learn`` / ``record_start`` if it became so since.
 smoothing_s : double, default 0.0
     Savitzky-Golay window of the derivatives in seconds; 0: the default (2 % of the
     demonstration's duration, at most 0.1 s).
@@ -47,8 +52,9 @@ Services (std_srvs/srv/Trigger)
 ``/ccdmp_learner/learn``
     Fits with :func:`ccdmp_ros.io.jobs.learn_to_file` from ``bag_path``. Success: ``message`` is
     the JSON object of ``ccdmp learn``. Failure (bad bag, missing topic, too short or
-    non-periodic demonstration, ...): ``success`` false and a one-line reason; the node keeps
-    serving. The node never writes a model itself: ``jobs`` writes atomically and only after a
+    non-periodic demonstration, an ``output_path`` outside ``model_dir``, an unusable
+    ``model_dir``, ...): ``success`` false and a one-line reason (logged as one line too); the
+    node keeps serving. The node never writes a model itself: ``jobs`` writes atomically and only after a
     successful fit, so a failed fit leaves an existing ``output_path`` untouched.
 ``/ccdmp_learner/record_start`` / ``/ccdmp_learner/record_stop``
     Record ``leader_topic`` and ``follower_topic`` live (serialized messages, as received, with
@@ -85,6 +91,7 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.io.files import check_inside, ensure_folder, folder_problem
 from ccdmp_ros.ros.executor import node_main
 from ccdmp_ros.ros.parameters import (check_int_range, check_non_empty, check_non_negative, check_one_of, check_topic,
                                       DescribedParameters, ParamSpec)
@@ -94,6 +101,13 @@ NODE_NAME = "ccdmp_learner"
 RECORDER_NAME = "ccdmp_learner_recorder"
 POSE_TYPE = "geometry_msgs/msg/PoseStamped"
 MODES = ("discrete-discrete", "discrete-periodic", "periodic-discrete", "periodic-periodic")
+
+
+def _model_dir_problem(folder: str) -> str | None:
+    """Check of ``model_dir``: a writable folder, or one that can be created (nothing is created here)."""
+    problem = folder_problem(folder)
+    return None if problem is None else f"must be a writable folder: {problem}"
+
 
 PARAMS = (
     ParamSpec("bag_path", "", "Bag to learn from (set by record_stop).",
@@ -107,10 +121,11 @@ PARAMS = (
               check_one_of(*MODES), constraints=", ".join(MODES)),
     ParamSpec("n_basis", 30, "Basis functions per primitive.", check_int_range(2, 1000),
               constraints="integer in [2, 1000]"),
-    ParamSpec("output_path", "", "Model file to write (empty: a new file under model_dir).",
-              constraints="file path or empty"),
-    ParamSpec("model_dir", "ccdmp_models", "Folder of new models and recorded bags.",
-              check_non_empty, constraints="folder path"),
+    ParamSpec("output_path", "", "Model file to write, inside model_dir (empty: a new file under model_dir).",
+              constraints="file path inside model_dir, or empty"),
+    ParamSpec("model_dir", "ccdmp_models", "Folder of new models and recorded bags (the only one written to).",
+              lambda v: check_non_empty(v) or _model_dir_problem(v),
+              constraints="folder path: a folder, or one that can be created; writable"),
     ParamSpec("smoothing_s", 0.0, "Derivative smoothing window in s (0: 2 % of the duration, at most 0.1 s).",
               check_non_negative(10.0), constraints="0 <= smoothing_s <= 10"),
     ParamSpec("leader_scaling", "rotation", "Spatial scaling of a discrete leader.",
@@ -121,10 +136,10 @@ PARAMS = (
 
 
 def _new_path(folder: str, stem: str, suffix: str = "") -> str:
-    """Return a path ``folder/stem-<date>-<time>[-n]suffix`` that does not exist yet."""
+    """Return a path ``folder/stem-<date>-<time>[-n]suffix`` that does not exist (not even as a dangling symlink)."""
     base = os.path.join(folder, f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}")
     path, n = base + suffix, 1
-    while os.path.exists(path):
+    while os.path.lexists(path):
         n += 1
         path = f"{base}-{n}{suffix}"
     return path
@@ -209,35 +224,53 @@ class LearnerNode(Node):
         from ccdmp_ros.io import jobs
 
         p = self.params
-        if self._recording is not None:
-            return False, "a recording is in progress: call /ccdmp_learner/record_stop first"
-        bag = p["bag_path"]
-        if not bag:
-            return False, "bag_path is empty: record a demonstration or set bag_path"
-        if not os.path.exists(bag):
-            return False, f"bag {bag!r} does not exist"
-        mode = p["mode"]
+        problem = self._learn_problem()
+        if problem is not None:
+            return False, problem
+        bag, mode = p["bag_path"], p["mode"]
         leader_topic, follower_topic = self.topics()
-        leader = f"{bag}:{leader_topic}" if leader_topic else None
-        if leader is None and mode != "discrete-periodic":
-            return False, (f"leader_topic is empty, which only mode discrete-periodic supports "
-                           f"(decomposition), not {mode}")
-        output = p["output_path"]
         try:
-            if not output:
-                os.makedirs(p["model_dir"], exist_ok=True)
-                output = _new_path(p["model_dir"], f"model-{mode}", ".yaml")
             result = jobs.learn_to_file(mode, follower=f"{bag}:{follower_topic}",
-                                        leader=leader, n_basis=p["n_basis"], output=output,
+                                        leader=f"{bag}:{leader_topic}" if leader_topic else None,
+                                        n_basis=p["n_basis"], output=self._output_path(),
                                         leader_scaling=p["leader_scaling"],
                                         follower_scaling=p["follower_scaling"],
                                         smoothing_s=p["smoothing_s"] or None)
         except CCDMPError as exc:
             return False, first_line(exc)
+        except OSError as exc:  # a file system refusal the checks did not foresee: the reason, no traceback
+            return False, " ".join(f"fit failed: {exc.filename or ''} {exc.strerror or first_line(exc)}".split())
         except Exception as exc:  # noqa: B902 - the node must keep serving
             self.get_logger().error(traceback.format_exc())
             return False, f"fit failed ({type(exc).__name__}): {first_line(exc)}"
         return True, json.dumps(result, default=_json_default)
+
+    def _learn_problem(self) -> str | None:
+        """Return why a learn cannot start with the current parameters, or None."""
+        p = self.params
+        if self._recording is not None:
+            return "a recording is in progress: call /ccdmp_learner/record_stop first"
+        bag = p["bag_path"]
+        if not bag:
+            return "bag_path is empty: record a demonstration or set bag_path"
+        if not os.path.exists(bag):
+            return f"bag {bag!r} does not exist"
+        if not p["leader_topic"] and p["mode"] != "discrete-periodic":
+            return (f"leader_topic is empty, which only mode discrete-periodic supports "
+                    f"(decomposition), not {p['mode']}")
+        return None
+
+    def _output_path(self) -> str:
+        """
+        Return the model file to write: ``output_path``, or a new name under ``model_dir``.
+
+        ``model_dir`` is created if missing; an output that is not inside it is refused (CCDMPError).
+        """
+        p = self.params
+        model_dir = ensure_folder(p["model_dir"], "model_dir")
+        output = p["output_path"] or _new_path(p["model_dir"], f"model-{p['mode']}", ".yaml")
+        check_inside(model_dir, output, "output_path")
+        return output
 
     def _srv_learn(self, request, response):
         if self._fitting:
@@ -265,12 +298,13 @@ class LearnerNode(Node):
         p = self.params
         topics = [t for t in self.topics() if t]
         try:
-            os.makedirs(p["model_dir"], exist_ok=True)
-        except OSError as exc:
-            response.success = False
-            response.message = f"cannot create model_dir {p['model_dir']!r}: {exc.strerror or exc}"
+            model_dir = ensure_folder(p["model_dir"], "model_dir")
+            path = _new_path(p["model_dir"], "demo")
+            check_inside(model_dir, path, "recording")
+        except CCDMPError as exc:
+            response.success, response.message = False, first_line(exc)
+            self.get_logger().error(f"record_start: {response.message}")
             return response
-        path = _new_path(p["model_dir"], "demo")
         qos = {t: recording_qos(self.recorder, t) for t in topics}
         rec = _Recording(path, topics, qos)
         clock = self.recorder.get_clock()
