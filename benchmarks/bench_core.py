@@ -32,6 +32,10 @@ Cases (all 6-D unless said, the same demonstration for everyone):
 - CCDMP step with an observed leader, the clock on time and driven by the partner (the partner's
   progress estimated from its pose every step, :mod:`ccdmp_ros.core.partner_progress`), beside
   one ``CartesianDMP.step`` of movement_primitives (one pose, ``dt = int_dt = 1 ms``).
+- learning time: ``learn_ccdmp("discrete-discrete", ...)`` of a 10 s handover (leader and
+  follower poses with 0.3 mm of noise) sampled at 1e4, 1e5 and 1e6 rows, in memory (no CSV):
+  the default 0.1 s smoothing window grows with the rate (10001 samples at 1e6 rows), so this
+  row shows that learning stays linear in the samples. ``bench_core.py learning`` prints only it.
 """
 import os
 import sys
@@ -45,6 +49,7 @@ from pydmps.dmp_discrete import DMPs_discrete
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
+from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.trajectory import derivatives
 import readme_tables  # beside this script
@@ -266,7 +271,7 @@ def main():
     for name, a, b, c in rows:
         lines.append(f"| {name} | {fmt(a)} | {fmt(b)} | {fmt(c)} | {b / a:.1f}x | "
                      f"{'-' if c is None else f'{c / a:.1f}x'} |")
-    table = "\n".join(lines)
+    table = "\n".join(lines) + "\n\n" + learning_table()
     header = (f"Measured {time.strftime('%Y-%m-%d')} on {os.cpu_count()} cores, Python "
               f"{sys.version.split()[0]}, numpy {np.__version__}; best of 7 interleaved rounds.\n\n")
     print(header + table)
@@ -275,5 +280,32 @@ def main():
     readme_tables.replace_block("core", header + table)
 
 
+def handover_rows(n, duration=10.0):
+    """Return a ``duration`` s handover of ``n`` rows: times, leader poses (n, 7), follower poses (n, 7)."""
+    rng = np.random.default_rng(0)
+    t = np.linspace(0.0, duration, n)
+    s = t / duration
+    mj = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]
+    lead = np.hstack([[0.8, 0.0, 1.0] + mj * [-0.3, 0.1, 0.05], quat.exp(mj * [0.0, 0.0, 0.5])])
+    fol = np.hstack([[0.2, 0.3, 0.8] + mj * [0.45, -0.25, 0.25], quat.exp(mj * [0.2, 0.1, 0.0])])
+    lead[:, :3] += rng.normal(0.0, 3e-4, (n, 3))
+    fol[:, :3] += rng.normal(0.0, 3e-4, (n, 3))
+    return t, lead, fol
+
+
+def learning_table(sizes=(10_000, 100_000, 1_000_000)):
+    """Markdown table: learning time of a discrete-discrete model against the demonstration's rows."""
+    lines = ["| learning (discrete-discrete, 10 s, 30 basis) | rows | time | per row |", "|---|---|---|---|"]
+    for n in sizes:
+        t, lead, fol = handover_rows(n)
+        rounds = 3 if n <= 100_000 else 1
+        best_s = best(lambda: learn_ccdmp("discrete-discrete", (t, fol), leader=(t, lead), n_basis=30), 1, rounds)
+        lines.append(f"| learn_ccdmp | {n:.0e} | {best_s:.2f} s | {best_s / n * 1e6:.1f} µs |")
+    return "\n".join(lines)
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["learning"]:
+        print(learning_table())
+    else:
+        main()

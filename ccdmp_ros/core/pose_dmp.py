@@ -53,7 +53,7 @@ from ccdmp_ros.core.poses import normalize_poses
 
 __all__ = ["PosePrimitive", "POSITION", "ORIENTATION", "POSE_FLOORS", "MAX_TURN_DEG", "TWO_PI", "mean_quaternion",
            "unwrap_rotation_vectors", "largest_turn_deg", "nearest_branch", "poses_to_state", "states_to_poses",
-           "angular_velocity_of", "check_closed_cycle"]
+           "angular_velocity_of", "angular_velocities", "check_closed_cycle"]
 
 POSITION = slice(0, 3)
 ORIENTATION = slice(3, 6)
@@ -188,6 +188,17 @@ def angular_velocity_of(r: Sequence[float], dr: Sequence[float]) -> tuple[float,
     return ax + c1 * cx + c2 * ccx, ay + c1 * cy + c2 * ccy, az + c1 * cz + c2 * ccz
 
 
+def angular_velocities(r: NDArray[np.float64], dr: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:func:`angular_velocity_of` of many samples at once: ``r``, ``dr`` (n, 3) -> (n, 3), vectorised."""
+    a2 = np.einsum("ij,ij->i", r, r)
+    small = a2 < 1e-12
+    a = np.sqrt(np.where(small, 1.0, a2))
+    c1 = np.where(small, 0.5, (1.0 - np.cos(a)) / np.where(small, 1.0, a2))
+    c2 = np.where(small, 1.0 / 6.0, (a - np.sin(a)) / (np.where(small, 1.0, a2) * a))
+    c = np.cross(r, dr)
+    return dr + c1[:, None] * c + c2[:, None] * np.cross(r, c)
+
+
 def check_closed_cycle(r: NDArray[np.float64]) -> None:
     """
     Refuse one period of rotation vectors (m, 3) whose orientation does not come back.
@@ -283,9 +294,7 @@ class PosePrimitive:
         poses = states_to_poses(y, self.reference)
         twist = np.empty((len(s), 6))
         twist[:, :3] = dy[:, :3] * rate_factor
-        for k in range(len(s)):
-            twist[k, 3:] = angular_velocity_of(y[k, 3:], dy[k, 3:])
-        twist[:, 3:] *= rate_factor
+        twist[:, 3:] = angular_velocities(y[:, 3:], dy[:, 3:]) * rate_factor
         return poses, twist
 
     def set_goal_position(self, position: ArrayLike) -> None:

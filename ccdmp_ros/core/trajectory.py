@@ -18,13 +18,18 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.interpolate import CubicSpline
-from scipy.signal import savgol_filter
+from scipy.signal import oaconvolve, savgol_coeffs, savgol_filter
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.poses import normalize_poses
 
-__all__ = ["check_times", "check_values", "check_poses", "resample_poses", "derivatives"]
+__all__ = ["check_times", "check_values", "check_poses", "resample_poses", "derivatives", "DIRECT_WINDOW"]
+
+#: Longest Savitzky-Golay window (samples) convolved directly; longer ones by FFT. Direct convolution
+#: costs n * window, and the default window grows with the sampling rate (0.1 s): 1e6 samples over
+#: 10 s are a 10001-sample window, 1e10 operations; by FFT it is n log n.
+DIRECT_WINDOW = 255
 
 
 def check_times(t: ArrayLike, what: str = "times") -> NDArray[np.float64]:
@@ -97,20 +102,47 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
         w = max(5, int(smoothing_window or 5) | 1)
         if y.shape[0] <= w:
             raise CCDMPError(f"one period of {y.shape[0]} samples is too short to differentiate")
-        dy = savgol_filter(y, w, 3, deriv=1, delta=dt, axis=0, mode="wrap")
-        ddy = savgol_filter(y, w, 3, deriv=2, delta=dt, axis=0, mode="wrap")
-        return dy, ddy
+        return _savgol(y, w, 1, dt, "wrap"), _savgol(y, w, 2, dt, "wrap")
     n = y.shape[0]
     if smoothing_window and smoothing_window >= 5 and n > smoothing_window:
         w = int(smoothing_window) | 1
         if hold_ends:
             ext = np.concatenate([np.repeat(y[:1], w, axis=0), y, np.repeat(y[-1:], w, axis=0)])
-            dy = savgol_filter(ext, w, 3, deriv=1, delta=dt, axis=0, mode="interp")[w:w + n]
-            ddy = savgol_filter(ext, w, 3, deriv=2, delta=dt, axis=0, mode="interp")[w:w + n]
-            return dy, ddy
-        dy = savgol_filter(y, w, 3, deriv=1, delta=dt, axis=0, mode="interp")
-        ddy = savgol_filter(y, w, 3, deriv=2, delta=dt, axis=0, mode="interp")
-        return dy, ddy
+            return _savgol(ext, w, 1, dt, "interp")[w:w + n], _savgol(ext, w, 2, dt, "interp")[w:w + n]
+        return _savgol(y, w, 1, dt, "interp"), _savgol(y, w, 2, dt, "interp")
     dy = np.gradient(y, dt, axis=0, edge_order=2)
     ddy = np.gradient(dy, dt, axis=0, edge_order=2)
     return dy, ddy
+
+
+def _savgol(y: NDArray[np.float64], w: int, deriv: int, dt: float, mode: str) -> NDArray[np.float64]:
+    """
+    Return ``savgol_filter(y, w, 3, deriv, dt, axis=0, mode)`` for ``deriv`` >= 1, in n log n for long windows.
+
+    Windows up to :data:`DIRECT_WINDOW` samples call scipy as it is. Longer ones convolve the same
+    coefficients by FFT: over the samples whose window lies inside the signal (``interp``) or around
+    the wrapped signal (``wrap``); the ``interp`` ends are cubics fitted to the first and last window,
+    as scipy's. The signal's mean is taken out first (a derivative filter ignores it) so that the
+    FFT's rounding is relative to the motion, not to where it happens.
+    """
+    if w <= DIRECT_WINDOW:
+        return savgol_filter(y, w, 3, deriv=deriv, delta=dt, axis=0, mode=mode)
+    c = savgol_coeffs(w, 3, deriv=deriv, delta=dt, use="conv")[:, None]
+    h = w // 2
+    centred = y - y.mean(axis=0)
+    if mode == "wrap":
+        # a period shorter than half the window wraps more than once, as scipy's padding does
+        ext = np.take(centred, np.arange(-h, y.shape[0] + h) % y.shape[0], axis=0)
+        return oaconvolve(ext, c, mode="valid", axes=0)
+    out = np.empty_like(y)
+    out[h:y.shape[0] - h] = oaconvolve(centred, c, mode="valid", axes=0)
+    out[:h] = _edge_fit(y[:w], np.arange(h), deriv, dt)
+    out[y.shape[0] - h:] = _edge_fit(y[-w:], np.arange(w - h, w), deriv, dt)
+    return out
+
+
+def _edge_fit(window: NDArray[np.float64], at: NDArray[np.intp], deriv: int, dt: float) -> NDArray[np.float64]:
+    """Return derivative ``deriv`` at samples ``at`` of the cubic fitted to one window (scipy's ``interp`` ends)."""
+    x = np.arange(window.shape[0], dtype=float)
+    coeffs = np.polyfit(x, window, 3)  # (4, d), highest power first
+    return np.stack([np.polyval(np.polyder(c, deriv), at) for c in coeffs.T], axis=1) / dt ** deriv
