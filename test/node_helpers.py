@@ -217,3 +217,17 @@ def angle_between(q1, q2) -> float:
     """Rotation angle (rad) between two unit quaternions."""
     d = abs(float(np.dot(q1, q2)))
     return 2.0 * np.arccos(min(1.0, d))
+
+
+BOMB_LEVELS = 9  # 9 ** 9 = 387 million strings from 570 bytes
+
+
+def bomb_text(target: str = "levels") -> str:
+    """Return a billion-laughs model file: ``target`` is an alias that expands to 9 ** 9 strings."""
+    lines = ["format: ccdmp_ros/model", "a0: &a0 [x, x, x, x, x, x, x, x, x]"]
+    for i in range(1, BOMB_LEVELS):
+        lines.append(f"a{i}: &a{i} [" + ", ".join([f"*a{i - 1}"] * 9) + "]")
+    lines.append("version: 1" if target != "version" else f"version: *a{BOMB_LEVELS - 1}")
+    if target != "version":
+        lines.append(f"{target}: *a{BOMB_LEVELS - 1}")
+    return "\n".join(lines) + "\n"

@@ -46,6 +46,39 @@ Schema ``ccdmp_ros/model`` version 1::
 
 Loading attaches the rest of the file to the model as a :class:`ModelInfo` (``model.info``).
 
+What a model may hold, checked at load (each refusal is one line naming the field):
+
+==============================================  ==================================================
+field                                           plausible
+==============================================  ==================================================
+the file                                        at most 4 MiB (checked before reading), UTF-8,
+                                                no YAML aliases (:mod:`ccdmp_ros.io.model_yaml`)
+``version``                                     the integer 1 (a bool is not a number); a newer
+                                                version: "newer than this ccdmp_ros reads"
+``levels``                                      2 to :data:`MAX_LEVELS` (8)
+``K``                                           :data:`K_RANGE`: 1 to 1e5 (learned: 156.25)
+``duration`` (tau, period, observed leader)     :data:`DURATION_RANGE_S`: 0.01 s to 1 day
+``alpha``                                       :data:`ALPHA_RANGE`: 0.1 to 20 (default ln 100)
+``weights``                                     1 to :data:`MAX_BASIS` (5000) rows of 6 numbers,
+                                                each ``|w| / K`` at most :data:`MAX_REACH` (100 m
+                                                or rad: the forcing term's reach from the goal)
+``start``, ``goal``, ``anchor``                 positions within :data:`MAX_COORDINATE_M` (1e4 m),
+                                                rotation vectors within :data:`MAX_ROTATION_RAD`
+                                                (100 rad) per component
+periodic ``start``, ``start_velocity``          ``|start - anchor|`` and ``|start_velocity| *
+                                                period / 2 pi`` within :data:`MAX_REACH`
+``excursions``                                  2 numbers in [0, :data:`MAX_REACH`]
+``reference_orientation``                       a unit quaternion within 1e-3
+profiles ``progress`` / ``gain``                1 to 10000 points, progress in [0, 1] strictly
+                                                increasing, gains in [1e-3, 1e3]
+``observed``, ``name``, ``scaling``, ``frames``  a bool, a string, one of the scaling modes, a
+                                                mapping with a frame name (``world``)
+==============================================  ==================================================
+
+Every number must be an int or a float (not a bool), finite. Kernel widths and centres, and
+frequencies, are not in the file: they follow from ``n_basis`` (the rows of ``weights``) and the
+duration. A temporal factor ratio or an amplitude scale is a run-time setting, not a model's.
+
 Saving writes a temporary file in the same folder and renames it over the target (atomic on
 POSIX), so a reader never sees half a model and a failed save leaves the old file intact; the
 file gets the user's mode (``0o666 & ~umask``), and a folder that does not exist is refused.
@@ -71,9 +104,13 @@ from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 from ccdmp_ros.core.pose_dmp import POSE_FLOORS, PosePrimitive, POSITION
 from ccdmp_ros.io.files import atomic_write
+from ccdmp_ros.io.model_yaml import MAX_FILE_BYTES, read_document, read_document_isolated
 
 __all__ = ["FORMAT", "VERSION", "UNITS", "ModelInfo", "save_model", "load_model", "model_to_dict", "model_from_dict",
-           "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info"]
+           "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info",
+           "MAX_FILE_BYTES", "MAX_LEVELS", "MAX_BASIS", "MAX_PROFILE_POINTS", "K_RANGE", "DURATION_RANGE_S",
+           "ALPHA_RANGE", "MAX_COORDINATE_M", "MAX_ROTATION_RAD", "MAX_REACH", "GAIN_RANGE", "PROGRESS_RANGE",
+           "UNIT_QUATERNION_TOLERANCE"]
 
 FORMAT = "ccdmp_ros/model"
 VERSION = 1
@@ -180,8 +217,51 @@ def save_model(model: CCDMP, path: str | os.PathLike, source: dict | None = None
 
 # --- loading ------------------------------------------------------------------------------------
 
+# What a model may hold, checked at load (the module docstring and the README list them). Generous
+# for any robot: a learned model has |weight| / K of 0.5-3 and durations of 0.5-12 s.
+#: Levels of a model (leader first).
+MAX_LEVELS = 8
+#: Basis functions of a primitive (rows of ``weights``).
+MAX_BASIS = 5000
+#: Points of an amplitude or tempo profile.
+MAX_PROFILE_POINTS = 10_000
+#: Stiffness ``K`` of Eq. 1 in normalised time (``D = 2 sqrt(K)``); learned models have 156.25.
+K_RANGE = (1.0, 1e5)
+#: A discrete primitive's tau, a periodic one's period, an observed leader's duration (s).
+DURATION_RANGE_S = (0.01, 86400.0)
+#: Decay ``alpha`` of the canonical clock's discrete phase (learned: ln 100 = 4.6).
+ALPHA_RANGE = (0.1, 20.0)
+#: Largest coordinate (m) of a start, goal or anchor position, and rotation-vector component (rad).
+MAX_COORDINATE_M = 1e4
+MAX_ROTATION_RAD = 100.0
+#: Largest reach (m for position rows, rad for orientation rows): ``|weight| / K`` (the forcing
+#: term's displacement from the goal), excursions, a periodic primitive's ``|start - anchor|`` and
+#: ``|start_velocity| * period / (2 pi)``.
+MAX_REACH = 100.0
+#: Gains of the amplitude and tempo profiles, and their progress.
+GAIN_RANGE = (1e-3, 1e3)
+PROGRESS_RANGE = (0.0, 1.0)
+#: Largest ``| |q| - 1 |`` of ``reference_orientation``.
+UNIT_QUATERNION_TOLERANCE = 1e-3
+
+#: Per component of a 6-D pose state: its bound and unit, for starts, goals and anchors.
+_COORDINATE_BOUNDS = ((MAX_COORDINATE_M, "m"),) * 3 + ((MAX_ROTATION_RAD, "rad"),) * 3
+_REACH_BOUNDS = ((MAX_REACH, "m"),) * 3 + ((MAX_REACH, "rad"),) * 3
+
+
+def _short(v: object) -> str:
+    """Return ``repr(v)``, cut to 40 characters: a message stays one short line whatever the file holds."""
+    text = repr(v)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _is_number(x: object) -> bool:
+    """Return True for an int or float (not a bool) that is finite as a float (no NaN, Inf or 400-digit integer)."""
+    return type(x) in (int, float) and -1e308 < x < 1e308
+
+
 def _finite_numbers(v: object) -> bool:
-    return all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)
+    return all(_is_number(x) for x in v)
 
 
 class _Field:
@@ -190,7 +270,7 @@ class _Field:
     def __init__(self, path: str, value: object) -> None:
         self.path = path
         if not isinstance(value, dict):
-            raise CCDMPError(f"{path}: expected a mapping")
+            raise CCDMPError(f"{path}: expected a mapping, got {_short(value)}")
         self.value = value
 
     def get(self, key: str, required: bool = True) -> object:
@@ -200,60 +280,112 @@ class _Field:
             return None
         return self.value[key]
 
-    def number(self, key: str, positive: bool = True, default: float | None = None) -> float:
+    def number(self, key: str, bounds: tuple[float, float], default: float | None = None, unit: str = "") -> float:
+        """Return a number in ``bounds`` (inclusive); optional (null or missing) when ``default`` is given."""
         v = self.get(key, required=default is None)
-        if v is None:
+        if v is None and default is not None:
             return default
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-            raise CCDMPError(f"{self.path}.{key}: expected a finite number, got {v!r}")
-        if positive and v <= 0:
-            raise CCDMPError(f"{self.path}.{key}: must be positive, got {v!r}")
+        if not _is_number(v):
+            raise CCDMPError(f"{self.path}.{key}: expected a finite number, got {_short(v)}")
+        lo, hi = bounds
+        if not lo <= v <= hi:
+            raise CCDMPError(f"{self.path}.{key}: {v:g}{unit} is outside the plausible range [{lo:g}, {hi:g}]{unit}")
         return float(v)
 
-    def vector(self, key: str, n: int) -> np.ndarray:
+    def string(self, key: str, choices: tuple[str, ...], default: str | None = None) -> str:
+        """Return one of ``choices``; optional (null or missing) when ``default`` is given."""
+        v = self.get(key, required=default is None)
+        if v is None and default is not None:
+            return default
+        if not isinstance(v, str) or v not in choices:
+            raise CCDMPError(f"{self.path}.{key}: expected one of {', '.join(choices)}, got {_short(v)}")
+        return v
+
+    def vector(self, key: str, n: int, bounds=None) -> np.ndarray:
+        """Return a list of ``n`` finite numbers, each within its ``(bound, unit)`` of ``bounds`` when given."""
         v = self.get(key)
         if not isinstance(v, list) or len(v) != n or not _finite_numbers(v):
-            raise CCDMPError(f"{self.path}.{key}: expected a list of {n} finite numbers")
+            raise CCDMPError(f"{self.path}.{key}: expected a list of {n} finite numbers, got {_short(v)}")
+        for i, (x, (bound, unit)) in enumerate(zip(v, bounds or ())):
+            if abs(x) > bound:
+                raise CCDMPError(f"{self.path}.{key}[{i}]: {x:g} {unit} is beyond the plausible {bound:g} {unit}")
         return np.array(v, dtype=float)
 
-    def matrix(self, key: str, cols: int) -> np.ndarray:
+    def numbers(self, key: str, bounds: tuple[float, float], most: int) -> list[float]:
+        """Return a non-empty list of at most ``most`` numbers within ``bounds``."""
         v = self.get(key)
-        if not isinstance(v, list) or len(v) < 1:
-            raise CCDMPError(f"{self.path}.{key}: expected a non-empty list of rows")
+        if not isinstance(v, list) or not 1 <= len(v) <= most or not _finite_numbers(v):
+            raise CCDMPError(f"{self.path}.{key}: expected a list of 1 to {most} finite numbers, got {_short(v)}")
+        lo, hi = bounds
+        bad = [x for x in v if not lo <= x <= hi]
+        if bad:
+            raise CCDMPError(f"{self.path}.{key}: {bad[0]:g} is outside the plausible range [{lo:g}, {hi:g}]")
+        return [float(x) for x in v]
+
+    def weights(self, K: float) -> np.ndarray:
+        """Return the ``weights`` (n_basis, 6): at most MAX_BASIS rows, each within ``MAX_REACH * K``."""
+        v = self.get("weights")
+        if not isinstance(v, list) or not 1 <= len(v) <= MAX_BASIS:
+            raise CCDMPError(f"{self.path}.weights: expected a list of 1 to {MAX_BASIS} rows (one per basis "
+                             f"function), got {_short(v) if not isinstance(v, list) else f'{len(v)} rows'}")
         for i, row in enumerate(v):
-            if not isinstance(row, list) or len(row) != cols or not _finite_numbers(row):
-                raise CCDMPError(f"{self.path}.{key}[{i}]: expected {cols} finite numbers")
+            if not isinstance(row, list) or len(row) != 6 or not _finite_numbers(row):
+                raise CCDMPError(f"{self.path}.weights[{i}]: expected 6 finite numbers, got {_short(row)}")
+            big = max(abs(x) for x in row)
+            if big > MAX_REACH * K:
+                raise CCDMPError(f"{self.path}.weights[{i}]: a forcing term of {big:g} with K = {K:g} pushes the "
+                                 f"primitive {big / K:g} m or rad from its goal (plausible: {MAX_REACH:g})")
         return np.array(v, dtype=float)
 
 
 def _discrete_from(f: _Field, W: np.ndarray, K: float, duration: float) -> DiscreteDMP:
-    scalings = {}
-    for key, default in (("scaling", "rotation"), ("orientation_scaling", "uniform")):
-        scalings[key] = f.get(key, required=False) or default
-        if scalings[key] not in SCALING_MODES:
-            raise CCDMPError(f"{f.path}.{key}: expected one of {', '.join(SCALING_MODES)}, got {scalings[key]!r}")
-    excursions = f.vector("excursions", 2) if f.get("excursions", required=False) is not None else None
-    return DiscreteDMP(W, f.vector("start", 6), f.vector("goal", 6), duration, K=K,
-                       alpha=f.number("alpha", default=DEFAULT_ALPHA), scaling=scalings["scaling"],
-                       scaled_rows=POSITION, other_scaling=scalings["orientation_scaling"],
-                       floors=POSE_FLOORS, excursions=excursions)
+    scaling = f.string("scaling", SCALING_MODES, default="rotation")
+    other = f.string("orientation_scaling", SCALING_MODES, default="uniform")
+    excursions = None
+    if f.get("excursions", required=False) is not None:
+        excursions = f.vector("excursions", 2, ((MAX_REACH, "m"), (MAX_REACH, "rad")))
+        if np.any(excursions < 0):
+            raise CCDMPError(f"{f.path}.excursions: must not be negative, got {excursions.tolist()}")
+    return DiscreteDMP(W, f.vector("start", 6, _COORDINATE_BOUNDS), f.vector("goal", 6, _COORDINATE_BOUNDS),
+                       duration, K=K, alpha=f.number("alpha", ALPHA_RANGE, default=DEFAULT_ALPHA),
+                       scaling=scaling, scaled_rows=POSITION, other_scaling=other, floors=POSE_FLOORS,
+                       excursions=excursions)
+
+
+def _periodic_from(f: _Field, W: np.ndarray, K: float, period: float) -> PeriodicDMP:
+    anchor = f.vector("anchor", 6, _COORDINATE_BOUNDS)
+    start = f.vector("start", 6, _COORDINATE_BOUNDS)
+    reach = np.abs(start - anchor)
+    if np.any(reach > MAX_REACH):
+        raise CCDMPError(f"{f.path}.start: {float(reach.max()):g} m or rad from the anchor (plausible: {MAX_REACH:g})")
+    velocity = f.vector("start_velocity", 6)
+    swing = np.abs(velocity) * period / (2.0 * math.pi)
+    if np.any(swing > MAX_REACH):
+        raise CCDMPError(f"{f.path}.start_velocity: {float(np.abs(velocity).max()):g} per s swings "
+                         f"{float(swing.max()):g} m or rad in a period of {period:g} s (plausible: {MAX_REACH:g})")
+    return PeriodicDMP(W, anchor, period, start, velocity, K=K, amplitude_rows=POSITION)
+
+
+def _reference(f: _Field) -> np.ndarray:
+    """Return ``reference_orientation``: a unit quaternion within :data:`UNIT_QUATERNION_TOLERANCE`."""
+    v = f.vector("reference_orientation", 4)
+    ref = quat.normalize(v, f"{f.path}.reference_orientation")
+    norm = float(np.linalg.norm(v))
+    if abs(norm - 1.0) > UNIT_QUATERNION_TOLERANCE:
+        raise CCDMPError(f"{f.path}.reference_orientation: not a unit quaternion (norm {norm:g}; "
+                         f"within {UNIT_QUATERNION_TOLERANCE:g} of 1 expected)")
+    return ref
 
 
 def primitive_from_dict(path: str, d: object) -> PosePrimitive:
     """Return a pose primitive from its ``primitive`` mapping, every field checked (``path`` names it)."""
     f = _Field(path, d)
-    kind = f.get("kind")
-    ref = quat.normalize(f.vector("reference_orientation", 4), f"{path}.reference_orientation")
-    W = f.matrix("weights", 6)
-    K = f.number("K")
-    duration = f.number("duration")
-    if kind == "discrete":
-        prim = _discrete_from(f, W, K, duration)
-    elif kind == "periodic":
-        prim = PeriodicDMP(W, f.vector("anchor", 6), duration, f.vector("start", 6),
-                           f.vector("start_velocity", 6), K=K, amplitude_rows=POSITION)
-    else:
-        raise CCDMPError(f"{path}.kind: expected 'discrete' or 'periodic', got {kind!r}")
+    kind = f.string("kind", ("discrete", "periodic"))
+    ref = _reference(f)
+    K = f.number("K", K_RANGE)
+    W = f.weights(K)
+    duration = f.number("duration", DURATION_RANGE_S, unit=" s")
+    prim = (_discrete_from if kind == "discrete" else _periodic_from)(f, W, K, duration)
     return PosePrimitive(prim, ref)
 
 
@@ -263,34 +395,63 @@ def _profile(level_field: _Field, key: str, cls: type) -> AmplitudeProfile | Tem
     if prof is None:
         return None
     pf = _Field(f"{level_field.path}.{key}", prof)
-    prog, gain = pf.get("progress"), pf.get("gain")
-    if not isinstance(prog, list) or not isinstance(gain, list):
-        raise CCDMPError(f"{pf.path}: progress and gain must be lists")
-    return cls(prog, gain)
+    prog = pf.numbers("progress", PROGRESS_RANGE, MAX_PROFILE_POINTS)
+    gain = pf.numbers("gain", GAIN_RANGE, MAX_PROFILE_POINTS)
+    try:
+        return cls(prog, gain)
+    except CCDMPError as exc:
+        raise CCDMPError(f"{pf.path}: {exc}") from exc
 
 
 def level_from_dict(path: str, entry: object) -> Level:
     """One level from its entry of ``levels``, every field checked (``path`` names it)."""
     lf = _Field(path, entry)
-    observed = lf.get("observed", required=False) or False
-    if not isinstance(observed, bool):
-        raise CCDMPError(f"{path}.observed: expected true or false")
+    observed = lf.get("observed", required=False)
+    if observed is not None and not isinstance(observed, bool):
+        raise CCDMPError(f"{path}.observed: expected true or false, got {_short(observed)}")
+    name = lf.get("name", required=False)
+    if name is not None and not isinstance(name, str):
+        raise CCDMPError(f"{path}.name: expected a string, got {_short(name)}")
     pd = lf.get("primitive", required=False)
     prim = None if pd is None else primitive_from_dict(f"{path}.primitive", pd)
-    duration = lf.number("duration") if prim is None else None
-    name = lf.get("name", required=False)
-    return Level(prim, observed=observed, demo_duration=duration, name=str(name) if name else None,
+    duration = lf.number("duration", DURATION_RANGE_S, unit=" s") if prim is None else None
+    return Level(prim, observed=bool(observed), demo_duration=duration, name=name or None,
                  amplitude_profile=_profile(lf, "amplitude_profile", AmplitudeProfile),
                  tempo_profile=_profile(lf, "tempo_profile", TempoProfile))
 
 
 def _check_format(top: _Field) -> None:
-    if top.get("format") != FORMAT:
-        raise CCDMPError(f"{top.path}: not a ccdmp_ros model (format is {top.get('format')!r}, expected {FORMAT!r})")
+    fmt = top.get("format")
+    if fmt != FORMAT:
+        raise CCDMPError(f"{top.path}: not a ccdmp_ros model (format is {_short(fmt)}, expected {FORMAT!r})")
     version = top.get("version")
+    if type(version) is not int:
+        raise CCDMPError(f"{top.path}.version: expected an integer schema version, got {_short(version)}")
+    if version > VERSION:
+        raise CCDMPError(f"{top.path}: model schema version {version} is newer than this ccdmp_ros reads "
+                         f"(version {VERSION}): update ccdmp_ros to load it")
     if version != VERSION:
-        raise CCDMPError(f"{top.path}: model version {version!r} is not supported "
+        raise CCDMPError(f"{top.path}: model schema version {version} is not supported "
                          f"(this ccdmp_ros reads version {VERSION})")
+
+
+def _optional_mapping(top: _Field, key: str) -> dict:
+    v = top.get(key, required=False)
+    if v is None:
+        return {}
+    if not isinstance(v, dict):
+        raise CCDMPError(f"{top.path}.{key}: expected a mapping, got {_short(v)}")
+    return v
+
+
+def _file_record(top: _Field, path: str | None) -> ModelInfo:
+    """Return the checked :class:`ModelInfo` of a model document's ``frames``, ``source`` and ``fit``."""
+    frames = _optional_mapping(top, "frames")
+    world = frames.get("world", "world")
+    if not isinstance(world, str) or not world:
+        raise CCDMPError(f"{top.path}.frames.world: expected a frame name, got {_short(world)}")
+    return ModelInfo(path=path, source=_optional_mapping(top, "source"), fit=_optional_mapping(top, "fit"),
+                     world_frame=world)
 
 
 def model_info(doc: dict, path: str | None = None) -> ModelInfo:
@@ -308,42 +469,31 @@ def model_from_dict(doc: object, where: str = "model", path: str | None = None) 
     """
     top = _Field(where, doc)
     _check_format(top)
+    info = _file_record(top, path)
     raw_levels = top.get("levels")
-    if not isinstance(raw_levels, list) or len(raw_levels) < 2:
-        raise CCDMPError(f"{where}.levels: expected a list of at least 2 levels")
+    if not isinstance(raw_levels, list) or not 2 <= len(raw_levels) <= MAX_LEVELS:
+        raise CCDMPError(f"{where}.levels: expected a list of 2 to {MAX_LEVELS} levels, got "
+                         f"{len(raw_levels) if isinstance(raw_levels, list) else _short(raw_levels)}")
     model = CCDMP([level_from_dict(f"{where}.levels[{i}]", entry) for i, entry in enumerate(raw_levels)])
     mode = top.get("mode")
     if mode != model.mode:
-        raise CCDMPError(f"{where}.mode: says {mode!r} but the levels are {model.mode!r}")
-    model.info = model_info(doc, path)
+        raise CCDMPError(f"{where}.mode: says {_short(mode)} but the levels are {model.mode!r}")
+    model.info = info
     return model
 
 
-#: ``yaml.CSafeLoader`` where PyYAML has libyaml, else ``yaml.SafeLoader`` (constructs plain data only).
-_SAFE_LOADER = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
-
-
-def load_model(path: str | os.PathLike) -> CCDMP:
+def load_model(path: str | os.PathLike, isolated: bool = False) -> CCDMP:
     """
     Read and validate a model file; every problem is a one-line :class:`CCDMPError`.
 
-    The model's ``info`` is the file's :class:`ModelInfo`.
+    The size is checked before reading and aliases are refused (:mod:`ccdmp_ros.io.model_yaml`);
+    with ``isolated`` the YAML is parsed in a child process, so that this process's other threads
+    (a control loop) never wait for the parser. The model's ``info`` is the file's :class:`ModelInfo`.
     """
-    try:
-        with open(path) as f:
-            text = f.read()
-    except OSError as exc:
-        raise CCDMPError(f"{path}: cannot read the model ({exc.strerror})") from exc
-    try:
-        # the safe loader on libyaml's parser where it is built in: the same objects, ten times faster
-        doc = yaml.load(text, Loader=_SAFE_LOADER)  # noqa: S506 - a safe loader: no tags run code
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise CCDMPError(f"{path}: not valid YAML{where}") from exc
+    doc = read_document_isolated(path) if isolated else read_document(path)
     try:
         return model_from_dict(doc, where=str(path), path=str(path))
     except CCDMPError:
         raise
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, OverflowError) as exc:
         raise CCDMPError(f"{path}: invalid model ({first_line(exc)})") from exc

@@ -120,7 +120,9 @@ def load_run_model(path: str, leader_source: str):
     from ccdmp_ros.io.model_file import load_model
 
     try:
-        model = load_model(path)
+        # parsed in a child process: libyaml holds the interpreter lock while it builds a document,
+        # which would hold the control loop's thread (190 ms for a 1.7 MB file)
+        model = load_model(path, isolated=True)
     except OSError as exc:
         raise CCDMPError(str(exc.strerror or exc)) from exc
     return model, leader_from_topic(model, leader_source)
