@@ -329,3 +329,22 @@ def test_failed_learn_leaves_existing_model_untouched(tmp_path):
     assert out.read_bytes() == before and out.stat().st_mtime_ns == mtime
     assert sorted(os.listdir(tmp_path)) == ["model.yaml"], "no temporary leftovers"
     load_model(str(out))
+
+
+@pytest.mark.parametrize("n, window, periodic", [(6000, 301, False), (6000, 1001, True), (20000, 4001, False)])
+def test_long_smoothing_windows_match_scipys_filter(n, window, periodic):
+    """Windows over DIRECT_WINDOW are convolved by FFT (n log n): the same derivatives as scipy's direct filter."""
+    from scipy.signal import savgol_filter
+
+    from ccdmp_ros.core.trajectory import derivatives, DIRECT_WINDOW
+
+    assert window > DIRECT_WINDOW
+    t = np.linspace(0.0, 10.0, n)
+    y = np.column_stack([np.sin(t) + 0.8, 0.1 * np.cos(3 * t) + 1.2, 0.05 * t])
+    y += np.random.default_rng(0).normal(0.0, 3e-4, y.shape)
+    dy, ddy = derivatives(y, t[1], window, periodic=periodic)
+    mode = "wrap" if periodic else "interp"
+    for got, d in ((dy, 1), (ddy, 2)):
+        ref = savgol_filter(y, window, 3, deriv=d, delta=t[1], axis=0, mode=mode)
+        # savgol_coeffs' own rounding at these windows is ~1e-7 of the signal
+        assert np.abs(got - ref).max() < 1e-6 * np.abs(ref).max()
