@@ -18,6 +18,7 @@
     world_frame: world
     rate_hz: 200.0
     stale_timeout_s: 0.3
+    max_future_stamp_s: 1.0       # a pose stamped later than 1 s ahead of this clock is a glitch: dropped
 
 /**/ccdmp:
   ros__parameters:

@@ -57,6 +57,7 @@ __all__ = [
     "accept_pose_stamped",
     "decode_pose_stamped",
     "check_pose",
+    "pose_refusal",
     "fill_float64_multi_array",
     "fill_pose_stamped",
     "pose_stamped_to_array",
@@ -268,7 +269,9 @@ def check_pose(pose) -> str | None:
     str or None
         A one-line reason (wrong shape, not numbers, or ``"pose "`` and the
         reason of :func:`ccdmp_ros.core.poses.pose_problem`: NaN or Inf, a
-        zero quaternion), or None when the pose is usable.
+        zero quaternion, a quaternion whose norm overflows, a coordinate
+        beyond :data:`ccdmp_ros.core.poses.MAX_POSITION_M`), or None when the
+        pose is usable.
 
     """
     shape = getattr(pose, "shape", None)
@@ -286,6 +289,35 @@ def check_pose(pose) -> str | None:
         return "pose is not a numeric array"
     problem = pose_problem(vals)
     return None if problem is None else f"pose {problem}"
+
+
+def pose_refusal(pose):
+    """
+    Tell why a received pose is dropped, as ``(kind, reason)``, or ``(None, None)`` when it is usable.
+
+    Parameters
+    ----------
+    pose : array_like
+        Shape (7,), as read by :func:`pose_stamped_to_array` or :func:`decode_pose_stamped`.
+
+    Returns
+    -------
+    kind : str or None
+        ``non_finite`` (NaN, Inf, not numbers), ``zero_quaternion`` or ``out_of_range`` (a
+        quaternion whose norm overflows, a coordinate beyond
+        :data:`ccdmp_ros.core.poses.MAX_POSITION_M`): the nodes count drops by kind.
+    reason : str or None
+        The one-line reason of :func:`check_pose`.
+
+    """
+    reason = check_pose(pose)
+    if reason is None:
+        return None, None
+    if "zero quaternion" in reason:
+        return "zero_quaternion", reason
+    if "overflows" in reason or "beyond" in reason:
+        return "out_of_range", reason
+    return "non_finite", reason
 
 
 def fill_float64_multi_array(msg, values, label: str | None = None) -> None:

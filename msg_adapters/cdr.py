@@ -116,12 +116,13 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
     stamp_ns : int or None
         The header stamp, or None when the message is refused.
     kind : str or None
-        Why it is refused: ``malformed``, ``frame``, ``non_finite`` or ``zero_quaternion``.
+        Why it is refused: ``malformed``, ``frame``, or the kind of
+        :func:`msg_adapters.pose_refusal` (``non_finite``, ``zero_quaternion``, ``out_of_range``).
     reason : str or None
         A one-line reason.
 
     """
-    from msg_adapters import check_pose
+    from msg_adapters import pose_refusal
 
     try:
         stamp_ns, frame = decode_pose_stamped(raw, out)
@@ -130,9 +131,9 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
     if frame != frame_id:
         return None, "frame", (f"frame_id {frame.decode('utf-8', 'replace')!r} is not "
                                f"{frame_id.decode('utf-8', 'replace')!r}")
-    reason = check_pose(out)
-    if reason is not None:
-        return None, ("zero_quaternion" if "zero quaternion" in reason else "non_finite"), reason
+    kind, reason = pose_refusal(out)
+    if kind is not None:
+        return None, kind, reason
     return stamp_ns, None, None
 
 

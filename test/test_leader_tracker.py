@@ -146,7 +146,7 @@ def test_drop_rules(harness):
     assert recent and all(it[1] == 10.0 for it in recent)
     np.testing.assert_allclose(recent[-1][2], pose_at(1.0))
     assert tracker.dropped == {"non_finite": 2, "zero_quaternion": 1, "frame": 1,
-                               "old_stamp": 1, "malformed": 1}
+                               "old_stamp": 1, "malformed": 1, "out_of_range": 0, "future_stamp": 0}
 
     # An equal stamp is not older; a newer one is tracked; quaternions come out normalised.
     pub.publish(pose_to_pose_stamped(pose_at(3.0, q=(0.0, 0.0, 2.0, 0.0)), 12.0, "world"))

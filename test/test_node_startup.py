@@ -24,12 +24,34 @@ CASES = [
     ("ccdmp_node", {"temporal_factor_ratio": 0.0}, "temporal_factor_ratio"),
     ("ccdmp_learner", {"n_basis": -3}, "n_basis"),
     ("ccdmp_learner", {"mode": "sideways"}, "mode"),
+    # inside the ranges once declared, but past what the code honoured (OverflowError at start-up)
+    ("leader_tracker", {"rate_hz": 1e-300}, "rate_hz must be at least 0.1"),
+    ("ccdmp_node", {"rate_hz": 1e-12}, "rate_hz must be at least 0.1"),
 ]
 
 
 @pytest.mark.parametrize("module,params,name", CASES)
 def test_bad_startup_parameter_exits_2_with_one_line(module, params, name):
     proc = start_node_process(module, 88, params)
+    try:
+        code = proc.wait(timeout=30)
+    finally:
+        stop_process(proc)
+    out = process_output(proc)
+    assert code == 2, out
+    lines = [ln for ln in out.splitlines() if "cannot start" in ln]
+    assert len(lines) == 1 and name in lines[0], out
+    assert "Traceback" not in out, out
+
+
+@pytest.mark.parametrize("module,text,name", [
+    ("ccdmp_node", "stale_timeout_s: 1.0e+300", "stale_timeout_s must be at most 86400"),
+    ("leader_tracker", "stale_timeout_s: 1.0e+300", "stale_timeout_s must be at most 86400"),
+])
+def test_bad_parameter_in_a_params_file_exits_2_with_one_line(module, text, name, tmp_path):
+    path = tmp_path / "params.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    " + text + "\n")
+    proc = start_node_process(module, 88, params_file=str(path))
     try:
         code = proc.wait(timeout=30)
     finally:

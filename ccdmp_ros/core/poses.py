@@ -21,8 +21,9 @@ with the same one-line reason, wherever it comes from (a CSV row, a bag message,
 file, an API call).
 
 Positions are in metres, quaternions in ROS order ``(x, y, z, w)``. A pose is usable when its
-position is finite and its quaternion usable (:mod:`ccdmp_ros.core.quaternion`: finite, with a
-finite norm of at least :data:`MIN_QUATERNION_NORM`); it is then normalised. A reason is the
+position's coordinates are finite and at most :data:`MAX_POSITION_M` from the origin, and its
+quaternion is usable (:mod:`ccdmp_ros.core.quaternion`: finite, with a finite norm of at least
+:data:`MIN_QUATERNION_NORM`); it is then normalised. A reason is the
 predicate of a sentence (``"contains NaN (in x)"``, ``"has a zero quaternion (norm 5e-07, below
 1e-06)"``) that the caller completes with its subject (``"bag 'b': topic '/a' message 3 ..."``).
 
@@ -42,7 +43,7 @@ from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.quaternion import MIN_QUATERNION_NORM
 
 __all__ = [
-    "MIN_QUATERNION_NORM", "POSE_FIELDS", "IDENTITY",
+    "MIN_QUATERNION_NORM", "MAX_POSITION_M", "POSE_FIELDS", "IDENTITY",
     "pose_problem", "first_pose_problem", "normalized_scalar", "normalize_quaternions",
     "normalize_poses", "compose", "to_frame", "transform_points", "points_to_frame",
     "angle_between", "rotate_scalar", "FrameChange",
@@ -52,6 +53,10 @@ __all__ = [
 POSE_FIELDS = ("x", "y", "z", "qx", "qy", "qz", "qw")
 IDENTITY = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 _INF = math.inf
+#: Largest position coordinate accepted anywhere (m): beyond the Earth's radius (6.4e6 m), so that
+#: Earth-centred and UTM world frames work, and small enough that every product and sum the
+#: package forms from positions stays finite (a tracker's 1e200 is garbage, not a pose).
+MAX_POSITION_M = 1e7
 
 #: Unit quaternions (..., 4), refusing the unusable ones: :func:`ccdmp_ros.core.quaternion.normalize`.
 normalize_quaternions = quat.normalize
@@ -73,7 +78,13 @@ def pose_problem(values: Sequence[float]) -> str | None:
     for name, v in zip(POSE_FIELDS, (x, y, z)):
         if not math.isfinite(v):
             return f"contains {'NaN' if math.isnan(v) else 'Inf'} (in {name})"
-    return quat.quaternion_problem(qx, qy, qz, qw)
+    problem = quat.quaternion_problem(qx, qy, qz, qw)
+    if problem is not None:
+        return problem
+    for name, v in zip(POSE_FIELDS, (x, y, z)):
+        if not -MAX_POSITION_M <= v <= MAX_POSITION_M:
+            return f"has a position beyond {MAX_POSITION_M:g} m of the origin ({name} = {v:g} m)"
+    return None
 
 
 def first_pose_problem(poses: ArrayLike) -> tuple[int, str] | None:
@@ -85,7 +96,7 @@ def first_pose_problem(poses: ArrayLike) -> tuple[int, str] | None:
     """
     flat = np.asarray(poses, dtype=float).reshape(-1, 7)
     n = quat.norm(flat[:, 3:])
-    usable = np.all(np.isfinite(flat[:, :3]), axis=1) & (n >= MIN_QUATERNION_NORM) & (n < math.inf)
+    usable = np.all(np.abs(flat[:, :3]) <= MAX_POSITION_M, axis=1) & (n >= MIN_QUATERNION_NORM) & (n < math.inf)
     if np.all(usable):
         return None
     i = int(np.argmin(usable))
@@ -99,8 +110,8 @@ def normalized_scalar(values: Sequence[float] | NDArray[np.float64],
 
     The scalar hot path (no arrays): used by the online step for an observed leader, so the
     rule of :func:`ccdmp_ros.core.quaternion.unit_scalar` is written out here (no call per step).
-    The usual pose passes one norm and one finiteness test; only a refused one (or one whose
-    coordinates' sum overflows) goes through :func:`pose_problem` for its reason.
+    The usual pose passes one norm and three range tests (NaN fails them); only a refused one
+    goes through :func:`pose_problem` for its reason.
     """
     try:
         if len(values) != 7:
@@ -109,7 +120,8 @@ def normalized_scalar(values: Sequence[float] | NDArray[np.float64],
     except (TypeError, ValueError) as exc:
         raise CCDMPError(f"{what}: expected 7 numbers x, y, z, qx, qy, qz, qw") from exc
     n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
-    if not (MIN_QUATERNION_NORM <= n < _INF and math.isfinite(x + y + z)):
+    m = MAX_POSITION_M
+    if not (MIN_QUATERNION_NORM <= n < _INF and -m <= x <= m and -m <= y <= m and -m <= z <= m):
         problem = pose_problem((x, y, z, qx, qy, qz, qw))
         if problem is not None:
             raise CCDMPError(f"{what} {problem}")

@@ -33,16 +33,22 @@ model_path : string
     the parameter alone does not load it. A missing or bad file at start-up leaves the node
     serving without a model (an error is logged), so a model can be learned and loaded later.
 rate_hz : double, default 100.0
-    Goal rate in (0, 10000]; may be changed at run time.
+    Goal rate in [0.1, 10000]; may be changed at run time.
 leader_topic : string, default ``ccdmp/leader_pose`` (read-only)
     geometry_msgs/msg/PoseStamped of the leader in ``world_frame`` (``leader_tracker`` output).
+    A pose with NaN or Inf, a zero quaternion, a quaternion whose norm overflows, a coordinate
+    beyond 1e7 m, another frame or broken bytes is dropped, counted (``dropped_leader`` in the
+    diagnostics) and warned about (throttled); the goals go on from the last good pose. Poses
+    are taken in arrival order: their stamps are not read, so a stamp from the future, a zero
+    or one out of order changes nothing (the leader's ordering is ``leader_tracker``'s).
 leader_source : ``auto`` | ``topic`` | ``model``, default ``auto``
     ``auto``: the model's own leader primitive if its leader is not an observed agent, else the
     topic. Applies at the next start, reset or reload.
 goal_topic : string, default ``~/follower_goal`` (read-only)
 follower_state_topic : string, default empty (read-only)
     If set, each run starts from the follower's latest pose received there (in ``world_frame``;
-    the first message is waited for); empty: from the demonstration's start.
+    the first message is waited for); empty: from the demonstration's start. Bad poses are
+    dropped as on ``leader_topic``.
 world_frame : string, default ``world``
     Frame of the leader (others are dropped) and of the model.
 goal_frame : string, default empty (``world_frame``)
@@ -51,9 +57,9 @@ goal_frame : string, default empty (``world_frame``)
     imports (the run waits until it is known); without either the value is refused.
 goal_frame_pose : double array, default empty
     ``x y z qx qy qz qw``: the pose of ``goal_frame`` in ``world_frame`` (static).
-max_linear_speed : double, default 2.0 (m/s; 0: no limit)
-max_angular_speed : double, default 8.0 (rad/s; 0: no limit)
-max_linear_acceleration : double, default 250.0 (m/s^2; 0: no limit)
+max_linear_speed : double, default 2.0 (m/s; 0: no limit, else in [0.001, 100])
+max_angular_speed : double, default 8.0 (rad/s; 0: no limit, else in [0.001, 1000])
+max_linear_acceleration : double, default 250.0 (m/s^2; 0: no limit, else in [0.001, 10000])
     The goal moves towards the CCDMP's pose no faster than this; every tick a limit changes the
     goal is counted, reported in ``/diagnostics`` and warned about (throttled). The robot's last
     line of defence against a jumping goal (a tracker glitch, a partner that teleports), not a
@@ -71,7 +77,8 @@ autostart : bool, default true
     Start a run as soon as a model is loaded (at start-up or after a reload).
 stale_timeout_s : double, default 0.5
     The leader is stale when its last accepted message arrived longer ago (ROS clock); a stale
-    leader pauses the run (no goals, the canonical clock stops) until it is fresh again.
+    leader pauses the run (no goals, the canonical clock stops) until it is fresh again. In
+    [0.001, 86400] (1 ms to a day).
 wait_for_subscriber : bool, default true
     Begin a run only once ``goal_topic`` has a subscriber: nobody is executing a motion nobody
     hears, and the stream starts after matching (Fast DDS can block ``publish`` while a reader
@@ -115,6 +122,7 @@ from __future__ import annotations
 
 import copy
 import gc
+import math
 import sys
 import threading
 import time
@@ -141,7 +149,8 @@ from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main, ros_now_s
 from ccdmp_ros.ros.frames import FrameLookup, tf2_available
 from ccdmp_ros.ros.parameters import (check_non_empty, check_non_negative, check_one_of, check_positive, check_topic,
-                                      DescribedParameters, FloatListSpec, ParamSpec)
+                                      DescribedParameters, FloatListSpec, MAX_RATE_HZ, MAX_TIMEOUT_S, MIN_RATE_HZ,
+                                      MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, TIMEOUT_CONSTRAINTS)
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import accept_pose_stamped, diagnostic_array, text_message
@@ -169,6 +178,10 @@ def check_frame_pose(v) -> str | None:
     return None
 
 
+#: Smallest non-zero goal limit (m/s, rad/s, m/s^2).
+MIN_LIMIT = 1e-3
+
+
 def _frame_or_empty(v) -> str | None:
     return None if v == "" else check_non_empty(v)
 
@@ -176,8 +189,8 @@ def _frame_or_empty(v) -> str | None:
 PARAMS = (
     ParamSpec("model_path", "", "Model file; loaded at start-up and by ~/reload.",
               constraints="path of a model YAML file, or empty"),
-    ParamSpec("rate_hz", 100.0, "Goal rate in Hz.", check_positive(10000.0),
-              constraints="0 < rate_hz <= 10000"),
+    ParamSpec("rate_hz", 100.0, "Goal rate in Hz.", check_positive(MAX_RATE_HZ, MIN_RATE_HZ),
+              constraints=RATE_CONSTRAINTS),
     ParamSpec("leader_topic", "ccdmp/leader_pose", "Leader PoseStamped topic.",
               check_topic(), read_only=True, constraints="topic name"),
     ParamSpec("leader_source", "auto",
@@ -195,12 +208,13 @@ PARAMS = (
               _frame_or_empty, constraints="frame id, or empty for world_frame"),
     FloatListSpec("goal_frame_pose", [], "Pose of goal_frame in world_frame: x y z qx qy qz qw (empty: tf2).",
                   check_frame_pose, constraints="empty, or 7 numbers x y z qx qy qz qw"),
+    # a limit too small to move the goal in a tick of any rate (a_max dt^2 underflowing) is no limit
     ParamSpec("max_linear_speed", 2.0, "Largest speed of the goal (m/s; 0: no limit).",
-              check_non_negative(100.0), constraints="0 <= v <= 100"),
+              check_non_negative(100.0, MIN_LIMIT), constraints="0, or 0.001 <= v <= 100"),
     ParamSpec("max_angular_speed", 8.0, "Largest angular speed of the goal (rad/s; 0: no limit).",
-              check_non_negative(1000.0), constraints="0 <= w <= 1000"),
+              check_non_negative(1000.0, MIN_LIMIT), constraints="0, or 0.001 <= w <= 1000"),
     ParamSpec("max_linear_acceleration", 250.0, "Largest acceleration of the goal (m/s^2; 0: no limit).",
-              check_non_negative(10000.0), constraints="0 <= a <= 10000"),
+              check_non_negative(10000.0, MIN_LIMIT), constraints="0, or 0.001 <= a <= 10000"),
     ParamSpec("temporal_factor_ratio", 1.0, "Follower/leader temporal factor ratio.",
               check_positive(1000.0), constraints="0 < r <= 1000"),
     ParamSpec("amplitude_scale", 1.0, "Scale of the periodic follower's amplitude.",
@@ -211,12 +225,20 @@ PARAMS = (
               constraints="time or partner"),
     ParamSpec("autostart", True, "Start a run as soon as a model is loaded."),
     ParamSpec("stale_timeout_s", 0.5, "Leader staleness timeout in seconds.",
-              check_positive(), constraints="> 0"),
+              check_positive(MAX_TIMEOUT_S, MIN_TIMEOUT_S), constraints=TIMEOUT_CONSTRAINTS),
     ParamSpec("wait_for_subscriber", True,
               "Begin a run only once the goal topic has a subscriber."),
 )
 
 LIMIT_PARAMS = ("max_linear_speed", "max_angular_speed", "max_linear_acceleration")
+
+
+def _finite(pose: list, twist: list) -> bool:
+    """Whether a pose and twist are finite, their squares too (1 us: every tick)."""
+    x, y, z, qx, qy, qz, qw = pose
+    vx, vy, vz, wx, wy, wz = twist
+    return math.isfinite(x * x + y * y + z * z + qx * qx + qy * qy + qz * qz + qw * qw
+                         + vx * vx + vy * vy + vz * vz + wx * wx + wy * wy + wz * wz)
 
 
 def goal_frame_problem(values: dict) -> str | None:
@@ -502,6 +524,9 @@ class CCDMPNode(Node):
             return
         try:
             pose, twist = self.model.step(t, self._leader if self._use_topic else None)
+            # a goal that is not finite is never published (squares overflow beyond 1e154 m too)
+            if not _finite(pose.tolist(), twist.tolist()):
+                raise CCDMPError("the follower's pose or twist is not finite")
         except Exception as exc:  # noqa: B902 - a model failure must not kill the node
             self._set_state(IDLE, f"model step failed, run ended: {type(exc).__name__}: {exc}")
             self._log.error(self._reason)

@@ -72,6 +72,7 @@ class ControlLoop:
         self.own_thread = own_thread
         self._thread = None
         self._stop = threading.Event()
+        self._wake = threading.Event()  # a new rate: the thread must not sleep out the old period
         self._timer = None
         self._clock = node.get_clock()
         self.next_ns = None
@@ -81,6 +82,7 @@ class ControlLoop:
         """Change the rate; the next tick is one new period from now."""
         self.period_ns = int(round(1e9 / rate_hz))
         self.next_ns = None
+        self._wake.set()
         if not self.external:
             if self._timer is not None:
                 self.node.destroy_timer(self._timer)
@@ -109,6 +111,7 @@ class ControlLoop:
     def stop(self) -> None:
         """End the control thread (if any) and wait for it; the callback is not called again."""
         self._stop.set()
+        self._wake.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=5.0)
         if self._timer is not None:
@@ -128,7 +131,8 @@ class ControlLoop:
                                              throttle_duration_sec=5.0)
                 wait = self.period_ns * 1e-9
             if wait > 0.0:
-                stop.wait(wait)
+                self._wake.wait(wait)
+            self._wake.clear()
 
     def poll(self) -> float:
         """Fire the callback if its deadline has come; return the seconds to the next one."""

@@ -24,6 +24,11 @@ changes are handed to the node after they are stored (``add_post_set_parameters_
 so validation has no side effects. Floating-point parameters accept integers too
 (``-p rate_hz:=200`` works); they are read back as ``float``.
 
+A declared range is one the node can honour: a value inside it never fails where it is used (a
+rate whose period overflows a timer, a timeout whose nanoseconds overflow an integer, are outside
+every range). Should a node's handling of an accepted change fail all the same, the error is
+logged and the node keeps running.
+
 The ``check_*`` functions make the checks: each check takes the value and returns None when it
 is acceptable, else the tail of a one-line reason (``"must be ..., got ..."``); the parameter
 name is prefixed by :meth:`ParamSpec.reason`.
@@ -50,7 +55,17 @@ __all__ = [
     "check_topic",
     "check_topic_list",
     "FloatListSpec",
+    "MIN_RATE_HZ", "MAX_RATE_HZ", "MIN_TIMEOUT_S", "MAX_TIMEOUT_S", "RATE_CONSTRAINTS", "TIMEOUT_CONSTRAINTS",
 ]
+
+#: The control and output rates the nodes honour (Hz): a period of at most 10 s, at least 0.1 ms.
+MIN_RATE_HZ = 0.1
+MAX_RATE_HZ = 10000.0
+#: The time-outs the nodes honour (s): 1 ms to a day (their nanoseconds fit every integer used).
+MIN_TIMEOUT_S = 1e-3
+MAX_TIMEOUT_S = 86400.0
+RATE_CONSTRAINTS = f"{MIN_RATE_HZ:g} <= rate_hz <= {MAX_RATE_HZ:g}"
+TIMEOUT_CONSTRAINTS = f"{MIN_TIMEOUT_S:g} <= s <= {MAX_TIMEOUT_S:g}"
 
 Check = Callable[[Any], "str | None"]
 
@@ -59,25 +74,36 @@ def _is_number(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
-def _bounded(lower_ok: Callable[[float], bool], lower_text: str, maximum: float | None) -> Check:
+def _bounded(lower_ok: Callable[[float], bool], lower_text: str, maximum: float | None,
+             minimum: float | None = None, zero_ok: bool = False) -> Check:
     def check(v):
         if not _is_number(v) or not math.isfinite(v) or not lower_ok(v):
             return f"must be a finite number {lower_text}, got {v!r}"
         if maximum is not None and v > maximum:
             return f"must be at most {maximum:g}, got {v!r}"
+        if minimum is not None and v < minimum and not (zero_ok and v == 0):
+            return f"must be at least {minimum:g}{' (or 0)' if zero_ok else ''}, got {v!r}"
         return None
 
+    # the declared range, for the descriptor's constraints and the tests' range edges
+    check.minimum, check.maximum, check.zero_ok = minimum, maximum, zero_ok
+    check.lower_strict = lower_text == "> 0"
     return check
 
 
-def check_positive(maximum: float | None = None) -> Check:
-    """Check: a finite number > 0 (and <= ``maximum`` if given)."""
-    return _bounded(lambda v: v > 0, "> 0", maximum)
+def check_positive(maximum: float | None = None, minimum: float | None = None) -> Check:
+    """
+    Check: a finite number > 0 (and <= ``maximum``, >= ``minimum`` if given).
+
+    ``minimum`` is what the code can honour: a rate whose period does not fit a timer, a timeout
+    whose nanoseconds overflow, are refused with the range rather than failing where they are used.
+    """
+    return _bounded(lambda v: v > 0, "> 0", maximum, minimum)
 
 
-def check_non_negative(maximum: float | None = None) -> Check:
-    """Check: a finite number >= 0 (and <= ``maximum`` if given)."""
-    return _bounded(lambda v: v >= 0, ">= 0", maximum)
+def check_non_negative(maximum: float | None = None, minimum: float | None = None) -> Check:
+    """Check: a finite number >= 0 (and <= ``maximum`` if given; 0 or >= ``minimum`` if given)."""
+    return _bounded(lambda v: v >= 0, ">= 0", maximum, minimum, zero_ok=True)
 
 
 def check_int_range(minimum: int, maximum: int) -> Check:
@@ -88,6 +114,7 @@ def check_int_range(minimum: int, maximum: int) -> Check:
             return f"must be an integer in [{minimum}, {maximum}], got {v!r}"
         return None
 
+    check.minimum, check.maximum = minimum, maximum
     return check
 
 
@@ -99,6 +126,7 @@ def check_one_of(*choices: str) -> Check:
             return f"must be one of {', '.join(choices)}, got {v!r}"
         return None
 
+    check.choices = choices
     return check
 
 
@@ -270,7 +298,11 @@ class DescribedParameters:
             self.values[p.name] = value
             changed[p.name] = value
         if changed and self._on_change is not None:
-            self._on_change(changed)
+            try:
+                self._on_change(changed)
+            except Exception as exc:  # noqa: B902 - a parameter the checks let through must not end the node
+                self._node.get_logger().error(
+                    f"parameter(s) {', '.join(changed)} stored but not applied: {type(exc).__name__}: {exc}")
 
     def set_parameter(self, name: str, value) -> None:
         """
