@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
@@ -205,6 +206,8 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model)
     try:
         leader = h.poses("/ccdmp/leader_pose")
         goals = h.poses("/ccdmp/follower_goal")
+        diagnostics = h.log("/diagnostics", DiagnosticArray, lambda m: (
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status},))
         partner = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
         direct = h.node.create_publisher(PoseStamped, "/ccdmp/leader_pose", STREAM_PUB_QOS)
         assert h.wait_for(lambda: partner.get_subscription_count() >= 1 and direct.get_subscription_count() >= 1,
@@ -270,6 +273,19 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model)
         assert "dropped a pose on /partner/pose" in text_tracker
         assert "dropped a leader pose" in text_ccdmp
         assert "Traceback" not in text_tracker + text_ccdmp
+        # counted by kind in the diagnostics: the tracker's totals, the ccdmp node's per second
+        assert h.wait_for(lambda: any("/leader_tracker: partner tracking" in d[1] for d in diagnostics.since(t1)), 5)
+        counts = [d[1]["/leader_tracker: partner tracking"] for d in diagnostics.since(t1)
+                  if "/leader_tracker: partner tracking" in d[1]][-1]
+        assert int(counts["dropped_out_of_range"]) >= i // len(bad) * 4, counts  # 1e200s, 1.7e308, -1e8
+        assert int(counts["dropped_non_finite"]) >= i // len(bad) * 3, counts
+        assert int(counts["dropped_zero_quaternion"]) >= i // len(bad) * 2, counts
+
+        def ccdmp_dropped():
+            return sum(int(d[1][k]["dropped_leader_poses"]) for d in diagnostics.since(t0) for k in d[1]
+                       if k.startswith("/ccdmp: goal stream"))
+
+        assert h.wait_for(lambda: ccdmp_dropped() >= i, 5), (ccdmp_dropped(), i)
     finally:
         h.close()
         rcs = stop_process(tracker), stop_process(ccdmp)

@@ -37,7 +37,7 @@ rate_hz : double, default 100.0
 leader_topic : string, default ``ccdmp/leader_pose`` (read-only)
     geometry_msgs/msg/PoseStamped of the leader in ``world_frame`` (``leader_tracker`` output).
     A pose with NaN or Inf, a zero quaternion, a quaternion whose norm overflows, a coordinate
-    beyond 1e7 m, another frame or broken bytes is dropped, counted (``dropped_leader`` in the
+    beyond 1e7 m, another frame or broken bytes is dropped, counted (``dropped_leader_poses`` in the
     diagnostics) and warned about (throttled); the goals go on from the last good pose. Poses
     are taken in arrival order: their stamps are not read, so a stamp from the future, a zero
     or one out of order changes nothing (the leader's ordering is ``leader_tracker``'s).
