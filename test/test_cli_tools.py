@@ -257,7 +257,7 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
 
     r = ccdmp("param", "describe", node, "rate_hz", domain=domain)
     assert r.returncode == 0, r.stderr
-    assert "Description: Output rate in Hz." in r.stdout and "Constraints: 0 < rate_hz <= 10000" in r.stdout
+    assert "Description: Output rate in Hz." in r.stdout and "Constraints: 0.1 <= rate_hz <= 10000" in r.stdout
     assert "Read only: false" in r.stdout and "Value: 100.0" in r.stdout
     r = ccdmp("param", "describe", node, "partner_topics", domain=domain)
     assert "Read only: true" in r.stdout and "Type: string_array" in r.stdout
