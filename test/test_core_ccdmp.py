@@ -488,3 +488,18 @@ def test_observed_leader_step_allocates_nothing():
     finally:
         tracemalloc.stop()
     assert after - before < 4096, f"1000 observed-leader steps grew memory by {after - before} bytes"
+
+
+def test_a_deep_copy_steps_on_its_own():
+    """A copy (the node's planner works on one) steps as the original does, and leaves it alone."""
+    import copy
+
+    t = grid()
+    model = CCDMP([Level(fit_discrete(t, leader_demo(t))), Level(fit_discrete(t, local_discrete_demo(t)))])
+    model.reset(0.0)
+    twin = copy.deepcopy(model)
+    a = [model.step(float(tt))[0].copy() for tt in t[:50]]
+    b = [twin.step(float(tt))[0].copy() for tt in t[:50]]
+    assert np.linalg.norm(a[-1][:3] - a[0][:3]) > 1e-3, "the motion moves"
+    assert np.array_equal(np.array(a), np.array(b))
+    assert twin.pose is not model.pose and np.shares_memory(twin.pose, twin._poses)

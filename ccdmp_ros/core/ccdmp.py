@@ -154,6 +154,15 @@ class CCDMP:
         #: The model file's record (:class:`ccdmp_ros.io.model_file.ModelInfo`) when loaded from one.
         self.info = None
 
+    def __deepcopy__(self, memo) -> CCDMP:
+        """Copy everything; the copy's :attr:`pose` and :attr:`twist` are views of its own arrays again."""
+        new = CCDMP.__new__(CCDMP)
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        new.pose, new.twist = new._poses[-1], new._twists[-1]
+        return new
+
     # --- properties --------------------------------------------------------------------------
     @property
     def leader(self) -> Level:

@@ -24,6 +24,7 @@ number of basis functions.
 """
 from __future__ import annotations
 
+import copy
 import math
 
 import numpy as np
@@ -106,22 +107,37 @@ class Primitive:
         self._B = np.zeros((7, self.dim))
         self._B[4] = self.attractor
         self._coeff_values = np.zeros(20)  # both parities' (2, 5) coefficients, in one buffer
-        self._coeffs = (self._coeff_values[:10].reshape(2, 5), self._coeff_values[10:].reshape(2, 5))
-        self._src = (self._B[0:5], self._B[2:7])
-        self._dst = (self._B[5:7], self._B[0:2])
-        self._new_force = (self._B[3], self._B[2])
-        self._out_y = (self._B[5], self._B[0])
-        self._out_dy = (self._B[6], self._B[1])
         self._parity = 0
+        self._bind_views()
         self._interp = np.zeros(2)
         self._gain = None  # optional per-sample gain of the forcing term (amplitude profile)
         self._wraps = self.kind == "periodic"
         self._h = -1.0
         self._s = 0.0
-        self.y = self._B[0]
-        self.dy = self._B[1]
         self._clock = None
         self._rebuild_table()
+
+    def _bind_views(self):
+        """Make the online step's views of :attr:`_B` and of the coefficients (at init, and in a copy)."""
+        B = self._B
+        self._coeffs = (self._coeff_values[:10].reshape(2, 5), self._coeff_values[10:].reshape(2, 5))
+        self._src = (B[0:5], B[2:7])
+        self._dst = (B[5:7], B[0:2])
+        self._new_force = (B[3], B[2])
+        self._out_y = (B[5], B[0])
+        self._out_dy = (B[6], B[1])
+        # the state is where the last step wrote it (rows 0-1 before the first)
+        self.y = self._out_y[1 - self._parity]
+        self.dy = self._out_dy[1 - self._parity]
+
+    def __deepcopy__(self, memo):
+        """Copy everything; the copy's views are of its own buffers (numpy copies a view as an array)."""
+        new = self.__class__.__new__(self.__class__)
+        memo[id(self)] = new
+        for key, value in self.__dict__.items():
+            setattr(new, key, copy.deepcopy(value, memo))
+        new._bind_views()
+        return new
 
     # --- forcing term ------------------------------------------------------------------------
     def features(self, s: ArrayLike) -> NDArray[np.float64]:
