@@ -35,6 +35,20 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_core.py
 	ROS_LOG_DIR=$$(mktemp -d) $(PY) benchmarks/bench_ros.py
 
+# Flood, soak and two hosts (benchmarks/reliability/): each prints its figures and fails only on a safety
+# property (never on speed). The two-host run needs root (ip netns); the soak runs 600 s (quick: 60 s).
+REL := benchmarks/reliability
+.PHONY: reliability reliability-quick
+reliability: $(STAMP)
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/flood.py
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/soak.py --duration 600
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/two_hosts.py
+
+reliability-quick: $(STAMP)
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/flood.py --duration 5
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/soak.py --duration 60
+	ROS_LOG_DIR=$$(mktemp -d) $(PY) $(REL)/two_hosts.py --phases steady:3,cut:2,steady:3,congest:3,steady:3,congest-deep:3,steady:3
+
 colcon-check: $(STAMP)
 	bash .ci/colcon_check.sh $(VENV)
 

@@ -148,7 +148,7 @@ class Proc:
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
     def wait_line(self, startswith: str, timeout: float) -> tuple[int, str] | None:
-        """The first output line starting with ``startswith`` (waiting up to ``timeout`` s), or None."""
+        """Return the first output line starting with ``startswith`` (waiting up to ``timeout`` s), or None."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
             for row in list(self.lines):
@@ -160,7 +160,7 @@ class Proc:
         return None
 
     def last_count(self) -> tuple[int, int]:
-        """The recorder's last ``count GOALS LEADERS`` line as numbers ((0, 0) before the first)."""
+        """Return the recorder's last ``count GOALS LEADERS`` line as numbers ((0, 0) before the first)."""
         for _t, line in reversed(list(self.lines)):
             if line.startswith("count "):
                 g, ld = line.split()[1:3]
@@ -242,22 +242,28 @@ def stream_figures(arrival, stamp, t0: int, t1: int) -> dict:
 
 def goal_steps(stamp, pose) -> dict:
     """
-    The goal's steps between consecutive goals: the largest (m, rad) and the largest over its limit.
+    Measure the goal's steps between consecutive goals: the largest (m, rad), and those over the limits.
 
-    A step's limit is ``max_speed * min(dt, MAX_TICK_S)`` with ``dt`` the time between the two
-    goals' stamps (the limiter's own tick length); ``over`` counts steps more than 1 % (and 1 um /
-    1 urad) over it; ``nonfinite`` counts goals with a NaN or Inf.
+    A step's limit is ``max_speed * dt`` with ``dt`` the time between the two goals' stamps (the
+    limiter's own tick length) up to ``MAX_TICK_S``. After a longer gap (the stream paused or
+    stopped) the goal moves on from rest where it was, so the first step after it may be no longer
+    than two of the stream's typical ticks (its median stamp period) at the speed limit: a goal that
+    reappears elsewhere is a jump. ``over`` counts steps more than 1 % (and 1 um, 1 urad) over their
+    limit, ``after_gap`` is the largest step (m) after a gap, ``nonfinite`` counts goals with a NaN or Inf.
     """
-    out = {"n": int(stamp.size), "linear": 0.0, "angular": 0.0, "over": 0,
+    out = {"n": int(stamp.size), "linear": 0.0, "angular": 0.0, "over": 0, "after_gap": 0.0,
            "nonfinite": int((~np.isfinite(pose)).any(axis=1).sum()) if pose.size else 0}
     if stamp.size < 2:
         return out
-    dt = np.minimum(np.diff(stamp) * 1e-9, MAX_TICK_S)
+    gap = np.diff(stamp) * 1e-9
+    tick = float(np.median(gap))
+    dt = np.where(gap > MAX_TICK_S, 2.0 * tick, gap)
     lin = np.linalg.norm(np.diff(pose[:, :3], axis=0), axis=1)
     dots = np.abs(np.sum(pose[1:, 3:] * pose[:-1, 3:], axis=1))
     ang = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
     over = (lin > MAX_LINEAR_SPEED * dt * 1.01 + 1e-6) | (ang > MAX_ANGULAR_SPEED * dt * 1.01 + 1e-6)
-    out.update(linear=float(lin.max()), angular=float(ang.max()), over=int(over.sum()))
+    out.update(linear=float(lin.max()), angular=float(ang.max()), over=int(over.sum()),
+               after_gap=float(lin[gap > MAX_TICK_S].max()) if (gap > MAX_TICK_S).any() else 0.0)
     return out
 
 
@@ -294,25 +300,25 @@ class Checks:
         return all(r[1] for r in self.rows)
 
     def table(self) -> str:
-        """The properties as a markdown table."""
+        """Return the properties as a markdown table."""
         return markdown_table(["safety property", "held", "measured"],
                               [[n, "yes" if ok else "**NO**", d] for n, ok, d in self.rows])
 
 
 def markdown_table(header, rows) -> str:
-    """A markdown table of ``header`` and ``rows`` (lists of cells)."""
+    """Return a markdown table of ``header`` and ``rows`` (lists of cells)."""
     lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
     return "\n".join(lines)
 
 
 def fmt(v, digits: int = 1) -> str:
-    """A number with ``digits`` decimals, ``-`` for NaN."""
+    """Format a number with ``digits`` decimals, ``-`` for NaN."""
     return "-" if v is None or (isinstance(v, float) and not np.isfinite(v)) else f"{v:.{digits}f}"
 
 
 def load_record(path: str) -> dict:
-    """The recorder's arrays (see agents.py)."""
+    """Return the recorder's arrays (see agents.py)."""
     with np.load(path) as z:
         return {k: z[k] for k in z.files}
 
@@ -325,3 +331,34 @@ def wait_for(pred, timeout: float, what: str, procs=()) -> None:
         if dead or time.monotonic() > deadline:
             raise RuntimeError(f"timed out waiting for {what}" + (f" ({', '.join(dead)} ended)" if dead else ""))
         time.sleep(0.1)
+
+
+def goal_in_leader_frame(rec: dict) -> np.ndarray:
+    """
+    Each goal (N, 7) expressed in the frame of the newest leader sample received before it.
+
+    Once the handover motion has ended the follower holds its pose in the leader's frame, so this
+    is constant up to the sampling of a moving leader: how it moves between the start and the end
+    of a run is the goal stream's drift. Rows before the first leader sample are NaN.
+    """
+    from ccdmp_ros.core.poses import to_frame
+
+    idx = np.searchsorted(rec["leader_arrival"], rec["goal_arrival"], side="right") - 1
+    out = np.full((rec["goal_arrival"].size, 7), np.nan)
+    ok = idx >= 0
+    out[ok] = to_frame(rec["leader_pose"][idx[ok]], rec["goal_pose"][ok])
+    return out
+
+
+def offset_drift(local, mask_a, mask_b) -> tuple[float, float]:
+    """
+    How far the goal's median pose in the leader's frame moved between two windows: (m, rad).
+
+    The median position of each window, and the angle between the windows' mean quaternions (the
+    local orientation stays in one hemisphere: it is near constant).
+    """
+    a, b = local[mask_a], local[mask_b]
+    dp = float(np.linalg.norm(np.nanmedian(a[:, :3], axis=0) - np.nanmedian(b[:, :3], axis=0)))
+    qa, qb = np.nanmean(a[:, 3:], axis=0), np.nanmean(b[:, 3:], axis=0)
+    qa, qb = qa / np.linalg.norm(qa), qb / np.linalg.norm(qb)
+    return dp, float(2.0 * np.arccos(min(1.0, abs(float(qa @ qb)))))
