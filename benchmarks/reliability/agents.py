@@ -175,14 +175,20 @@ def run_recorder(args) -> None:
     import rclpy
     from std_msgs.msg import String
 
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
     from ccdmp_ros.ros.executor import make_executor
-    from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_SUB_QOS
+    from ccdmp_ros.ros.qos import LATCHED_QOS
 
     stop = _stop_event()
     ctx = _context()
     node = rclpy.create_node("reliability_recorder", context=ctx)
-    goals = _Log(node, args.goal_topic, STREAM_SUB_QOS)
-    leader = _Log(node, args.leader_topic, STREAM_SUB_QOS)
+    # best effort as the nodes' readers, with a deep history: a stall of this process on a loaded
+    # machine delays what it records (the arrival times) instead of losing goals (their stamps stay)
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT,
+                     durability=DurabilityPolicy.VOLATILE)
+    goals = _Log(node, args.goal_topic, qos)
+    leader = _Log(node, args.leader_topic, qos)
     states = []
     node.create_subscription(String, args.state_topic, lambda m: states.append((time.monotonic_ns(), m.data)),
                              LATCHED_QOS)

@@ -24,9 +24,9 @@ default goal limits 2 m/s and 8 rad/s) and a handover model learned at start.
 
 Phases (``--phases``, default ``steady:5,cut:3,steady:5,congest:5,steady:5,congest-deep:5,steady:5``):
 ``steady``; ``cut`` (``ip link set VETH down``, up at the phase's end); ``congest`` (a ``tbf`` qdisc
-on A's end at ``--congest-rate``, below the leader stream's need, with a short queue: latency
-50 ms) and ``congest-deep`` (the same with a deep queue, latency ``--deep-latency``: samples arrive
-late rather than not at all), removed at the phase's end.
+on A's end, ``--congest``: a third of the rate the leader stream needs, a queue of under 0.1 s:
+most samples are lost, the others arrive nearly in time) and ``congest-deep`` (``--congest-deep``: a
+twelfth, a queue of 1.5 s: samples arrive late rather than not at all), removed at the phase's end.
 
 Figures per phase: goal rate, largest gap between goals (arrival and stamps), leader rate on B,
 largest goal step (m, rad) and steps over the limits, the largest age of the leader sample behind
@@ -98,10 +98,8 @@ def run_phases(hosts, phases, args, procs) -> list:
         t0, tx0 = time.monotonic_ns(), hosts.tx_bytes("a")
         if kind == "cut":
             hosts.cut()
-        elif kind == "congest":
-            hosts.congest(args.congest_rate, args.burst, "50ms")
-        elif kind == "congest-deep":
-            hosts.congest(args.congest_rate, args.burst, args.deep_latency)
+        elif kind in ("congest", "congest-deep"):
+            hosts.congest(*_tbf(args, kind))
         try:
             time.sleep(seconds)
         finally:
@@ -112,6 +110,26 @@ def run_phases(hosts, phases, args, procs) -> list:
         out.append((kind, t0, time.monotonic_ns(), hosts.tx_bytes("a") - tx0))
         print(f"two_hosts: {kind} {seconds:g} s done", flush=True)
     return out
+
+
+def _tbf(args, kind: str) -> list:
+    """``[rate, burst, latency]`` of a congestion phase."""
+    return (args.congest if kind == "congest" else args.congest_deep).split(",")
+
+
+def queue_s(rate: str, burst: str, latency: str) -> float:
+    """How long a packet can wait in a full tbf queue (s): its limit (rate * latency + burst) over its rate."""
+    units = {"kbit": 1e3 / 8, "mbit": 1e6 / 8, "kb": 1024, "mb": 1024**2, "b": 1, "ms": 1e-3, "s": 1.0,
+             "us": 1e-6, "bit": 1 / 8}
+
+    def value(text):
+        for u in sorted(units, key=len, reverse=True):
+            if text.endswith(u):
+                return float(text[:-len(u)]) * units[u]
+        return float(text)
+
+    r = value(rate)
+    return (r * value(latency) + value(burst)) / r
 
 
 def run(args) -> tuple[bool, dict]:
@@ -246,7 +264,8 @@ def print_tables(args, figs, checks, work) -> None:
                              fmt(r["following_s"] * 1e3, 0)])
     print(f"\n## Two hosts: partner + leader_tracker on A, ccdmp on B (config/handover.yaml, 200 Hz, "
           f"staleness {args.stale_s:g} s, limits {MAX_LINEAR_SPEED:g} m/s, {MAX_ANGULAR_SPEED:g} rad/s); "
-          f"congestion: tbf {args.congest_rate}, burst {args.burst}, latency 50ms / {args.deep_latency}\n")
+          f"congestion: tbf rate, burst, latency {args.congest} (queue up to {queue_s(*_tbf(args, 'congest')):.2f} s), "
+          f"deep {args.congest_deep} (queue up to {queue_s(*_tbf(args, 'congest-deep')):.2f} s)\n")
     print(markdown_table(["phase", "s", "link A->B (kbit/s)", "leader on B (Hz)", "goals (Hz)",
                           "largest goal gap (ms)", "largest stamp gap (ms)", "largest goal step (mm / rad)",
                           "oldest leader behind a goal (ms)", "stale goals", "~/state"], rows))
@@ -270,9 +289,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument("--phases", default=DEFAULT_PHASES, help="KIND:SECONDS,... (steady, cut, congest, "
                         "congest-deep)")
-    parser.add_argument("--congest-rate", default="64kbit", help="tbf rate (the leader stream needs ~300 kbit/s)")
-    parser.add_argument("--burst", default="4kb", help="tbf burst")
-    parser.add_argument("--deep-latency", default="1s", help="tbf latency (queue) of congest-deep")
+    parser.add_argument("--congest", default="256kbit,2kb,20ms",
+                        help="tbf RATE,BURST,LATENCY of congest: a third of what the leader stream to B's two "
+                        "readers needs (~780 kbit/s), a short queue")
+    parser.add_argument("--congest-deep", default="64kbit,4kb,1s",
+                        help="tbf RATE,BURST,LATENCY of congest-deep: a twelfth, a deep queue")
     parser.add_argument("--max-recovery-s", type=float, default=5.0,
                         help="longest time from a fault's end to goals following again that passes (s)")
     parser.add_argument("--ccdmp-param", action="append", default=[], metavar="NAME:=VALUE",
