@@ -80,7 +80,7 @@ def test_link_cut_pauses_and_recovers_within_the_limits(tmp_path):
         assert s["over"] == 0 and s["nonfinite"] == 0, (ph["kind"], s)
         assert s["linear"] <= MAX_LINEAR_SPEED * 0.1 and s["angular"] <= MAX_ANGULAR_SPEED * 0.1, s
         # after the pause the goal moves on from where it stopped, from rest: no jump to the moved leader
-        assert s["after_gap"] <= MAX_LINEAR_SPEED * 2 / 200 * 1.01, s
+        assert s["after_pause"] <= MAX_LINEAR_SPEED * 2 / 200 * 1.01, s
         # the goals computed from the last leader sample before the cut stop within the timeout
         assert ph["stale_goals"] == 0 and ph["max_age_ms"] < (STALE_S + 0.05) * 1e3, (ph["kind"], ph["max_age_ms"])
     assert p.returncode == 0, text[-3000:]

@@ -21,7 +21,8 @@ processes of their own (so that in the two-host run they can sit on either host)
 * ``agents.py partner --topic T --schedule RATE:SECONDS,...`` publishes the partner's pose (a
   slow circle of radius :data:`RADIUS_M` with a yaw oscillation, see :func:`partner_pose`) at each
   rate of the schedule in turn, holding the last one until SIGINT/SIGTERM. It prints
-  ``segment K RATE T_NS`` when a segment begins (monotonic ns), ``done K N T_NS`` when it ends
+  ``origin T`` (the wall-clock time, s, of its motion's t = 0), ``segment K RATE T_NS`` when a
+  segment begins (monotonic ns), ``done K N T_NS`` when it ends
   (N poses sent) and ``sent N`` at the end.
 * ``agents.py recorder --out FILE.npz`` records the goal stream, the tracked leader and the
   ``ccdmp`` node's ``~/state`` with their arrival times (monotonic ns, shared by every process of
@@ -102,6 +103,7 @@ def run_partner(args) -> None:
         time.sleep(0.02)
     sent = 0
     t_origin = time.time()
+    print(f"origin {t_origin!r}", flush=True)  # partner_pose(stamp - origin): what goals can be traced back to
     for k, (rate, seconds) in enumerate(_schedule(args.schedule)):
         start = time.monotonic()
         print(f"segment {k} {rate:g} {time.monotonic_ns()}", flush=True)

@@ -97,8 +97,10 @@ def report(args, rec, procs, sampler, alive, work) -> bool:
                      fmt(goal["arrival_gap"]), f"{fmt(tr['rss0'])} -> {fmt(tr['rss1'])}", fmt(tr["cpu"], 0),
                      fmt(cc["cpu"], 0)])
         for what, fig in (("tracker output", lead), ("goal stream", goal)):
-            checks.add(f"{what} never stopped ({name})", fig["arrival_gap"] < STALE_TIMEOUT_S * 1e3,
-                       f"largest gap {fmt(fig['arrival_gap'])} ms (staleness timeout {STALE_TIMEOUT_S * 1e3:g} ms)")
+            # the stamps: the goals' are the node's publish times, the tracker's its samples' (5 kHz apart)
+            checks.add(f"{what} never stopped ({name})", fig["stamp_gap"] < STALE_TIMEOUT_S * 1e3,
+                       f"largest gap between stamps {fmt(fig['stamp_gap'])} ms (staleness timeout "
+                       f"{STALE_TIMEOUT_S * 1e3:g} ms; at the recorder {fmt(fig['arrival_gap'])} ms)")
         if name == "flood":
             flood_mem = tr
     m = in_window(rec["goal_arrival"], rec["goal_arrival"][0], rec["goal_arrival"][-1] + 1)

@@ -240,30 +240,32 @@ def stream_figures(arrival, stamp, t0: int, t1: int) -> dict:
     return out
 
 
-def goal_steps(stamp, pose) -> dict:
+def goal_steps(stamp, pose, pause_s: float = STALE_TIMEOUT_S) -> dict:
     """
     Measure the goal's steps between consecutive goals: the largest (m, rad), and those over the limits.
 
-    A step's limit is ``max_speed * dt`` with ``dt`` the time between the two goals' stamps (the
-    limiter's own tick length) up to ``MAX_TICK_S``. After a longer gap (the stream paused or
-    stopped) the goal moves on from rest where it was, so the first step after it may be no longer
-    than two of the stream's typical ticks (its median stamp period) at the speed limit: a goal that
-    reappears elsewhere is a jump. ``over`` counts steps more than 1 % (and 1 um, 1 urad) over their
-    limit, ``after_gap`` is the largest step (m) after a gap, ``nonfinite`` counts goals with a NaN or Inf.
+    A step's limit is ``max_speed * dt`` with ``dt`` the time between the two goals' stamps up to
+    ``MAX_TICK_S``: the limiter's own tick length (after a stall of the control loop the goal moves
+    on as if that long had passed). After a gap longer than ``pause_s`` (the stream paused: its
+    leader went stale) the goal moves on from rest where it stopped, so the first step after it may
+    be no longer than two of the stream's typical ticks (its median stamp period) at the speed
+    limit: a goal that reappears elsewhere after a pause is a jump. ``over`` counts steps more than
+    1 % (and 1 um, 1 urad) over their limit, ``after_pause`` is the largest step (m) after a pause,
+    ``nonfinite`` counts goals with a NaN or Inf.
     """
-    out = {"n": int(stamp.size), "linear": 0.0, "angular": 0.0, "over": 0, "after_gap": 0.0,
+    out = {"n": int(stamp.size), "linear": 0.0, "angular": 0.0, "over": 0, "after_pause": 0.0,
            "nonfinite": int((~np.isfinite(pose)).any(axis=1).sum()) if pose.size else 0}
     if stamp.size < 2:
         return out
     gap = np.diff(stamp) * 1e-9
-    tick = float(np.median(gap))
-    dt = np.where(gap > MAX_TICK_S, 2.0 * tick, gap)
+    paused = gap > pause_s
+    dt = np.where(paused, 2.0 * float(np.median(gap)), np.minimum(gap, MAX_TICK_S))
     lin = np.linalg.norm(np.diff(pose[:, :3], axis=0), axis=1)
     dots = np.abs(np.sum(pose[1:, 3:] * pose[:-1, 3:], axis=1))
     ang = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
     over = (lin > MAX_LINEAR_SPEED * dt * 1.01 + 1e-6) | (ang > MAX_ANGULAR_SPEED * dt * 1.01 + 1e-6)
     out.update(linear=float(lin.max()), angular=float(ang.max()), over=int(over.sum()),
-               after_gap=float(lin[gap > MAX_TICK_S].max()) if (gap > MAX_TICK_S).any() else 0.0)
+               after_pause=float(lin[paused].max()) if paused.any() else 0.0)
     return out
 
 
@@ -362,3 +364,33 @@ def offset_drift(local, mask_a, mask_b) -> tuple[float, float]:
     qa, qb = np.nanmean(a[:, 3:], axis=0), np.nanmean(b[:, 3:], axis=0)
     qa, qb = qa / np.linalg.norm(qa), qb / np.linalg.norm(qb)
     return dp, float(2.0 * np.arccos(min(1.0, abs(float(qa @ qb)))))
+
+
+def trace_goals(goal_stamp, goal_pose, local_ref, origin_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Trace each goal back to the partner sample it was computed from: ``(age s, residual m)``.
+
+    Once the handover motion has ended the goal is ``compose(leader, local_ref)``; the leader that a
+    goal implies is on the partner's known path (``agents.partner_pose``, a circle of period
+    ``CIRCLE_PERIOD_S`` from ``origin_s``), whose angle gives the sample's measurement time modulo the
+    period, so the age of the information in the goal (goal stamp - measurement, one clock) needs
+    nothing but the goal itself: it is what the ``ccdmp`` node used, whatever other readers got.
+    ``residual`` is how far the implied leader is from the path at that time (position, m, plus
+    the yaw's error times 0.1 m): small when the goal follows a leader sample, large while the goal
+    is in transit (catching up after a pause, the motion's start). Ages are in
+    [-0.5, period - 0.5) s.
+    """
+    import agents
+    from ccdmp_ros.core import quaternion as quat
+
+    period = agents.CIRCLE_PERIOD_S
+    lq = quat.multiply(goal_pose[:, 3:], quat.conjugate(local_ref[3:]))
+    lp = goal_pose[:, :3] - quat.rotate(lq, np.broadcast_to(local_ref[:3], (lq.shape[0], 3)))
+    angle = np.arctan2(lp[:, 1] - agents.CENTER[1], lp[:, 0] - agents.CENTER[0])
+    t_rel = goal_stamp * 1e-9 - origin_s
+    age = np.mod(t_rel - angle / (2 * np.pi) * period + 0.5, period) - 0.5
+    expected = np.array([agents.partner_pose(t) for t in t_rel - age])
+    pos_err = np.linalg.norm(lp - expected[:, :3], axis=1)
+    dots = np.abs(np.sum(lq * expected[:, 3:], axis=1))
+    yaw_err = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))
+    return age, pos_err + 0.1 * yaw_err

@@ -109,9 +109,10 @@ def report(args, rec, procs, sampler, alive, span, work) -> bool:
         figs.append(fig)
     checks = Checks()
     whole = stream_figures(rec["goal_arrival"], rec["goal_stamp"], start, end)
-    checks.add("goal stream never stopped", whole["arrival_gap"] < STALE_TIMEOUT_S * 1e3,
-               f"largest gap {fmt(whole['arrival_gap'])} ms over {args.duration:g} s "
-               f"(staleness timeout {STALE_TIMEOUT_S * 1e3:g} ms)")
+    # the node's stamps (its publish times): the recorder's own stalls on a loaded machine do not count
+    checks.add("goal stream never stopped", whole["stamp_gap"] < STALE_TIMEOUT_S * 1e3,
+               f"largest gap between goal stamps {fmt(whole['stamp_gap'])} ms over {args.duration:g} s "
+               f"(staleness timeout {STALE_TIMEOUT_S * 1e3:g} ms; at the recorder {fmt(whole['arrival_gap'])} ms)")
     m = in_window(rec["goal_arrival"], start, end)
     steps = goal_steps(rec["goal_stamp"][m], rec["goal_pose"][m])
     checks.add("goals within the goal limits", steps["over"] == 0,

@@ -28,13 +28,16 @@ on A's end, ``--congest``: a third of the rate the leader stream needs, a queue 
 most samples are lost, the others arrive nearly in time) and ``congest-deep`` (``--congest-deep``: a
 twelfth, a queue of 1.5 s: samples arrive late rather than not at all), removed at the phase's end.
 
-Figures per phase: goal rate, largest gap between goals (arrival and stamps), leader rate on B,
-largest goal step (m, rad) and steps over the limits, the largest age of the leader sample behind
-a goal (partner measurement -> goal stamp, one clock for all namespaces) and the goals whose
-leader was older than the staleness timeout (stale goals presented as fresh), the ``~/state``
-texts seen, and after each fault the time to recover: link restored -> first fresh leader pose on
-B -> first goal -> goals following again (within 5 mm and 0.05 rad of where the leader's pose
-puts them).
+Figures per phase: goal rate, largest gap between goals (arrival and stamps), leader rate on B
+(at the recorder), largest goal step (m, rad) and steps over the limits, the oldest leader sample
+behind a goal and the goals computed from a sample older than the staleness timeout (stale goals
+presented as fresh), the ``~/state`` texts seen, and after each fault the time to recover: link
+restored -> first fresh leader pose on B -> first goal -> goals following a fresh sample again.
+Which sample a goal was computed from is read from the goal itself (``rel_common.trace_goals``:
+the partner's path is known, so the leader a goal implies gives its measurement time; one clock for
+all namespaces): it is what the node used, whatever the recorder's own reader got (under
+congestion the two readers on B do not get the same samples). Goals that imply no point of the
+path (catching up after a pause) are counted as in transit.
 
 Exits 1 if a safety property fails: a goal over the limits or not finite, a stale goal presented
 as fresh, no recovery within ``--max-recovery-s``, a process that ended, or namespaces left
@@ -53,9 +56,9 @@ import time
 
 import netns
 import numpy as np
-from rel_common import (agent_cmd, Checks, fmt, goal_in_leader_frame, goal_steps, leader_age_at, learn_handover_model,
-                        load_record, markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, node_cmd, Proc, ros_env,
-                        STALE_TIMEOUT_S, stream_figures, wait_for)
+from rel_common import (agent_cmd, Checks, fmt, goal_in_leader_frame, goal_steps, learn_handover_model, load_record,
+                        markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, node_cmd, Proc, ros_env, STALE_TIMEOUT_S,
+                        stream_figures, trace_goals, wait_for)
 
 DEFAULT_PHASES = "steady:5,cut:3,steady:5,congest:5,steady:5,congest-deep:5,steady:5"
 FAULTS = ("cut", "congest", "congest-deep")
@@ -64,7 +67,10 @@ WARM_S = 3.0  # the discrete handover motion (2 s) ends before the first phase
 FRESH_S = 0.05
 #: A goal presented with its leader older than the staleness timeout by more than this is stale.
 STALE_MARGIN_S = 0.05
-FOLLOW_M, FOLLOW_RAD = 0.005, 0.05
+#: A goal follows a leader sample when the leader it implies is this close to the partner's path (m).
+TRACE_M = 0.005
+#: Goals follow the leader again after a fault once they follow a sample this young (s).
+FOLLOWING_AGE_S = 0.1
 
 
 def parse_phases(text: str) -> list:
@@ -155,18 +161,20 @@ def run(args) -> tuple[bool, dict]:
     return analyse(args, rec, done, alive, left, wall_minus_mono, procs, work)
 
 
-def _phase_figures(rec, kind, t0, t1, sent, age, stale_s) -> dict:
+def _phase_figures(rec, kind, t0, t1, sent, trace, stale_s) -> dict:
     goal = stream_figures(rec["goal_arrival"], rec["goal_stamp"], t0, t1)
     lead = stream_figures(rec["leader_arrival"], rec["leader_stamp"], t0, t1)
     i0 = max(0, int(np.searchsorted(rec["goal_arrival"], t0)) - 1)  # with the step into the phase
     i1 = int(np.searchsorted(rec["goal_arrival"], t1))
-    steps = goal_steps(rec["goal_stamp"][i0:i1], rec["goal_pose"][i0:i1])
-    a = age[i0 + 1:i1] if i1 > i0 + 1 else np.array([])
+    steps = goal_steps(rec["goal_stamp"][i0:i1], rec["goal_pose"][i0:i1], stale_s)
+    age, resid = trace[0][i0 + 1:i1], trace[1][i0 + 1:i1]
+    a = age[resid < TRACE_M]
     stale = int(np.sum(a > stale_s + STALE_MARGIN_S))
     states = _states(rec, t0, t1)
     return {"kind": kind, "t0": t0, "t1": t1, "goal": goal, "leader": lead, "steps": steps,
             "max_age_ms": float(np.nanmax(a) * 1e3) if a.size else float("nan"), "stale_goals": stale,
-            "states": states, "link_kbit_s": sent * 8e-3 / ((t1 - t0) * 1e-9)}
+            "in_transit": int(np.sum(resid >= TRACE_M)), "states": states,
+            "link_kbit_s": sent * 8e-3 / ((t1 - t0) * 1e-9)}
 
 
 def _states(rec, t0, t1) -> list:
@@ -180,10 +188,8 @@ def _states(rec, t0, t1) -> list:
     return out
 
 
-def _recovery(rec, t_end, wall_minus_mono, local_ref) -> dict:
+def _recovery(rec, t_end, wall_minus_mono, trace) -> dict:
     """Link restored at ``t_end`` -> first fresh leader on B -> first goal -> goals following again (s)."""
-    from ccdmp_ros.core.poses import angle_between, compose
-
     la, ls = rec["leader_arrival"], rec["leader_stamp"]
     fresh = np.nonzero((la >= t_end) & ((la + wall_minus_mono - ls) * 1e-9 < FRESH_S))[0]
     out = {"fresh_s": float("nan"), "first_goal_s": float("nan"), "following_s": float("nan")}
@@ -196,11 +202,7 @@ def _recovery(rec, t_end, wall_minus_mono, local_ref) -> dict:
     if not after.size:
         return out
     out["first_goal_s"] = (ga[after[0]] - t_fresh) * 1e-9
-    idx = np.searchsorted(la, ga[after], side="right") - 1
-    target = compose(rec["leader_pose"][idx], local_ref)
-    goal = rec["goal_pose"][after]
-    ok = (np.linalg.norm(goal[:, :3] - target[:, :3], axis=1) < FOLLOW_M) & \
-         (angle_between(goal[:, 3:], target[:, 3:]) < FOLLOW_RAD)
+    ok = (trace[1][after] < TRACE_M) & (trace[0][after] < FOLLOWING_AGE_S)
     if ok.any():
         out["following_s"] = (ga[after[np.argmax(ok)]] - t_fresh) * 1e-9
     return out
@@ -208,19 +210,20 @@ def _recovery(rec, t_end, wall_minus_mono, local_ref) -> dict:
 
 def analyse(args, rec, done, alive, left, wall_minus_mono, procs, work) -> tuple[bool, dict]:
     """Figures per phase and recovery, the checks; print them; ``(ok, figures)``."""
-    age = leader_age_at(rec["goal_arrival"], rec["goal_stamp"], rec["leader_arrival"], rec["leader_stamp"])
     local = goal_in_leader_frame(rec)
     first = next(d for d in done if d[0] == "steady")
     m = (rec["goal_arrival"] >= first[1]) & (rec["goal_arrival"] < first[2])
     local_ref = np.nanmedian(local[m], axis=0)
     local_ref[3:] /= np.linalg.norm(local_ref[3:])
-    figs = [_phase_figures(rec, kind, t0, t1, sent, age, args.stale_s) for kind, t0, t1, sent in done]
+    origin = next(float(line.split()[1]) for _t, line in procs["partner"].lines if line.startswith("origin"))
+    trace = trace_goals(rec["goal_stamp"], rec["goal_pose"], local_ref, origin)
+    figs = [_phase_figures(rec, kind, t0, t1, sent, trace, args.stale_s) for kind, t0, t1, sent in done]
     for f in figs:
         if f["kind"] == "cut" and f["leader"]["arrival_gap"] < 0.5e3 * (f["t1"] - f["t0"]) * 1e-9:
             raise RuntimeError(f"the cut did not cut the leader stream (largest gap on host B "
                                f"{f['leader']['arrival_gap']:.0f} ms): the hosts are not separated (logs: {work})")
     for f in figs:
-        f["recovery"] = _recovery(rec, f["t1"], wall_minus_mono, local_ref) if f["kind"] in FAULTS else None
+        f["recovery"] = _recovery(rec, f["t1"], wall_minus_mono, trace) if f["kind"] in FAULTS else None
     checks = _checks(args, figs, alive, left, procs)
     print_tables(args, figs, checks, work)
     return checks.ok(), {"phases": figs, "alive": alive, "namespaces_left": left, "checks": checks.rows}
@@ -256,7 +259,9 @@ def print_tables(args, figs, checks, work) -> None:
         g, ld, s = f["goal"], f["leader"], f["steps"]
         rows.append([f"{k} {f['kind']}", f"{(f['t1'] - f['t0']) * 1e-9:.1f}", fmt(f["link_kbit_s"], 0),
                      fmt(ld["rate"]), fmt(g["rate"]), fmt(g["arrival_gap"]), fmt(g["stamp_gap"]),
-                     f"{s['linear'] * 1e3:.2f} / {s['angular']:.4f}", fmt(f["max_age_ms"]), f["stale_goals"],
+                     f"{s['linear'] * 1e3:.2f} / {s['angular']:.4f}", f"{s['after_pause'] * 1e3:.2f}",
+                     fmt(f["max_age_ms"]), f["stale_goals"],
+                     f["in_transit"],
                      "; ".join(f["states"])])
         r = f["recovery"]
         if r is not None:
@@ -268,9 +273,11 @@ def print_tables(args, figs, checks, work) -> None:
           f"deep {args.congest_deep} (queue up to {queue_s(*_tbf(args, 'congest-deep')):.2f} s)\n")
     print(markdown_table(["phase", "s", "link A->B (kbit/s)", "leader on B (Hz)", "goals (Hz)",
                           "largest goal gap (ms)", "largest stamp gap (ms)", "largest goal step (mm / rad)",
-                          "oldest leader behind a goal (ms)", "stale goals", "~/state"], rows))
+                          "largest step after a pause (mm)",
+                          "oldest leader sample behind a goal (ms)", "stale goals", "goals in transit",
+                          "~/state"], rows))
     print("\nRecovery after each fault (ms): the link restored -> the first fresh leader pose on B -> the first "
-          "goal after it -> goals following again (within 5 mm, 0.05 rad)\n")
+          f"goal after it -> goals following a leader sample under {FOLLOWING_AGE_S * 1e3:g} ms old again\n")
     print(markdown_table(["fault", "fresh leader after (ms)", "first goal after it (ms)",
                           "following after it (ms)"], rec_rows))
     print()
