@@ -37,7 +37,9 @@ Which sample a goal was computed from is read from the goal itself (``rel_common
 the partner's path is known, so the leader a goal implies gives its measurement time; one clock for
 all namespaces): it is what the node used, whatever the recorder's own reader got (under
 congestion the two readers on B do not get the same samples). Goals that imply no point of the
-path (catching up after a pause) are counted as in transit.
+path, and those catching up after a pause (until one follows a fresh sample, 0.5 s at most: the
+goal moves on from where it stopped, so at first it still implies the old sample), are counted as
+in transit, not as stale.
 
 Exits 1 if a safety property fails: a goal over the limits or not finite, a stale goal presented
 as fresh, no recovery within ``--max-recovery-s``, a process that ended, or namespaces left
@@ -57,8 +59,8 @@ import time
 import netns
 import numpy as np
 from rel_common import (agent_cmd, Checks, fmt, goal_in_leader_frame, goal_steps, learn_handover_model, load_record,
-                        markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, node_cmd, Proc, ros_env, STALE_TIMEOUT_S,
-                        stream_figures, trace_goals, wait_for)
+                        markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, MAX_TICK_S, node_cmd, Proc, ros_env,
+                        STALE_TIMEOUT_S, stream_figures, trace_goals, wait_for)
 
 DEFAULT_PHASES = "steady:5,cut:3,steady:5,congest:5,steady:5,congest-deep:5,steady:5"
 FAULTS = ("cut", "congest", "congest-deep")
@@ -71,6 +73,8 @@ STALE_MARGIN_S = 0.05
 TRACE_M = 0.005
 #: Goals follow the leader again after a fault once they follow a sample this young (s).
 FOLLOWING_AGE_S = 0.1
+#: Longest a goal is taken to be catching up after a pause (s).
+CATCH_UP_S = 0.5
 
 
 def parse_phases(text: str) -> list:
@@ -161,19 +165,37 @@ def run(args) -> tuple[bool, dict]:
     return analyse(args, rec, done, alive, left, wall_minus_mono, procs, work)
 
 
+def catching_up(goal_stamp, trace, gap_s: float = MAX_TICK_S) -> np.ndarray:
+    """
+    Mark the goals that catch up after a pause (a stamp gap over ``gap_s``: a pause can be short).
+
+    The goal moves on from rest where it stopped, so its first goals still imply the leader sample
+    it stopped at: they are in transit, not stale goals, until the first goal that follows a fresh
+    sample again, and for at most :data:`CATCH_UP_S`.
+    """
+    out = np.zeros(goal_stamp.size, dtype=bool)
+    fresh = (trace[1] < TRACE_M) & (trace[0] < FOLLOWING_AGE_S)
+    for k in np.nonzero(np.diff(goal_stamp) > gap_s * 1e9)[0] + 1:
+        end = int(np.searchsorted(goal_stamp, goal_stamp[k] + int(CATCH_UP_S * 1e9)))
+        hit = np.nonzero(fresh[k:end])[0]
+        out[k:k + hit[0] if hit.size else end] = True
+    return out
+
+
 def _phase_figures(rec, kind, t0, t1, sent, trace, stale_s) -> dict:
     goal = stream_figures(rec["goal_arrival"], rec["goal_stamp"], t0, t1)
     lead = stream_figures(rec["leader_arrival"], rec["leader_stamp"], t0, t1)
     i0 = max(0, int(np.searchsorted(rec["goal_arrival"], t0)) - 1)  # with the step into the phase
     i1 = int(np.searchsorted(rec["goal_arrival"], t1))
     steps = goal_steps(rec["goal_stamp"][i0:i1], rec["goal_pose"][i0:i1], stale_s)
-    age, resid = trace[0][i0 + 1:i1], trace[1][i0 + 1:i1]
-    a = age[resid < TRACE_M]
+    age, resid, moving = trace[0][i0 + 1:i1], trace[1][i0 + 1:i1], trace[2][i0 + 1:i1]
+    transit = (resid >= TRACE_M) | moving
+    a = age[~transit]
     stale = int(np.sum(a > stale_s + STALE_MARGIN_S))
     states = _states(rec, t0, t1)
     return {"kind": kind, "t0": t0, "t1": t1, "goal": goal, "leader": lead, "steps": steps,
             "max_age_ms": float(np.nanmax(a) * 1e3) if a.size else float("nan"), "stale_goals": stale,
-            "in_transit": int(np.sum(resid >= TRACE_M)), "states": states,
+            "in_transit": int(np.sum(transit)), "states": states,
             "link_kbit_s": sent * 8e-3 / ((t1 - t0) * 1e-9)}
 
 
@@ -217,6 +239,7 @@ def analyse(args, rec, done, alive, left, wall_minus_mono, procs, work) -> tuple
     local_ref[3:] /= np.linalg.norm(local_ref[3:])
     origin = next(float(line.split()[1]) for _t, line in procs["partner"].lines if line.startswith("origin"))
     trace = trace_goals(rec["goal_stamp"], rec["goal_pose"], local_ref, origin)
+    trace = (*trace, catching_up(rec["goal_stamp"], trace))
     figs = [_phase_figures(rec, kind, t0, t1, sent, trace, args.stale_s) for kind, t0, t1, sent in done]
     for f in figs:
         if f["kind"] == "cut" and f["leader"]["arrival_gap"] < 0.5e3 * (f["t1"] - f["t0"]) * 1e-9:
@@ -272,7 +295,7 @@ def print_tables(args, figs, checks, work) -> None:
           f"congestion: tbf rate, burst, latency {args.congest} (queue up to {queue_s(*_tbf(args, 'congest')):.2f} s), "
           f"deep {args.congest_deep} (queue up to {queue_s(*_tbf(args, 'congest-deep')):.2f} s)\n")
     print(markdown_table(["phase", "s", "link A->B (kbit/s)", "leader on B (Hz)", "goals (Hz)",
-                          "largest goal gap (ms)", "largest stamp gap (ms)", "largest goal step (mm / rad)",
+                          "largest gap at the recorder (ms)", "largest stamp gap (ms)", "largest goal step (mm / rad)",
                           "largest step after a pause (mm)",
                           "oldest leader sample behind a goal (ms)", "stale goals", "goals in transit",
                           "~/state"], rows))
