@@ -159,16 +159,7 @@ class GoalLimiter:
         tw = target_twist.tolist() if hasattr(target_twist, "tolist") else list(target_twist)
         g = self._goal
         if g is None:
-            ref = self._sign_ref
-            if ref is not None and ref[0] * t[3] + ref[1] * t[4] + ref[2] * t[5] + ref[3] * t[6] < 0.0:
-                t[3], t[4], t[5], t[6] = -t[3], -t[4], -t[5], -t[6]  # a new start keeps the sign too
-            self._goal = list(t)
-            self._prev_target = t[:3]
-            self._v = tw[:3]
-            self.pose[:] = t
-            self.twist[:] = tw
-            self.limited = False
-            return self.pose, self.twist
+            return self._first(t, tw)
         if not dt > 0.0:
             return self.pose, self.twist
         speed_hit, accel_hit, v, lagging = self._linear(t, tw, dt)
@@ -184,6 +175,19 @@ class GoalLimiter:
         # the CCDMP's own twist while the goal is the target; the goal's velocity while it catches up
         self.twist[0:3] = v if (speed_hit or accel_hit or lagging) else tw[:3]
         self.twist[3:6] = w if (turn_hit or turn_lagging) else tw[3:]
+        return self.pose, self.twist
+
+    def _first(self, t: list, tw: list) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Take the first target after :meth:`clear` as it is, on the last goal's sign."""
+        ref = self._sign_ref
+        if ref is not None and ref[0] * t[3] + ref[1] * t[4] + ref[2] * t[5] + ref[3] * t[6] < 0.0:
+            t[3], t[4], t[5], t[6] = -t[3], -t[4], -t[5], -t[6]  # a new start keeps the sign too
+        self._goal = list(t)
+        self._prev_target = t[:3]
+        self._v = tw[:3]
+        self.pose[:] = t
+        self.twist[:] = tw
+        self.limited = False
         return self.pose, self.twist
 
     def _linear(self, t: list, tw: list, dt: float) -> tuple[bool, bool, list, bool]:

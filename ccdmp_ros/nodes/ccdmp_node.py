@@ -78,8 +78,10 @@ amplitude_scale : double, default 1.0 (> 0)
 autostart : bool, default true
     Start a run as soon as a model is loaded (at start-up or after a reload).
 stale_timeout_s : double, default 0.5
-    The leader is stale when its last accepted message arrived longer ago (ROS clock); a stale
-    leader pauses the run (no goals, the canonical clock stops) until it is fresh again. In
+    The leader is stale when its last accepted message arrived longer ago (ROS clock), counting
+    the time it waited in a queue on the way (its delay ``arrival - stamp`` over the smallest of
+    the last 10 s: no clock synchronisation needed, :mod:`ccdmp_ros.nodes.leader_freshness`); a
+    stale leader pauses the run (no goals, the canonical clock stops) until it is fresh again. In
     [0.001, 86400] (1 ms to a day).
 wait_for_subscriber : bool, default true
     Begin a run only once ``goal_topic`` has a subscriber: nobody is executing a motion nobody
@@ -148,6 +150,7 @@ from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.limits import LimitHits
 from ccdmp_ros.core.poses import IDENTITY, normalized_scalar
 from ccdmp_ros.nodes.goal_stream import GoalStream, PathPlanner
+from ccdmp_ros.nodes.leader_freshness import LeaderDelay
 from ccdmp_ros.nodes.run_state import (ACTIVE, diagnostic_status, load_run_model, RunState, RunStats,
                                        state_text)
 from ccdmp_ros.ros.control_loop import ControlLoop
@@ -334,6 +337,7 @@ class CCDMPNode(Node):
         self._frame = p["world_frame"]
         self._frame_bytes = self._frame.encode()
         self._stale_ns = int(p["stale_timeout_s"] * 1e9)
+        self._leader_delay = LeaderDelay(self._stale_ns)
         self._leader = np.zeros(7)
         self._leader_scratch = np.zeros(7)
         self._leader_arrival_ns = None
@@ -540,11 +544,7 @@ class CCDMPNode(Node):
             return
         t = now_ns * 1e-9
         if self._use_topic and now_ns - self._leader_arrival_ns > self._stale_ns:
-            self.model.pause(t)
-            self.goals.hold()
-            self._set_state(PAUSED, f"leader on {self.params['leader_topic']} stale (no pose for over "
-                                    f"{self.params['stale_timeout_s']:g} s)")
-            stats.stale_pauses += 1
+            self._pause_stale(t)
             return
         try:
             pose, twist = self.model.step(t, self._leader if self._use_topic else None)
@@ -562,6 +562,16 @@ class CCDMPNode(Node):
             stats.overruns += 1
             if dt > stats.max_callback_s:
                 stats.max_callback_s = dt
+
+    def _pause_stale(self, t: float) -> None:
+        """Pause the run, the goal at rest: the leader went stale (silent, or its poses arrive late)."""
+        self.model.pause(t)
+        self.goals.hold()
+        late = self._leader_delay.delay_ns * 1e-9
+        self._set_state(PAUSED, f"leader on {self.params['leader_topic']} stale (no pose for over "
+                                f"{self.params['stale_timeout_s']:g} s" +
+                        (f"; its poses arrive {late:.2f} s late)" if late > 0.05 else ")"))
+        self.stats.stale_pauses += 1
 
     def _tick_not_running(self, now_ns: int) -> bool:
         """Slow path: begin a waiting run, resume a paused one. True if it now runs."""
@@ -621,14 +631,16 @@ class CCDMPNode(Node):
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
         # serialized messages (msg_adapters.cdr): a fraction of the cost of message objects
-        _stamp, kind, reason = accept_pose_stamped(raw, self._leader_scratch, self._frame_bytes)
+        stamp, kind, reason = accept_pose_stamped(raw, self._leader_scratch, self._frame_bytes)
         if kind is not None:
             self.stats.dropped_leader += 1
             self._throttle.warn(f"leader_{kind}", f"dropped a leader pose: {reason}")
             return
         with self._lock:
             self._leader[:] = self._leader_scratch
-            self._leader_arrival_ns = self.get_clock().now().nanoseconds
+            # a pose that waited in a queue counts as having arrived that much earlier: stale if late
+            self._leader_arrival_ns = self._leader_delay.effective_arrival_ns(
+                self.get_clock().now().nanoseconds, stamp)
             self.stats.leader_msgs += 1
 
     def _on_follower(self, raw: bytes) -> None:
@@ -643,6 +655,7 @@ class CCDMPNode(Node):
     def _on_jump(self, info) -> None:
         with self._lock:
             self._leader_arrival_ns = None
+            self._leader_delay.reset()
             self._have_follower = False
             self._last_tick_ns = None
             if self.state in ACTIVE:
@@ -664,6 +677,7 @@ class CCDMPNode(Node):
             self._last_tick_ns = None
         if "stale_timeout_s" in changed:
             self._stale_ns = int(changed["stale_timeout_s"] * 1e9)
+            self._leader_delay.stale_ns = self._stale_ns
         if "world_frame" in changed:
             self._frame = changed["world_frame"]
             self._frame_bytes = self._frame.encode()
