@@ -295,22 +295,23 @@ class DiscreteProgressEstimator:
         """
         if not t >= self._t_call:
             raise CCDMPError(f"partner progress: time {t!r} is before the last one ({self._t_call!r})")
-        x = pose.tolist() if hasattr(pose, "tolist") else list(pose)
         if self.mode == TIME:
             return self._advance_time(t)
         if not self._started and t - self._t0 > self._start_timeout:
             self._fall_back(t, "no onset")
             return self._advance_time(t)
+        x = list(pose) if isinstance(pose, tuple) else pose.tolist() if hasattr(pose, "tolist") else list(pose)
         if x != self._last:
             dt = t - self._t_obs
             if dt > 0.0:
                 self._observe(t, dt, x)
+                if self.mode == TIME:
+                    return self._advance_time(t)
         elif t - self._t_new > max(2.5 * self._dt_obs, self._silence_s) and self._v != 0.0:
             self._v = 0.0  # silent: at rest
             self._classify(t)
-        if self.mode == TIME:
-            return self._advance_time(t)
-        return self._follow(t, self._target())
+        # the target: the larger evidence, or past the end once arrived
+        return self._follow(t, math.inf if self._arrived else self._s_a if self._s_a > self._s_b else self._s_b)
 
     def _observe(self, t, dt, x):
         """Filter the new pose, update the excursion, its rate and the evidence."""
@@ -321,17 +322,19 @@ class DiscreteProgressEstimator:
         if dt != self._gains_dt:
             self._set_filter_gains(dt)
         a = self._gain_pose
-        q0 = self._q0
+        qx, qy, qz, qw = self._q0
+        x0, x1, x2, x3, x4, x5, x6 = x
         # the rotation angle (rad) from the start orientation
-        d = abs(q0[0] * x[3] + q0[1] * x[4] + q0[2] * x[5] + q0[3] * x[6])
+        d = abs(qx * x3 + qy * x4 + qz * x5 + qw * x6)
         ang = 2.0 * math.acos(d) if d < 1.0 else 0.0
-        f[0] += a * (x[0] - f[0])
-        f[1] += a * (x[1] - f[1])
-        f[2] += a * (x[2] - f[2])
-        f[3] += a * (ang - f[3])
+        f0, f1, f2, f3 = f
+        f[0] = f0 = f0 + a * (x0 - f0)
+        f[1] = f1 = f1 + a * (x1 - f1)
+        f[2] = f2 = f2 + a * (x2 - f2)
+        f[3] = f3 = f3 + a * (ang - f3)
         p0 = self._anchor
-        dx, dy, dz = f[0] - p0[0], f[1] - p0[1], f[2] - p0[2]
-        dr = self._rotation_length * (f[3] - self._anchor_angle)
+        dx, dy, dz = f0 - p0[0], f1 - p0[1], f2 - p0[2]
+        dr = self._rotation_length * (f3 - self._anchor_angle)
         e = math.sqrt(dx * dx + dy * dy + dz * dz + dr * dr)
         if not self._started:
             self._before_onset(t, dt, e)
@@ -368,22 +371,27 @@ class DiscreteProgressEstimator:
 
     def _evidence(self, t, dt):
         """Distance and speed-profile evidence of the progress, the peak and the off-path checks."""
-        x, v = self._x + self._lag * self._v, self._v
+        v, xf = self._v, self._x
+        x = xf + self._lag * v
         if x > self._x_hi:
             return self._fall_back(t, "too far")
         if v > self._v_pk and not self._resuming:
             self._v_pk = v
             # the pace, from the time from the onset to the speed peak (scale-free)
             self._pace = min((self.s_peak - self._s_on) / max(t - self._lag - self._t_onset, 1e-3), self._max_rate)
-        gain = self._x - self._x_max  # new excursion (uncompensated: the lag compensation overshoots)
+        gain = xf - self._x_max  # new excursion (uncompensated: the lag compensation overshoots)
         if gain > 0.0:
-            self._x_max = self._x  # _moving_back's first case, written out: most poses add excursion
+            self._x_max = xf  # _moving_back's first case, written out: most poses add excursion
             self._t_back = None
         elif self._moving_back(t, v, gain):
             return None
         if self._arrived:
             return None
-        self._s_a = max(self._s_a, min(_lookup(self._x_inv, x), self.s_peak))
+        s_a = _lookup(self._x_inv, x)
+        if s_a > self.s_peak:
+            s_a = self.s_peak
+        if s_a > self._s_a:
+            self._s_a = s_a
         if self._resuming and v < self._v_prev:
             self._resuming = False  # the speed has come back to its peak after the pause
         self._v_prev = v
@@ -438,11 +446,6 @@ class DiscreteProgressEstimator:
                 self._resuming = True  # a pause (or a reversal)
                 self._v_prev = self._v
 
-    def _target(self):
-        if self._arrived:
-            return math.inf
-        return self._s_a if self._s_a > self._s_b else self._s_b
-
     # --- output ------------------------------------------------------------------------------
     def _follow(self, t, target):
         """Move the progress towards ``target`` from below, bounded per update; after 1 at pace 1."""
@@ -452,13 +455,21 @@ class DiscreteProgressEstimator:
         if self._arrived and s >= 1.0:
             step = self.rate * dt
         else:
-            step = min(max(target - s, 0.0), self._max_rate * dt, self._max_step)
-        self.progress = s + step
+            step = target - s
+            if step < 0.0:
+                step = 0.0
+            bound = self._max_rate * dt
+            if bound > self._max_step:
+                bound = self._max_step
+            if step > bound:
+                step = bound
+        s += step
+        self.progress = s
         if dt > 0.0:
             if dt != self._speed_gain_dt:
                 self._speed_gain_dt, self._speed_gain = dt, 1.0 - math.exp(-dt / SPEED_FILTER_S)
             self.speed += self._speed_gain * (step / (self.rate * dt) - self.speed)
-        return self.progress
+        return s
 
     def _fall_back(self, t, reason):
         """Switch to time for the rest of the run, from the current progress and speed."""
