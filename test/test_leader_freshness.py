@@ -62,3 +62,26 @@ def test_zero_stamps_and_a_replay_are_judged_by_arrival():
     # a bag replayed: its stamps jump back a minute; no delay is taken from that
     arrival = int(2.1e9)
     assert delay.effective_arrival_ns(arrival, arrival - OFFSET - 60_000 * MS) == arrival
+
+
+def test_a_sample_republished_with_its_stamp_adds_no_delay():
+    """The tracker repeats its partner's last sample at its own rate (a held pose: for seconds)."""
+    delay = LeaderDelay(STALE)
+    feed(delay, 1.0, lambda t: 0.0)
+    stamp = int(1.0 * 1e9) - OFFSET
+    for k in range(200):  # 2 s of the same sample at 100 Hz
+        arrival = int((1.0 + 0.002 + 0.01 * k) * 1e9)
+        assert delay.effective_arrival_ns(arrival, stamp) > arrival - 10 * MS
+
+
+def test_a_stream_that_goes_on_after_a_held_pose_is_fresh():
+    """A replay paused on one pose for a second, then going on: new stamps after a held one are not late."""
+    delay = LeaderDelay(STALE)
+    feed(delay, 1.0, lambda t: 0.0)
+    stamp = int(1.0 * 1e9) - OFFSET
+    for k in range(100):  # the same sample for a second
+        delay.effective_arrival_ns(int((1.002 + 0.01 * k) * 1e9), stamp)
+    # the stream goes on from its stamp, a second later in arrival
+    for k in range(1, 50):
+        arrival = int((2.002 + 0.01 * k) * 1e9)
+        assert delay.effective_arrival_ns(arrival, stamp + k * 10 * MS) > arrival - 10 * MS

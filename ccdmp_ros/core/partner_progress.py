@@ -123,6 +123,10 @@ PARTNER = "partner"
 TIME = "time"
 #: s: low-pass of the reported :attr:`DiscreteProgressEstimator.speed` (the clock's speed factor).
 SPEED_FILTER_S = 0.1
+#: s: the evidence (distance, speed profile, arrival, off-path checks) is weighed at most this
+#: often; every pose still enters the filters. Its inputs are low-passed over 30-100 ms, so a
+#: 1 kHz partner is weighed at 200 Hz with nothing lost, at a fifth of the cost; at 100 Hz every pose.
+EVIDENCE_S = 0.005
 
 #: The estimator's parameters and their defaults (see the module docstring).
 DEFAULTS = {
@@ -258,7 +262,7 @@ class DiscreteProgressEstimator:
         t0 = float(t0)
         self.progress, self.speed = 0.0, 0.0
         self.mode = TIME if self.degenerate else PARTNER
-        self._t0 = self._t_call = self._t_obs = self._t_new = t0
+        self._t0 = self._t_call = self._t_obs = self._t_new = self._t_evidence = t0
         self._dt_obs = math.inf
         self._last = x
         self._f = x[:3] + [0.0]            # filtered position and rotation angle from the start
@@ -281,7 +285,7 @@ class DiscreteProgressEstimator:
     def skip_to(self, t: float) -> None:
         """Continue from time ``t`` without integrating the time since the last update (a pause)."""
         t = max(float(t), self._t_call)
-        self._t_call = self._t_obs = self._t_new = t
+        self._t_call = self._t_obs = self._t_new = self._t_evidence = t
         if self.mode == TIME:
             self._time_from = (t, 0.0)  # from rest again, ramped
 
@@ -337,12 +341,16 @@ class DiscreteProgressEstimator:
         dr = self._rotation_length * (f3 - self._anchor_angle)
         e = math.sqrt(dx * dx + dy * dy + dz * dz + dr * dr)
         if not self._started:
+            self._t_evidence = t
             self._before_onset(t, dt, e)
             return
         xn = e / self.demo_excursion
         self._v += self._gain_speed * ((xn - self._x) / dt - self._v)
         self._x = xn
-        self._evidence(t, dt)
+        de = t - self._t_evidence
+        if de >= EVIDENCE_S:
+            self._t_evidence = t
+            self._evidence(t, de)
 
     def _set_filter_gains(self, dt):
         """Set the low-passes' gains ``1 - exp(-dt / T)`` for an update interval ``dt`` (kept while it repeats)."""

@@ -112,7 +112,7 @@ class Primitive:
         self._interp = np.zeros(2)
         self._gain = None  # optional per-sample gain of the forcing term (amplitude profile)
         self._wraps = self.kind == "periodic"
-        self._h = -1.0
+        self._coeff_h = [-1.0, -1.0]  # the step each parity's coefficients are for
         self._s = 0.0
         self._clock = None
         self._rebuild_table()
@@ -220,18 +220,22 @@ class Primitive:
         out += self._scaled[i]
 
     # --- online integration ------------------------------------------------------------------
-    def _set_coefficients(self, h):
-        self._ensure_table()
+    def _set_coefficients(self, h, parity):
+        """Write the step coefficients for ``h`` of the steps of ``parity`` (only those: h changes every step
+        when a partner drives the clock)."""
+        if self._table is None:
+            self._ensure_table()
         c00, c01, c02, c03, c10, c11, c12, c13 = transformation.step_coefficient_values(self.K, h)
         k = self.time_scale / self.duration  # d theta / dt at the base rate
         # (y, dy/dt) form of C: y - g = z, dy/dt = k z'
         y0, y1, y2, y3, y4 = c00, c01 / k, c02, c03, 1.0 - c00
         d0, d1, d2, d3, d4 = k * c10, c11, k * c12, k * c13, -k * c10
-        # even steps read [y, dy, F_prev, F_new, g]; odd steps read [F_new, F_prev, g, y, dy];
-        # one write of both: h changes every step when a partner drives the clock
-        self._coeff_values[:] = (y0, y1, y2, y3, y4, d0, d1, d2, d3, d4,
-                                 y3, y2, y4, y0, y1, d3, d2, d4, d0, d1)
-        self._h = h
+        # even steps read [y, dy, F_prev, F_new, g]; odd steps read [F_new, F_prev, g, y, dy]
+        if parity == 0:
+            self._coeff_values[:10] = (y0, y1, y2, y3, y4, d0, d1, d2, d3, d4)
+        else:
+            self._coeff_values[10:] = (y3, y2, y4, y0, y1, d3, d2, d4, d0, d1)
+        self._coeff_h[parity] = h
 
     def set_state(self, s: float, y: ArrayLike, dy: ArrayLike) -> None:
         """Place the primitive at progress ``s`` with position ``y`` and velocity ``dy/dt``."""
@@ -295,9 +299,9 @@ class Primitive:
                 self.advance_to(s0 + (s - s0) * k / n)
             h = (s - self._s) * self.time_scale
         if h > 0.0:
-            if h != self._h:
-                self._set_coefficients(h)
             p = self._parity
+            if h != self._coeff_h[p]:
+                self._set_coefficients(h, p)
             # forcing sample: linear interpolation in the table as a 2-row product (inlined: hot path)
             x = s * self._res
             if self._wraps:

@@ -30,11 +30,14 @@ the queue too.
 Edge cases, as they are handled:
 
 * a zero stamp (a publisher that does not stamp) has no delay to measure: arrival only;
+* the same stamp again (the tracker republishing its partner's last sample at its own rate, a
+  pose held) adds no delay: it keeps the last new sample's;
 * a stamp from the future (a clock glitch) gives a small ``d`` once: a bucket's median ignores a
   lone sample, so it never lowers the baseline of closed buckets (it could for the first half
   second, before any bucket closed);
-* stamps that jump back by more than the staleness timeout (a replayed bag) and a leader that
-  had gone stale start a new baseline;
+* stamps that jump back by more than the staleness timeout (a replayed bag), and a new sample
+  after none for longer than the timeout (a silence, or one pose held: a paused replay) start a
+  new baseline;
 * a congestion lasting longer than :data:`WINDOW_S` becomes the new baseline: the queue is then
   invisible from the stamps (there is no reference left to compare with).
 """
@@ -87,8 +90,14 @@ class LeaderDelay:
             self.delay_ns = 0
             return arrival_ns
         last_stamp, last_arrival = self._last_stamp, self._last_arrival
+        if last_stamp is not None and last_stamp - self.stale_ns <= stamp_ns <= last_stamp:
+            # the same sample again (a tracker faster than its partner, a pose held): it adds no
+            # delay of its own; its freshness is its arrival, as the tracker judges it
+            return arrival_ns - self.delay_ns
         if last_arrival is not None and (arrival_ns - last_arrival > self.stale_ns
                                          or stamp_ns < last_stamp - self.stale_ns):
+            # no new sample for longer than the timeout (silent, or one pose held), or a replay
+            # starting over: a new stream, a new baseline
             self.reset()
         self._last_stamp, self._last_arrival = stamp_ns, arrival_ns
         d = arrival_ns - stamp_ns
