@@ -221,8 +221,7 @@ class Primitive:
 
     # --- online integration ------------------------------------------------------------------
     def _set_coefficients(self, h, parity):
-        """Write the step coefficients for ``h`` of the steps of ``parity`` (only those: h changes every step
-        when a partner drives the clock)."""
+        """Write the step coefficients for ``h`` of the steps of ``parity`` only (a partner changes h every step)."""
         if self._table is None:
             self._ensure_table()
         c00, c01, c02, c03, c10, c11, c12, c13 = transformation.step_coefficient_values(self.K, h)
