@@ -304,18 +304,23 @@ class DiscreteProgressEstimator:
         if not self._started and t - self._t0 > self._start_timeout:
             self._fall_back(t, "no onset")
             return self._advance_time(t)
-        x = list(pose) if isinstance(pose, tuple) else pose.tolist() if hasattr(pose, "tolist") else list(pose)
+        x = pose.tolist() if hasattr(pose, "tolist") else list(pose)
         if x != self._last:
             dt = t - self._t_obs
             if dt > 0.0:
                 self._observe(t, dt, x)
                 if self.mode == TIME:
                     return self._advance_time(t)
-        elif t - self._t_new > max(2.5 * self._dt_obs, self._silence_s) and self._v != 0.0:
-            self._v = 0.0  # silent: at rest
-            self._classify(t)
+        else:
+            self._silent(t)
         # the target: the larger evidence, or past the end once arrived
         return self._follow(t, math.inf if self._arrived else self._s_a if self._s_a > self._s_b else self._s_b)
+
+    def _silent(self, t):
+        """No new pose: for ``silence_s`` and 2.5 sample intervals, the partner is at rest."""
+        if t - self._t_new > max(2.5 * self._dt_obs, self._silence_s) and self._v != 0.0:
+            self._v = 0.0
+            self._classify(t)
 
     def _observe(self, t, dt, x):
         """Filter the new pose, update the excursion, its rate and the evidence."""
