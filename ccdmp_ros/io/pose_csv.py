@@ -29,6 +29,7 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 import csv
+import io
 import math
 import os
 
@@ -57,17 +58,40 @@ def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray
     except OSError as exc:
         raise CCDMPError(f"{path}: cannot read ({exc.strerror})") from exc
     with f:
-        reader = csv.reader(f)
         try:
-            columns, width = _pose_columns(path, reader)
-            rows, numbers = _read_rows(path, reader, columns, width)
-        except csv.Error as exc:
-            raise CCDMPError(f"{path}: row {reader.line_num}: {exc}") from exc
+            text = f.read()
         except UnicodeDecodeError as exc:
             raise CCDMPError(f"{path}: {_encoding_problem(path)}") from exc
         except OSError as exc:  # a folder, or a read error half way
             raise CCDMPError(f"{path}: cannot read ({exc.strerror})") from exc
+    reader = csv.reader(io.StringIO(text))
+    try:
+        columns, width = _pose_columns(path, reader)
+        fast = _read_rows_fast(text, columns)
+        rows, numbers = fast if fast is not None else _read_rows(path, reader, columns, width)
+    except csv.Error as exc:
+        raise CCDMPError(f"{path}: row {reader.line_num}: {exc}") from exc
     return _checked_samples(path, rows, numbers)
+
+
+def _read_rows_fast(text: str, columns: list[int]):
+    """
+    The pose columns of a plain file in one pass of numpy's C reader, or None (then row by row).
+
+    None unless every line after the header is a row of numbers (no blank lines, no quoted
+    newlines): the row-by-row reader then says which row is wrong. 1e6 rows: about a second.
+    """
+    lines = text.count("\n") + (0 if text.endswith("\n") else 1) - 1
+    if lines < 1:
+        return None
+    try:
+        a = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, usecols=columns, comments=None,
+                       quotechar='"', ndmin=2, dtype=float)
+    except ValueError:
+        return None
+    if a.shape[0] != lines:
+        return None
+    return a, range(2, lines + 2)
 
 
 def _encoding_problem(path) -> str:
