@@ -76,7 +76,7 @@ def read_pose_csv(path: str | os.PathLike) -> tuple[NDArray[np.float64], NDArray
 
 def _read_rows_fast(text: str, columns: list[int]):
     """
-    The pose columns of a plain file in one pass of numpy's C reader, or None (then row by row).
+    Return the pose columns of a plain file in one pass of numpy's C reader, or None (then row by row).
 
     None unless every line after the header is a row of numbers (no blank lines, no quoted
     newlines): the row-by-row reader then says which row is wrong. 1e6 rows: about a second.
