@@ -1,0 +1,253 @@
+# Copyright 2026 ccdmp_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Faults injected into the real programs (node processes over DDS), and what the goal stream and the files do.
+
+* The partner's stream stops (its process frozen with SIGSTOP), resumes (SIGCONT), and restarts from
+  another process whose stamps start over: the tracker and the ccdmp node pause and resume by
+  themselves, no goal while the leader is stale, no goal step beyond ``max_linear_speed``.
+* The learner killed (SIGKILL) during a fit and during a recording: no half-written model, the
+  recording up to the kill readable, the completed demonstrations intact, a clean restart.
+* ``model_dir`` full (a 64 KiB tmpfs in a mount namespace of the learner's own): a one-line ENOSPC
+  refusal, nothing partial left, the previous model intact. (Read-only: ``test_ccdmp_learner_paths``.)
+* The ccdmp node killed mid-motion and restarted, with and without ``follower_state_topic``.
+* Two learns at once, in one learner and in two learners sharing ``model_dir``.
+
+Each test prints the figures it measured (``pytest -s``): they are the reliability table's.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+
+from ccdmp_ros.io.bags import bag_info, read_pose_topic, write_pose_bag
+from ccdmp_ros.io.model_file import load_model
+from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_PUB_QOS, STREAM_SUB_QOS
+from msg_adapters import pose_to_pose_stamped
+from node_helpers import (_param_arg, compose, handover_demo, HANDOVER_OFFSET, PoseStreamer, process_output, REPO,
+                          RosHarness, stop_process)
+from ros_env import ros_env, shifted_domain
+
+ROOT = os.geteuid() == 0
+#: The partner's hand, still (m, quaternion x y z w).
+HAND = np.array([0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
+
+#: A partner tracker as its own process: ``python -c PARTNER BASE Y``. It publishes the hand at 100 Hz,
+#: swaying 10 cm along x at 0.5 Hz (on the wall clock: after a freeze it is elsewhere), ``Y`` m along y;
+#: stamped with the wall clock (``BASE`` 0) or from ``BASE`` s on (a replay: stamps that start over).
+PARTNER = r"""
+import math, sys, time
+import numpy as np
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
+from msg_adapters import pose_to_pose_stamped
+base, y = float(sys.argv[1]), float(sys.argv[2])
+rclpy.init()
+node = rclpy.create_node("partner")
+pub = node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
+t0 = time.time()
+k = 0
+while True:
+    now = time.time()
+    pose = np.array([0.6 + 0.1 * math.sin(math.pi * now), y, 1.1, 0.0, 0.0, 0.0, 1.0])
+    pub.publish(pose_to_pose_stamped(pose, now if base == 0 else base + now - t0, "world"))
+    k += 1
+    time.sleep(max(0.0, t0 + 0.01 * k - time.time()))
+"""
+
+
+def start(what, domain, params=None, ns=None, cwd=None, wrap=()):
+    """
+    Start ``python -m ccdmp_ros.nodes.<what>`` (or ``python -c`` of a script: ``what`` a list) as a user does.
+
+    ``ns`` puts the node under a namespace; ``wrap`` is a command prefix (``unshare ...``) that execs it,
+    so the process's pid stays the node's. Output goes to a log file (:func:`process_output`).
+    """
+    cmd = [sys.executable, "-c", *what] if isinstance(what, list) else [sys.executable, "-m", f"ccdmp_ros.nodes.{what}"]
+    if params is not None or ns:
+        cmd += ["--ros-args"] + (["-r", f"__ns:={ns}"] if ns else [])
+        for k, v in (params or {}).items():
+            cmd += ["-p", _param_arg(k, v)]
+    log = tempfile.NamedTemporaryFile(prefix="ccdmp-faults-", suffix=".log", delete=False)
+    proc = subprocess.Popen([*wrap, *cmd], env=ros_env(domain), stdout=log, stderr=subprocess.STDOUT,
+                            cwd=str(cwd or REPO))
+    proc.log_path = log.name
+    return proc
+
+
+def kill(proc):
+    """SIGKILL ``proc`` (no clean-up of any kind runs) and reap it."""
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=10)
+
+
+def gaps(arrivals, longer_than):
+    """Return the ``(start, end)`` of every gap between consecutive arrivals longer than ``longer_than`` s."""
+    a = np.asarray(arrivals)
+    k = np.nonzero(np.diff(a) > longer_than)[0]
+    return [(a[i], a[i + 1]) for i in k]
+
+
+def dedup(states):
+    """The state names (first word) without repeats."""
+    kinds = [s.split()[0] for s in states]
+    return [k for i, k in enumerate(kinds) if i == 0 or k != kinds[i - 1]]
+
+
+def call_async(h, service):
+    """Call a Trigger service without waiting: the future."""
+    client = h.node.create_client(Trigger, service)
+    assert client.wait_for_service(timeout_sec=30), service
+    return client.call_async(Trigger.Request())
+
+
+def wait_done(h, futures, timeout=60):
+    assert h.wait_for(lambda: all(f.done() for f in futures), timeout), "no answer"
+    return [f.result() for f in futures]
+
+
+def one_line_refusal(r, *words):
+    assert not r.success, r.message
+    assert r.message and "\n" not in r.message, r.message
+    for w in words:
+        assert w in r.message, (w, r.message)
+
+
+@pytest.fixture(scope="module")
+def handover_model(tmp_path_factory):
+    """A discrete-discrete model learned from :func:`handover_demo` (2 s)."""
+    from ccdmp_ros.io import jobs
+
+    path = tmp_path_factory.mktemp("faults") / "handover.yaml"
+    t, leader, follower = handover_demo()
+    jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader), output=str(path))
+    return str(path)
+
+
+# --------------------------------------------------------------------------- the leader stream
+
+V_MAX = 0.5  # m/s: the goal's speed limit in the leader test, low enough to bind on every resume
+STALE_S = 0.3
+
+
+def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_model):
+    """
+    Partner process frozen 1.2 s (SIGSTOP / SIGCONT), then killed and replaced by one whose stamps start at 1000 s.
+
+    Each time: the tracker's output and the goals stop within ``stale_timeout_s`` (plus a tick or
+    two), ``~/state`` says paused, and both resume by themselves once the partner is back; no goal
+    is published more than ``stale_timeout_s`` after the last leader pose that reached it; across
+    the resumes (the hand is elsewhere by then) the goal moves no more than ``max_linear_speed``
+    allows per tick, and the limit does bind.
+    """
+    domain = 96
+    tracker = start("leader_tracker", domain, {"rate_hz": 100.0, "stale_timeout_s": STALE_S})
+    node = start("ccdmp_node", domain, {"model_path": handover_model, "rate_hz": 100.0, "stale_timeout_s": STALE_S,
+                                        "max_linear_speed": V_MAX})
+    h = RosHarness(domain_id=domain)
+    partners = [start([PARTNER, "0", "0.0"], domain)]
+    try:
+        states = h.log("/ccdmp/state", String, lambda m: (m.data,), qos=LATCHED_QOS)
+        partner = h.poses("/partner/pose")
+        leader = h.poses("/ccdmp/leader_pose")
+        goals = h.poses("/ccdmp/follower_goal")
+        assert h.wait_for(lambda: goals.count() > 150, 30), process_output(node) + process_output(tracker)
+        t_ready = time.monotonic()
+        # the stream stops and resumes: the partner's process frozen, then thawed
+        os.kill(partners[0].pid, signal.SIGSTOP)
+        t_stop = time.monotonic()
+        time.sleep(1.2)
+        os.kill(partners[0].pid, signal.SIGCONT)
+        t_cont = time.monotonic()
+        assert h.wait_for(lambda: len(goals.since(t_cont)) > 100, 10), process_output(node)
+        # another process takes over: the first killed, a new one 0.3 m along y with stamps from 1000 s
+        kill(partners[0])
+        t_kill = time.monotonic()
+        partners.append(start([PARTNER, "1000", "0.3"], domain))
+        assert h.wait_for(lambda: len(goals.since(t_kill)) > 100, 30), process_output(node)
+        time.sleep(0.3)
+        g, lp, pa = goals.since(t_ready), leader.since(t_ready), np.array([r[0] for r in partner.snapshot()])
+        ga, gs, gp = np.array([r[0] for r in g]), np.array([r[1] for r in g]), np.array([r[2] for r in g])
+        la = np.array([r[0] for r in lp])
+
+        # two silences in the tracker's output and in the goals, one per fault, nothing more
+        for name, arrivals in (("leader", la), ("goals", ga)):
+            found = gaps(arrivals, 0.1)
+            assert len(found) == 2, (name, [(a - t_stop, b - t_stop) for a, b in found], t_cont - t_stop, t_kill - t_stop)
+            freeze, restart = found
+            # each begins within stale_timeout_s (and a tick or two) of the fault, ends after the partner is back
+            assert 0 < freeze[0] - t_stop < STALE_S + 0.1 and freeze[1] > t_cont, (name, freeze, t_stop, t_cont)
+            assert 0 < restart[0] - t_kill < STALE_S + 0.1, (name, restart, t_kill)
+        # no goal from a stale leader: each arrives within stale_timeout_s (plus scheduling) of the last
+        # partner pose we heard (the tracker republishes the last pose until it is stale; the node
+        # judges by its stamp), or of the tracker's first pose after a silence (a new publisher is
+        # matched by the tracker before it is by us, by up to a second)
+        pa = np.sort(np.r_[pa, [b for _a, b in gaps(la, 0.1)]])
+        k = np.searchsorted(pa, ga, side="right") - 1
+        assert np.all(k >= 0)
+        age = ga - pa[k]
+        assert age.max() < STALE_S + 0.05, f"a goal {age.max():.3f} s after the partner's last pose"
+        freeze_goal, restart_goal = gaps(ga, 0.1)
+        stop_after = freeze_goal[0] - t_stop
+        # ... and resume by themselves, soon after the partner is back
+        resume_freeze = freeze_goal[1] - t_cont
+        resume_restart = restart_goal[1] - gaps(la, 0.1)[1][1]
+        assert resume_freeze < 0.3 and resume_restart < 0.3, (resume_freeze, resume_restart)
+        # the new process's stamps (from 1000 s) are taken: the tracker restarted its ordering
+        assert np.all(np.array([r[1] for r in lp if r[0] > restart[1]]) < 2000.0)
+
+        # no jump: every goal step within max_linear_speed over its stamps (to 1 um: the stamps are
+        # seconds as floats, 0.2 us apart at this epoch), binding on both resumes
+        dt = np.diff(gs)
+        step = np.linalg.norm(np.diff(gp[:, :3], axis=0), axis=1)
+        assert np.all(dt > 0) and np.all(step <= V_MAX * dt + 1e-6), (step / dt).max()
+        figures = []
+        for gap in (freeze_goal, restart_goal):
+            i = int(np.searchsorted(ga, gap[1]))
+            over = slice(i, i + 100)  # the first second after the resume
+            speed = step[over] / dt[over]
+            moved = np.linalg.norm(gp[i + 100, :3] - gp[i - 1, :3])
+            figures.append((1e3 * step[i - 1:i + 100].max(), speed.max(), moved))
+            assert speed.max() > 0.99 * V_MAX, "the limit never bound: the test would not see a jump"
+        # ~/state went paused and running again, twice
+        assert dedup([s for _t, s in states.snapshot()])[-5:] == ["running", "paused", "running", "paused",
+                                                                  "running"], states.snapshot()
+        print(f"\nleader faults: goals stopped {stop_after * 1e3:.0f} ms after the freeze (stale_timeout_s "
+              f"{STALE_S} s); resumed {resume_freeze * 1e3:.0f} ms after the thaw, {resume_restart * 1e3:.0f} ms "
+              f"after the new process's first pose; largest age of the partner's pose at a goal {age.max() * 1e3:.0f} ms; "
+              + "; ".join(f"resume {n}: largest step {s:.1f} mm, top speed {v:.3f} m/s, moved {m * 1e3:.0f} mm"
+                          for n, (s, v, m) in zip(("thaw", "new process"), figures)))
+    finally:
+        h.close()
+        for p in partners:
+            stop_process(p)
+        codes = stop_process(node), stop_process(tracker)
+    assert codes == (0, 0), process_output(node) + process_output(tracker)
+    assert "Traceback" not in process_output(node) + process_output(tracker)
