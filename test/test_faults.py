@@ -48,10 +48,11 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.io.bags import bag_info, read_pose_topic, write_pose_bag
 from ccdmp_ros.io.model_file import load_model
+from ccdmp_ros.nodes.ccdmp_learner import FLUSH_S
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_to_pose_stamped
 from node_helpers import (_param_arg, compose, handover_demo, HANDOVER_OFFSET, PoseStreamer, process_output, REPO,
-                          RosHarness, stop_process)
+                          RosHarness, stop_process, write_handover_bag)
 from ros_env import ros_env, shifted_domain
 
 ROOT = os.geteuid() == 0
@@ -251,3 +252,144 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         codes = stop_process(node), stop_process(tracker)
     assert codes == (0, 0), process_output(node) + process_output(tracker)
     assert "Traceback" not in process_output(node) + process_output(tracker)
+
+
+# --------------------------------------------------------------------------- the learner killed
+
+def learner_up(proc, domain, h=None, ns=""):
+    """
+    Return a new harness once a (re)started learner serves; ``h``, the old one, is closed.
+
+    A new participant: the old one still lists a killed learner's services until its DDS lease runs
+    out, and a request sent to them before the new server is matched would be lost.
+    """
+    if h is not None:
+        h.close()
+    h = RosHarness(domain_id=domain)
+    try:
+        h.wait_for_service(f"{ns}/ccdmp_learner/learn", timeout=30)
+    except AssertionError:
+        h.close()
+        raise AssertionError(process_output(proc)) from None
+    return h
+
+
+def files_of(folder):
+    """Every file below ``folder`` (relative path -> bytes)."""
+    out = {}
+    for base, _dirs, files in os.walk(folder):
+        for name in files:
+            p = os.path.join(base, name)
+            with open(p, "rb") as f:
+                out[os.path.relpath(p, folder)] = f.read()
+    return out
+
+
+def publish_demo(h, duration, rate_hz=100.0, fault_at=None, fault=None):
+    """
+    Publish :func:`handover_demo` live on /partner/pose and /robot/pose (wall-clock stamps).
+
+    ``fault()`` is called ``fault_at`` s in, and publishing stops there. Returns the robot poses sent.
+    """
+    pa = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
+    pr = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
+    assert h.wait_for(lambda: pa.get_subscription_count() >= 1 and pr.get_subscription_count() >= 1, 20)
+    t, leader, follower = handover_demo(duration, rate_hz)
+    t0, base = time.monotonic(), time.time()
+    for k in range(len(t)):
+        if fault_at is not None and t[k] >= fault_at:
+            fault()
+            follower = follower[:k]
+            break
+        pa.publish(pose_to_pose_stamped(leader[k], base + t[k], "world"))
+        pr.publish(pose_to_pose_stamped(follower[k], base + t[k], "world"))
+        time.sleep(max(0.0, t0 + (k + 1) / rate_hz - time.monotonic()))
+    h.node.destroy_publisher(pa)
+    h.node.destroy_publisher(pr)
+    return follower
+
+
+def test_learner_killed_during_a_fit_and_during_a_recording(tmp_path):
+    """
+    SIGKILL of the learner 0.5 s into a fit (1000 basis functions, 6000 samples), then 1.5 s into a recording.
+
+    The fit: the previous model at ``output_path`` is left byte for byte and loadable, nothing else
+    appears in ``model_dir`` (no temporary file). The recording: the demonstration recorded and
+    stopped before is intact, and the one being recorded is kept up to the kill, less at most the
+    last ``FLUSH_S`` (it was all lost: the learner kept a recording in memory until ``record_stop``);
+    ``ccdmp bag info`` and the readers read it. The learner restarts cleanly and learns, from it too.
+    """
+    domain = 97
+    models = tmp_path / "models"
+    small = write_handover_bag(str(tmp_path / "small"))
+    t, leader, follower = handover_demo(duration=6.0, rate_hz=1000.0)
+    big = str(tmp_path / "big")
+    write_pose_bag(big, {"/partner/pose": (t, leader, "world"), "/robot/pose": (t, follower, "world")})
+    params = {"model_dir": str(models), "bag_path": small, "output_path": str(models / "m.yaml")}
+    proc = start("ccdmp_learner", domain, params)
+    h = None
+    try:
+        h = learner_up(proc, domain)
+        assert h.trigger("/ccdmp_learner/learn").success
+        before = files_of(models)
+        h.set_params("ccdmp_learner", {"bag_path": big, "n_basis": 1000}, check=True)
+        answer = call_async(h, "/ccdmp_learner/learn")
+        time.sleep(0.5)
+        assert not answer.done(), "the fit was over before the kill"
+        kill(proc)
+        assert files_of(models) == before, sorted(files_of(models))
+        assert load_model(str(models / "m.yaml")).mode == "discrete-discrete"
+
+        # restarted: it learns (the same fit, to measure how long the killed one had to go)
+        proc = start("ccdmp_learner", domain, dict(params, bag_path=big, n_basis=1000))
+        h = learner_up(proc, domain, h)
+        t0 = time.monotonic()
+        r = h.trigger("/ccdmp_learner/learn")
+        fit_s = time.monotonic() - t0
+        assert r.success, r.message
+        assert fit_s > 0.5 and load_model(str(models / "m.yaml")).mode == "discrete-discrete"
+
+        # a demonstration recorded and stopped, then one killed 1.5 s into its recording
+        h.set_params("ccdmp_learner", {"n_basis": 30}, check=True)
+        assert h.trigger("/ccdmp_learner/record_start").success
+        publish_demo(h, 0.5)
+        time.sleep(0.2)
+        r = h.trigger("/ccdmp_learner/record_stop")
+        assert r.success, r.message
+        done_bag = os.path.join(str(models), os.path.basename(json.loads(r.message)["bag"]))
+        done_before = files_of(done_bag)
+        r = h.trigger("/ccdmp_learner/record_start")
+        assert r.success, r.message
+        sent = publish_demo(h, 2.0, fault_at=1.5, fault=lambda: kill(proc))  # killed while the poses flow
+        assert files_of(done_bag) == done_before
+        assert len(read_pose_topic(done_bag, "/robot/pose")[0]) == 51
+        partial = [p for p in os.listdir(models) if p.startswith("demo-") and p != os.path.basename(done_bag)]
+        assert partial, f"the recording in progress is lost: {sorted(os.listdir(models))}"
+        (partial,) = partial
+        partial = os.path.join(str(models), partial)
+        info = bag_info(partial)
+        tr, poses, _frame = read_pose_topic(partial, "/robot/pose")
+        n = len(tr)
+        lost = len(sent) - n
+        # kept in order, as sent, up to the last flush before the kill
+        np.testing.assert_allclose(poses[:, :3], sent[:n, :3], atol=1e-12)
+        assert info.topics["/partner/pose"].count >= n - 1 and lost <= FLUSH_S * 100 + 5, (lost, info)
+        cli = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "bag", "info", partial], env=ros_env(domain),
+                             capture_output=True, text=True, timeout=60)
+        assert cli.returncode == 0 and f"Count: {n}" in cli.stdout, cli.stdout + cli.stderr
+
+        # restarted again: a clean start, it learns from the partial recording
+        proc = start("ccdmp_learner", domain, dict(params, bag_path=partial, output_path=""))
+        h = learner_up(proc, domain, h)
+        r = h.trigger("/ccdmp_learner/learn")
+        assert r.success, r.message
+        load_model(json.loads(r.message)["model"])
+        print(f"\nlearner killed: 0.5 s into a {fit_s:.1f} s fit: model_dir unchanged; 1.5 s into a recording "
+              f"({len(sent)} samples a topic): {n} kept, the last {lost} ({lost * 10} ms) lost; the stopped "
+              f"recording intact")
+    finally:
+        if h is not None:
+            h.close()
+        code = stop_process(proc)
+    assert code == 0, process_output(proc)
+    assert "Traceback" not in process_output(proc), process_output(proc)

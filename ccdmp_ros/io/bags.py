@@ -853,6 +853,22 @@ class RawBagWriter:
         self._writer.write(conn, int(timestamp_ns), bytes(rawdata))
         self.counts[topic] += 1
 
+    def flush(self) -> None:
+        """
+        Make the messages written so far outlive the process: a bag whose writer dies after this reads up to here.
+
+        sqlite3 storage commits its transaction: the ``.db3`` then holds every message written, and the
+        folder, without the ``metadata.yaml`` that only :meth:`close` writes, still reads as that lone
+        ``.db3`` (``ccdmp bag info``, :func:`read_pose_topic`). mcap storage has its index written at
+        :meth:`close` only: there is nothing to do.
+        """
+        conn = getattr(self._writer.storage, "conn", None) if not self._closed else None
+        if conn is not None:
+            try:
+                conn.commit()
+            except Exception as exc:  # noqa: B902 - sqlite3 errors (a full disk) become a CCDMPError, chained
+                raise CCDMPError(f"bag {str(self.path)!r}: cannot write its messages ({first_line(exc)})") from exc
+
     def close(self) -> None:
         """Finish the bag (writes ``metadata.yaml``, gives it the user's file modes); safe to call twice."""
         if not self._closed:

@@ -58,10 +58,12 @@ Services (std_srvs/srv/Trigger)
     successful fit, so a failed fit leaves an existing ``output_path`` untouched.
 ``/ccdmp_learner/record_start`` / ``/ccdmp_learner/record_stop``
     Record ``leader_topic`` and ``follower_topic`` live (serialized messages, as received, with
-    the node's ROS time as log time) into a new bag ``demo-<date>-<time>`` under ``model_dir``;
-    ``record_stop`` writes it and sets ``bag_path`` to it. It fails (writes nothing and leaves
-    ``bag_path`` alone) when a recorded topic got no message. A recording still open at
-    shutdown is written too.
+    the node's ROS time as log time) into a new bag ``demo-<date>-<time>`` under ``model_dir``,
+    written and committed every :data:`FLUSH_S` as it goes (a learner killed while recording
+    leaves the demonstration up to then: a bag folder without ``metadata.yaml`` that reads as its
+    lone ``.db3``); ``record_stop`` finishes it and sets ``bag_path`` to it. It fails (removes the
+    bag and leaves ``bag_path`` alone) when a recorded topic got no message. A recording still
+    open at shutdown is finished too.
 
 Threading
 ---------
@@ -71,16 +73,20 @@ single-threaded executor and starves every other callback. So the node's own exe
 (services and parameters) is busy for the duration of a fit -- and only it: the learner is its
 own process, and the recording subscriptions live on a second node (``ccdmp_learner_recorder``,
 the node's ``background_nodes``) spun by a second executor in its own thread, so a recording
-keeps every message while a fit runs. ``MultiThreadedExecutor`` is avoided on purpose (it loses
-messages of high-rate streams; see :mod:`ccdmp_ros.ros.executor`).
+keeps every message while a fit runs; a third thread writes the recording into its bag.
+``MultiThreadedExecutor`` is avoided on purpose (it loses messages of high-rate streams; see
+:mod:`ccdmp_ros.ros.executor`).
 
 """
 
 from __future__ import annotations
 
+from collections import deque
 import json
 import os
+import shutil
 import sys
+import threading
 import time
 import traceback
 
@@ -145,33 +151,78 @@ def _new_path(folder: str, stem: str, suffix: str = "") -> str:
     return path
 
 
+#: s: how often a recording in progress is written into its bag and committed. A learner killed while
+#: recording keeps the demonstration up to the last of these (the bag then has no metadata.yaml and
+#: reads as its lone .db3).
+FLUSH_S = 0.25
+
+
 class _Recording:
-    """A recording in progress: target path, topics, QoS, subscriptions, received messages."""
+    """
+    A recording in progress, written into its bag as it goes by a thread of its own.
+
+    The recorder's callbacks append ``(topic, log time ns, raw)`` to :attr:`pending` (atomic under
+    the GIL: no lock on the 1 kHz path); the writer thread creates the bag (sqlite3 objects may only
+    be used in the thread that created them) and every :data:`FLUSH_S` writes what arrived and
+    commits it, so nothing but the last moment is lost when the process is killed, and a long
+    recording does not pile up in memory.
+    """
 
     def __init__(self, path, topics, qos):
         self.path = path
         self.topics = topics
         self.qos = qos
         self.subs = []
-        self.messages: list[tuple[str, int, bytes]] = []
+        self.pending: deque[tuple[str, int, bytes]] = deque()
+        self.counts = dict.fromkeys(topics, 0)
+        self.error: CCDMPError | None = None
         self.t_start = time.monotonic()
+        self._stop = threading.Event()
+        self._opened = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="ccdmp-recording", daemon=True)
 
+    def start(self) -> None:
+        """Create the bag and start writing; raise CCDMPError when the bag cannot be created."""
+        self._thread.start()
+        self._opened.wait()
+        if self.error is not None:
+            self._thread.join()
+            raise self.error
 
-def _write_bag(rec: _Recording, messages) -> None:
-    """
-    Write the recorded messages (in arrival order) into the new bag ``rec.path``.
+    def finish(self) -> None:
+        """Write what is left and close the bag (``metadata.yaml``); raise CCDMPError if writing failed."""
+        self._stop.set()
+        self._thread.join()
+        if self.error is not None:
+            raise self.error
 
-    Messages are buffered in memory and written here, in the thread that closes the bag:
-    sqlite3 objects may only be used in the thread that created them.
-    """
-    from ccdmp_ros.io.bags import default_qos, RawBagWriter
+    def _run(self) -> None:
+        from ccdmp_ros.io.bags import default_qos, RawBagWriter
 
-    with RawBagWriter(rec.path) as writer:
-        for t in rec.topics:
-            best_effort = rec.qos[t].reliability == ReliabilityPolicy.BEST_EFFORT
-            writer.add_topic(t, POSE_TYPE, qos=[default_qos(best_effort=best_effort)])
-        for topic, ns, raw in messages:
+        writer = None
+        try:
+            writer = RawBagWriter(self.path)
+            for t in self.topics:
+                best_effort = self.qos[t].reliability == ReliabilityPolicy.BEST_EFFORT
+                writer.add_topic(t, POSE_TYPE, qos=[default_qos(best_effort=best_effort)])
+            writer.flush()
+            self._opened.set()
+            while not self._stop.wait(FLUSH_S):
+                self._write(writer)
+            self._write(writer)
+            writer.close()
+        except (CCDMPError, OSError) as exc:
+            self.error = exc if isinstance(exc, CCDMPError) else CCDMPError(f"{exc.filename or ''} {exc.strerror}")
+        finally:
+            self._opened.set()
+
+    def _write(self, writer) -> None:
+        pending, counts = self.pending, self.counts
+        while pending:
+            topic, ns, raw = pending.popleft()
             writer.write(topic, ns, raw)
+            counts[topic] += 1
+        writer.flush()
 
 
 class LearnerNode(Node):
@@ -307,10 +358,16 @@ class LearnerNode(Node):
             return response
         qos = {t: recording_qos(self.recorder, t) for t in topics}
         rec = _Recording(path, topics, qos)
+        try:
+            rec.start()
+        except CCDMPError as exc:
+            response.success, response.message = False, f"cannot record into {path}: {first_line(exc)}"
+            self.get_logger().error(f"record_start: {response.message}")
+            return response
         clock = self.recorder.get_clock()
 
         def make_cb(topic):
-            append = rec.messages.append
+            append = rec.pending.append
 
             def cb(raw):
                 # list.append is atomic under the GIL: no lock on the 1 kHz path
@@ -335,25 +392,22 @@ class LearnerNode(Node):
         for s in rec.subs:
             self.recorder.destroy_subscription(s)
         duration = time.monotonic() - rec.t_start
-        messages = list(rec.messages)
-        counts = dict.fromkeys(rec.topics, 0)
-        for topic, _ns, _raw in messages:
-            counts[topic] += 1
-        empty = [t for t in rec.topics if counts[t] == 0]
-        if empty:
+        try:
+            rec.finish()
+        except CCDMPError as exc:  # the bag keeps what was committed before
             response.success = False
-            response.message = (f"no message received on {', '.join(empty)} while recording; "
-                                f"nothing written, bag_path unchanged")
+            response.message = f"cannot write {rec.path}: {first_line(exc)}; bag_path unchanged"
         else:
-            try:
-                _write_bag(rec, messages)
-            except (CCDMPError, OSError) as exc:
+            empty = [t for t in rec.topics if rec.counts[t] == 0]
+            if empty:
+                shutil.rmtree(rec.path, ignore_errors=True)
                 response.success = False
-                response.message = f"cannot write {rec.path}: {first_line(exc)}"
+                response.message = (f"no message received on {', '.join(empty)} while recording; "
+                                    f"nothing written, bag_path unchanged")
             else:
                 self.params.set_parameter("bag_path", rec.path)
                 response.success = True
-                response.message = json.dumps({"bag": rec.path, "messages": counts,
+                response.message = json.dumps({"bag": rec.path, "messages": rec.counts,
                                                "duration_s": round(duration, 3)})
         if response.success:
             self.get_logger().info(f"record_stop: {response.message}")
@@ -362,14 +416,20 @@ class LearnerNode(Node):
         return response
 
     def close(self) -> None:
-        """Finish an open recording (written to its bag if it got messages), destroy the recorder."""
+        """Finish an open recording (its bag kept if it got messages), destroy the recorder."""
         rec, self._recording = self._recording, None
-        if rec is not None and rec.messages:
+        if rec is not None:
+            for s in rec.subs:
+                self.recorder.destroy_subscription(s)
             try:
-                _write_bag(rec, list(rec.messages))
-                self.get_logger().info(f"recording saved to {rec.path} at shutdown")
-            except (CCDMPError, OSError) as exc:
-                self.get_logger().error(f"recording lost at shutdown: {first_line(exc)}")
+                rec.finish()
+            except CCDMPError as exc:
+                self.get_logger().error(f"recording at shutdown: {first_line(exc)}")
+            else:
+                if any(rec.counts.values()):
+                    self.get_logger().info(f"recording saved to {rec.path} at shutdown")
+                else:
+                    shutil.rmtree(rec.path, ignore_errors=True)
         self.recorder.destroy_node()
 
 

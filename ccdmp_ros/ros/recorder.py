@@ -19,7 +19,7 @@ A topic is subscribed (serialized messages) as soon as the graph knows its type,
 that matches its publishers, whose profiles are stored in the bag. Each message is stored with
 its receive time (the session node's ROS clock) as log time. Messages are written in the thread
 that spins the session (sqlite3 objects may only be used in the thread that created them), so
-the recording loop spins the session itself.
+the recording loop spins the session itself, and committed every :data:`FLUSH_S`.
 """
 
 from __future__ import annotations
@@ -35,6 +35,9 @@ __all__ = ["TopicRecorder"]
 
 #: How often the graph is asked for topics not subscribed yet (s).
 GRAPH_CHECK_S = 0.1
+#: How often what was recorded is committed to the bag (s): a ``ccdmp record`` killed (SIGKILL,
+#: power loss) leaves the messages up to the last commit, read from the lone ``.db3``.
+FLUSH_S = 0.25
 
 
 class TopicRecorder:
@@ -111,11 +114,14 @@ class TopicRecorder:
         ``ready`` (threading.Event) is set once every topic is subscribed (or skipped).
         """
         start = time.monotonic()
-        next_check = start
+        next_check = next_flush = start
         while not stop.is_set():
             now = time.monotonic()
             if duration is not None and now - start >= duration:
                 break
+            if now >= next_flush:  # committed: a recorder killed now keeps all but the last FLUSH_S
+                next_flush = now + FLUSH_S
+                self.writer.flush()
             if self.pending and now >= next_check:
                 next_check = now + GRAPH_CHECK_S
                 self.poll_graph()
