@@ -122,10 +122,18 @@ def dedup(states):
     return [k for i, k in enumerate(kinds) if i == 0 or k != kinds[i - 1]]
 
 
+def clients(h, *services):
+    """Return a new Trigger client of each service, once every one is matched (so the calls go out at once)."""
+    out = [h.node.create_client(Trigger, s) for s in services]
+    for c, s in zip(out, services):
+        assert c.wait_for_service(timeout_sec=30), s
+    time.sleep(0.5)  # matched both ways: the server's reply writer too
+    return out
+
+
 def call_async(h, service):
     """Call a Trigger service without waiting: the future."""
-    client = h.node.create_client(Trigger, service)
-    assert client.wait_for_service(timeout_sec=30), service
+    (client,) = clients(h, service)
     return client.call_async(Trigger.Request())
 
 
@@ -393,3 +401,112 @@ def test_learner_killed_during_a_fit_and_during_a_recording(tmp_path):
         code = stop_process(proc)
     assert code == 0, process_output(proc)
     assert "Traceback" not in process_output(proc), process_output(proc)
+
+
+# --------------------------------------------------------------------------- model_dir full
+
+def _private_mounts() -> bool:
+    return ROOT and shutil.which("unshare") is not None and \
+        subprocess.run(["unshare", "-m", "true"], capture_output=True).returncode == 0
+
+
+@pytest.mark.skipif(not _private_mounts(), reason="a full model_dir needs root and mount namespaces (unshare -m)")
+def test_model_dir_full(tmp_path):
+    """
+    ``model_dir`` a 64 KiB tmpfs (in the learner's own mount namespace), a model of 190 KiB learned into it.
+
+    ``success: false`` with one line naming ENOSPC, no partial or temporary file left, the previous
+    model byte for byte; the learner goes on serving.
+    """
+    domain = 99
+    models = tmp_path / "models"
+    models.mkdir()
+    wrap = ["unshare", "-m", "--propagation", "private", "sh", "-c",
+            f'mount -t tmpfs -o size=64k tmpfs "{models}" || exit 97; exec "$@"', "sh"]
+    bag = write_handover_bag(str(tmp_path / "demo"), rate_hz=1000.0)  # 2001 samples: room for 1000 functions
+    proc = start("ccdmp_learner", domain, {"model_dir": str(models), "bag_path": bag,
+                                           "output_path": str(models / "m.yaml")}, wrap=wrap)
+    h = None
+    try:
+        h = learner_up(proc, domain)
+        seen = f"/proc/{proc.pid}/root{models}"  # the learner's view of its model_dir
+        assert h.trigger("/ccdmp_learner/learn").success  # 30 functions: 7 KiB, it fits
+        before = files_of(seen)
+        assert list(before) == ["m.yaml"] and files_of(models) == {}, "the tmpfs is the learner's only"
+        h.set_params("ccdmp_learner", {"n_basis": 1000}, check=True)
+        for output in (str(models / "m.yaml"), ""):  # over the previous model, and a new file
+            h.set_params("ccdmp_learner", {"output_path": output}, check=True)
+            r = h.trigger("/ccdmp_learner/learn")
+            one_line_refusal(r, "No space left on device")
+            refusal = r.message
+            assert files_of(seen) == before, sorted(files_of(seen))
+        assert load_model(os.path.join(seen, "m.yaml")).mode == "discrete-discrete"
+        h.set_params("ccdmp_learner", {"n_basis": 30}, check=True)
+        r = h.trigger("/ccdmp_learner/learn")
+        assert r.success, r.message
+        print(f"\nmodel_dir full: {refusal!r}; the previous model intact, nothing else written")
+    finally:
+        if h is not None:
+            h.close()
+        code = stop_process(proc)
+    assert code == 0, process_output(proc)
+    assert "Traceback" not in process_output(proc), process_output(proc)
+
+
+# --------------------------------------------------------------------------- two learns at once
+
+def learned_from(path, bag):
+    """Check the model at ``path`` is complete, loads, and was learned from ``bag``."""
+    import yaml
+
+    with open(path) as f:
+        doc = yaml.safe_load(f)
+    assert doc["source"]["follower"].startswith(bag + ":"), (path, doc["source"])
+    load_model(path)
+
+
+def test_two_learns_at_once(tmp_path):
+    """
+    Two learn calls at once: to one learner (the second waits for the first), and to two learners sharing model_dir.
+
+    Each call gets a complete model of its own, learned from its own bag, that loads; none is lost
+    to the other's file.
+    """
+    domain = 81
+    models = tmp_path / "models"
+    bags = [write_handover_bag(str(tmp_path / f"demo{k}"), duration=2.0 + k) for k in range(2)]
+    procs = [start("ccdmp_learner", domain, {"model_dir": str(models), "bag_path": bags[k],
+                                                 "follower_topic": "/robot/pose"}, ns=ns)
+             for k, ns in enumerate(("/left", "/right"))]
+    h = RosHarness(domain_id=domain)
+    try:
+        for ns, p in zip(("/left", "/right"), procs):
+            h.wait_for_service(f"{ns}/ccdmp_learner/learn", timeout=30)
+        # one learner, two callers at once
+        callers = clients(h, *["/left/ccdmp_learner/learn"] * 2)
+        t0 = time.monotonic()
+        answers = wait_done(h, [c.call_async(Trigger.Request()) for c in callers])
+        one_s = time.monotonic() - t0
+        assert all(r.success for r in answers), [r.message for r in answers]
+        paths = [json.loads(r.message)["model"] for r in answers]
+        assert len(set(paths)) == 2, paths
+        for p in paths:
+            learned_from(p, bags[0])
+        # two learners, one model_dir, at once (both warm: the first learn of a process imports scipy, 2 s)
+        warm = json.loads(h.trigger("/right/ccdmp_learner/learn", check=True).message)["model"]
+        both = clients(h, "/left/ccdmp_learner/learn", "/right/ccdmp_learner/learn")
+        t0 = time.monotonic()
+        answers = wait_done(h, [c.call_async(Trigger.Request()) for c in both])
+        two_s = time.monotonic() - t0
+        assert all(r.success for r in answers), [r.message for r in answers]
+        paths2 = [json.loads(r.message)["model"] for r in answers]
+        assert len(set(paths + paths2 + [warm])) == 5, paths + paths2
+        for p, bag in zip(paths2, bags):
+            learned_from(p, bag)
+        assert sorted(os.listdir(models)) == sorted(os.path.basename(p) for p in paths + paths2 + [warm])
+        print(f"\ntwo learns at once: one learner {one_s:.2f} s for both, two learners {two_s:.2f} s; "
+              f"four complete models: {', '.join(os.path.basename(p) for p in paths + paths2)}")
+    finally:
+        h.close()
+        codes = [stop_process(p) for p in procs]
+    assert codes == [0, 0], [process_output(p) for p in procs]

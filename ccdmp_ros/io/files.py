@@ -18,6 +18,8 @@ Writing the files a user asked for: atomically, with the user's umask, never int
 :func:`atomic_write` writes a temporary file beside the target and renames it over the target
 (a reader never sees half a file, a failed write leaves the old file), and gives the result the
 mode any new file of the user has: ``0o666 & ~umask`` (``tempfile.mkstemp`` alone makes 0600).
+A name made up for a new file (``new_name``) is taken with ``os.link``, which never replaces a
+file another writer gave that name at the same moment.
 :func:`check_parent_folder` refuses a target whose folder does not exist: a typo in ``-o`` must
 not create folders silently.
 
@@ -107,8 +109,35 @@ def check_parent_folder(path: str | os.PathLike, what: str = "") -> str:
     return folder
 
 
+def _link_new(tmp: str, path: str) -> str:
+    """
+    Give the finished ``tmp`` the name ``path``, or ``<stem>-2<suffix>``, ``-3``, ... if taken; return it.
+
+    ``os.link`` fails on an existing name (atomically: two writers never take the same one), where
+    ``os.replace`` would silently put one file over the other. Where links are not supported the
+    name is claimed with ``O_EXCL`` first and then replaced.
+    """
+    stem, suffix = os.path.splitext(path)
+    candidate, n = path, 1
+    while True:
+        try:
+            try:
+                os.link(tmp, candidate)
+            except FileExistsError:
+                raise
+            except OSError:  # no hard links on this file system: claim the name, then fill it
+                os.close(os.open(candidate, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
+                os.replace(tmp, candidate)
+                return candidate
+            os.unlink(tmp)
+            return candidate
+        except FileExistsError:
+            n += 1
+            candidate = f"{stem}-{n}{suffix}"
+
+
 def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], what: str = "file",
-                 newline: str | None = None, sync: bool = False) -> str | os.PathLike:
+                 newline: str | None = None, sync: bool = False, new_name: bool = False) -> str | os.PathLike:
     """
     Write ``path`` atomically with the user's file mode.
 
@@ -124,6 +153,15 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], what: str
         Passed to ``open`` (``""`` for CSV files).
     sync : bool
         ``fsync`` the file before the rename.
+    new_name : bool
+        ``path`` is a name made up for a new file: never put the file over an existing one; if the
+        name was taken meanwhile (another process writing at the same moment), ``-2``, ``-3``, ...
+        is added before the suffix.
+
+    Returns
+    -------
+    str or os.PathLike
+        The path written (``path``, unless ``new_name`` had to change it).
 
     Raises
     ------
@@ -145,7 +183,10 @@ def atomic_write(path: str | os.PathLike, write: Callable[[IO], None], what: str
             if sync:
                 f.flush()
                 os.fsync(f.fileno())
-        os.replace(tmp, path)
+        if new_name:
+            path = _link_new(tmp, os.fspath(path))
+        else:
+            os.replace(tmp, path)
     except BaseException as exc:  # noqa: B902 - the temporary file goes whatever happened, then re-raised
         try:
             os.unlink(tmp)

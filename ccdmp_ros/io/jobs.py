@@ -71,14 +71,16 @@ LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg
 
 def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_basis: int = 30,
                   output: str = "model.yaml", leader_scaling: str = "rotation", follower_scaling: str = "approach",
-                  smoothing_s: float | None = None) -> dict:
+                  smoothing_s: float | None = None, new_name: bool = False) -> dict:
     """
     Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
     The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`; ``follower`` and
     ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically, with the
     user's file mode) only after the fit succeeded, so a failure never replaces an existing model;
-    a folder of ``output`` that does not exist is refused before anything is read.
+    a folder of ``output`` that does not exist is refused before anything is read. ``new_name``:
+    ``output`` is a name made up for a new file (the learner's), never written over a file another
+    process gave that name meanwhile; ``model`` in the result says which name it got.
     """
     check_parent_folder(output)
     check_not_an_input(output, [("follower", _source_path(follower)), ("leader", _source_path(leader))])
@@ -96,8 +98,8 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     source = {"follower": follower if isinstance(follower, str) else "array",
               "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
               "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
-    save_model(model, output, source=source, fit=report)
-    out = {"model": os.path.abspath(output)}
+    written = save_model(model, output, source=source, fit=report, new_name=new_name)
+    out = {"model": os.path.abspath(written)}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
     return out
 

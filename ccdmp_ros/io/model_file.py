@@ -203,16 +203,17 @@ def model_to_dict(model: CCDMP, source: dict | None = None, fit: dict | None = N
 
 
 def save_model(model: CCDMP, path: str | os.PathLike, source: dict | None = None, fit: dict | None = None,
-               world_frame: str = "world") -> str | os.PathLike:
+               world_frame: str = "world", new_name: bool = False) -> str | os.PathLike:
     """
-    Write ``model`` to ``path`` atomically (temporary file + rename), with the user's file mode.
+    Write ``model`` to ``path`` atomically (temporary file + rename), with the user's file mode; return the path.
 
     The folder of ``path`` must exist: a missing one is refused (:func:`ccdmp_ros.io.files.atomic_write`),
-    not created.
+    not created. ``new_name``: ``path`` is a made-up name for a new file, never written over an
+    existing one (``-2``, ``-3``, ... is added if it was taken meanwhile).
     """
     doc = model_to_dict(model, source, fit, world_frame)
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
-    return atomic_write(path, lambda f: f.write(text), what="model", sync=True)
+    return atomic_write(path, lambda f: f.write(text), what="model", sync=True, new_name=new_name)
 
 
 # --- loading ------------------------------------------------------------------------------------

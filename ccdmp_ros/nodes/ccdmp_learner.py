@@ -281,12 +281,13 @@ class LearnerNode(Node):
         bag, mode = p["bag_path"], p["mode"]
         leader_topic, follower_topic = self.topics()
         try:
+            # a made-up name is claimed when written: two learners sharing model_dir never take the same one
             result = jobs.learn_to_file(mode, follower=f"{bag}:{follower_topic}",
                                         leader=f"{bag}:{leader_topic}" if leader_topic else None,
                                         n_basis=p["n_basis"], output=self._output_path(),
                                         leader_scaling=p["leader_scaling"],
                                         follower_scaling=p["follower_scaling"],
-                                        smoothing_s=p["smoothing_s"] or None)
+                                        smoothing_s=p["smoothing_s"] or None, new_name=not p["output_path"])
         except CCDMPError as exc:
             return False, first_line(exc)
         except OSError as exc:  # a file system refusal the checks did not foresee: the reason, no traceback
