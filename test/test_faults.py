@@ -402,6 +402,32 @@ def test_learner_killed_during_a_fit_and_during_a_recording(tmp_path):
     assert "Traceback" not in process_output(proc), process_output(proc)
 
 
+def test_ccdmp_record_killed(tmp_path):
+    """
+    ``ccdmp record`` killed (SIGKILL) 1 s into a recording: the bag up to the kill, less at most its last ``FLUSH_S``.
+
+    It kept nothing before (sqlite3 committed at the close only: a .db3 with no message).
+    """
+    from ccdmp_ros.ros.recorder import FLUSH_S as RECORD_FLUSH_S
+
+    domain = 97
+    out = tmp_path / "rec"
+    proc = start([f"from ccdmp_ros.cli import main; main(['record', '-o', '{out}', '/partner/pose', '/robot/pose'])"],
+                 domain)
+    h = RosHarness(domain_id=domain)
+    try:
+        sent = publish_demo(h, 2.0, fault_at=1.0, fault=lambda: kill(proc))
+    finally:
+        h.close()
+        stop_process(proc)
+    assert not (out / "metadata.yaml").exists()  # what a killed writer cannot write
+    tr, poses, _frame = read_pose_topic(str(out), "/robot/pose")
+    n = len(tr)
+    np.testing.assert_allclose(poses[:, :3], sent[:n, :3], atol=1e-12)
+    assert len(sent) - n <= RECORD_FLUSH_S * 100 + 5, (len(sent), n)
+    print(f"\nccdmp record killed 1 s in: {n} of {len(sent)} samples a topic kept")
+
+
 # --------------------------------------------------------------------------- model_dir full
 
 def _private_mounts() -> bool:
