@@ -183,7 +183,6 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
     partners = [start([PARTNER, "0", "0.0"], domain)]
     try:
         states = h.log("/ccdmp/state", String, lambda m: (m.data,), qos=LATCHED_QOS)
-        partner = h.poses("/partner/pose")
         leader = h.poses("/ccdmp/leader_pose")
         goals = h.poses("/ccdmp/follower_goal")
         assert h.wait_for(lambda: goals.count() > 150, 30), process_output(node) + process_output(tracker)
@@ -201,7 +200,7 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         partners.append(start([PARTNER, "1000", "0.3"], domain))
         assert h.wait_for(lambda: len(goals.since(t_kill)) > 100, 30), process_output(node)
         time.sleep(0.3)
-        g, lp, pa = goals.since(t_ready), leader.since(t_ready), np.array([r[0] for r in partner.snapshot()])
+        g, lp = goals.since(t_ready), leader.since(t_ready)
         ga, gs, gp = np.array([r[0] for r in g]), np.array([r[1] for r in g]), np.array([r[2] for r in g])
         la = np.array([r[0] for r in lp])
 
@@ -215,14 +214,17 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
             assert 0 < freeze[0] - t_stop < STALE_S + 0.1 and freeze[1] > t_cont, (name, freeze, t_stop, t_cont)
             assert 0 < restart[0] - t_kill < STALE_S + 0.1, (name, restart, t_kill)
         # no goal from a stale leader: each arrives within stale_timeout_s (plus scheduling) of the last
-        # partner pose we heard (the tracker republishes the last pose until it is stale; the node
-        # judges by its stamp), or of the tracker's first pose after a silence (a new publisher is
-        # matched by the tracker before it is by us, by up to a second)
-        pa = np.sort(np.r_[pa, [b for _a, b in gaps(la, 0.1)]])
-        k = np.searchsorted(pa, ga, side="right") - 1
+        # new partner pose, i.e. the last tracker output with a new stamp (while the partner is silent
+        # the tracker republishes its last pose, stamp and all, until it is stale; the node judges by
+        # the stamp). Not the partner's poses as we hear them: a new publisher is matched by the
+        # tracker up to a second before it is by us.
+        every = leader.snapshot()  # from before the window too: its first goals' leader poses
+        ls, arrived = np.array([r[1] for r in every]), np.array([r[0] for r in every])
+        fresh = arrived[np.r_[True, np.diff(ls) != 0]]
+        k = np.searchsorted(fresh, ga, side="right") - 1
         assert np.all(k >= 0)
-        age = ga - pa[k]
-        assert age.max() < STALE_S + 0.05, f"a goal {age.max():.3f} s after the partner's last pose"
+        age = ga - fresh[k]
+        assert age.max() < STALE_S + 0.05, f"a goal {age.max():.3f} s after the partner's last new pose"
         freeze_goal, restart_goal = gaps(ga, 0.1)
         stop_after = freeze_goal[0] - t_stop
         # ... and resume by themselves, soon after the partner is back
@@ -250,7 +252,7 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
                                                                   "running"], states.snapshot()
         print(f"\nleader faults: goals stopped {stop_after * 1e3:.0f} ms after the freeze (stale_timeout_s "
               f"{STALE_S} s); resumed {resume_freeze * 1e3:.0f} ms after the thaw, {resume_restart * 1e3:.0f} ms "
-              f"after the new process's first pose; largest age of the partner's pose at a goal "
+              f"after the new process's first pose; largest age of the partner's last pose at a goal "
               f"{age.max() * 1e3:.0f} ms; "
               + "; ".join(f"resume {n}: largest step {s:.1f} mm, top speed {v:.3f} m/s, moved {m * 1e3:.0f} mm"
                           for n, (s, v, m) in zip(("thaw", "new process"), figures)))
