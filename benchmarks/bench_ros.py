@@ -67,6 +67,7 @@ Run: ``ROS_LOG_DIR=$(mktemp -d) .venv/bin/python benchmarks/bench_ros.py`` (``ma
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import subprocess
 import sys
@@ -357,8 +358,9 @@ def _partner_clock_row(node, params_client, partner, goals, procs, loads) -> str
 
     The partner does the demonstrated reach at :data:`PARTNER_PACE` times its speed, again and
     again (:class:`HandoverRepeats`); each repetition is a new run (``~/reset``). Besides rate,
-    jitter and CPU it reports the pace the node estimated while the hand moved (``~/phase``'s
-    partner rate over the demonstrated one), which shows the estimator followed the partner.
+    jitter and CPU it reports when the node's estimate of the partner's progress (``~/phase``)
+    reached the end of the demonstrated motion, against the partner's own arrival, in % of the
+    partner's motion time (the time clock would be 20 % early): the estimator followed the partner.
     """
     from rcl_interfaces.msg import Parameter as ParameterMsg
     from rcl_interfaces.srv import SetParameters
@@ -366,6 +368,7 @@ def _partner_clock_row(node, params_client, partner, goals, procs, loads) -> str
     from std_msgs.msg import Float64MultiArray
     from std_srvs.srv import Trigger
 
+    from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA
     from ccdmp_ros.ros.qos import STREAM_SUB_QOS
 
     rate = RATES[-1]
@@ -378,11 +381,11 @@ def _partner_clock_row(node, params_client, partner, goals, procs, loads) -> str
     for client in (reload, reset):
         client.wait_for_service(timeout_sec=30)
     motion = HandoverRepeats(PARTNER_PACE)
-    seen = []  # (arrival s since the motion's start, estimated pace)
+    seen = []  # (arrival s since the motion's start, the partner's estimated progress)
 
     def on_phase(msg):
-        if goals.recording:
-            seen.append((time.monotonic() - partner.motion_t0, msg.data[4] * 2.0))  # demonstrated: 0.5 Hz
+        if goals.recording and msg.data[3] > 0.0:
+            seen.append((time.monotonic() - partner.motion_t0, -math.log(msg.data[3]) / DEFAULT_ALPHA))
 
     node.create_subscription(Float64MultiArray, "/ccdmp/phase", on_phase, STREAM_SUB_QOS)
     partner.repeats.clear()
@@ -408,13 +411,19 @@ def _partner_clock_row(node, params_client, partner, goals, procs, loads) -> str
     cpu = {n: 100 * (_cpu_s(p.pid) - cpu0[n]) / MEASURE_S for n, p in procs.items()}
     loads.append(max(load0, os.getloadavg()[0]))
     partner.motion = None
-    # the pace estimated while the hand moves (the middle of the reach: the estimate settles after the onset)
+    # per repetition: when the estimated progress reached 1, against the partner's arrival
     reach = 2.0 / PARTNER_PACE
-    mid = [v for t, v in seen if 0.35 * reach < (t % motion.period) - motion.REST_S < 0.65 * reach]
-    pace = f"{np.median(mid):.2f}" if mid else "-"
-    return (_row(rate, f"tracker + ccdmp, clock driven by a partner at {PARTNER_PACE:g}x (estimated "
-                       f"{pace}x)", goals, [], 0.0, f"{cpu['leader_tracker']:.0f} + {cpu['ccdmp']:.0f}")
-            .replace("| 0/0 |", "| - |"))
+    errors = []
+    for cycle in sorted({int(t // motion.period) for t, _ in seen}):
+        mine = [(t - cycle * motion.period, p) for t, p in seen if int(t // motion.period) == cycle]
+        # from this repetition's run on (the reset is asynchronous: the last run's phase comes first)
+        begun = next((k for k, (_t, p) in enumerate(mine) if p < 0.5), None)
+        done = [t for t, p in mine[begun:] if p >= 1.0] if begun is not None else []
+        if done:
+            errors.append((done[0] - motion.REST_S - reach) / reach * 100.0)
+    arrival = ", ".join(f"{e:+.0f}" for e in errors) + " %" if errors else "-"
+    return (_row(rate, f"tracker + ccdmp, clock driven by a partner at {PARTNER_PACE:g}x (arrival {arrival})",
+                 goals, [], 0.0, f"{cpu['leader_tracker']:.0f} + {cpu['ccdmp']:.0f}").replace("| 0/0 |", "| - |"))
 
 
 def bench() -> str:
