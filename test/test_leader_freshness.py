@@ -85,3 +85,12 @@ def test_a_stream_that_goes_on_after_a_held_pose_is_fresh():
     for k in range(1, 50):
         arrival = int((2.002 + 0.01 * k) * 1e9)
         assert delay.effective_arrival_ns(arrival, stamp + k * 10 * MS) > arrival - 10 * MS
+
+
+def test_late_poses_after_a_silence_still_show():
+    """A congested link drops poses for longer than the timeout, then delivers late ones: they are late."""
+    delay = LeaderDelay(STALE)
+    feed(delay, 2.0, lambda t: 0.0)
+    # nothing for 0.6 s, then poses measured 0.4 s before they arrive
+    q = feed(delay, 3.0, lambda t: 0.4, t0=2.2)
+    assert q[:, 1].min() > 0.39

@@ -36,8 +36,8 @@ Edge cases, as they are handled:
   lone sample, so it never lowers the baseline of closed buckets (it could for the first half
   second, before any bucket closed);
 * stamps that jump back by more than the staleness timeout (a replayed bag), and a new sample
-  after none for longer than the timeout (a silence, or one pose held: a paused replay) start a
-  new baseline;
+  after one pose was held for longer than the timeout (a paused replay) start a new baseline; a
+  silence does not (the late poses after a congested link's losses must show);
 * a congestion lasting longer than :data:`WINDOW_S` becomes the new baseline: the queue is then
   invisible from the stamps (there is no reference left to compare with).
 """
@@ -77,7 +77,8 @@ class LeaderDelay:
         self._bucket = None  # (index, delays)
         self._first_min = None  # the smallest delay before the first bucket closed
         self._last_stamp = None
-        self._last_arrival = None
+        self._last_arrival = None  # when the last new stamp arrived
+        self._repeated_ns = None  # when it last arrived again
         self.delay_ns = 0  # the last pose's queueing delay
 
     def effective_arrival_ns(self, arrival_ns: int, stamp_ns: int | None) -> int:
@@ -93,13 +94,15 @@ class LeaderDelay:
         if last_stamp is not None and last_stamp - self.stale_ns <= stamp_ns <= last_stamp:
             # the same sample again (a tracker faster than its partner, a pose held): it adds no
             # delay of its own; its freshness is its arrival, as the tracker judges it
+            self._repeated_ns = arrival_ns
             return arrival_ns - self.delay_ns
-        if last_arrival is not None and (arrival_ns - last_arrival > self.stale_ns
-                                         or stamp_ns < last_stamp - self.stale_ns):
-            # no new sample for longer than the timeout (silent, or one pose held), or a replay
-            # starting over: a new stream, a new baseline
+        if last_stamp is not None and (stamp_ns < last_stamp - self.stale_ns
+                                       or self._repeated_ns - last_arrival > self.stale_ns):
+            # a replay starting over, or one pose held for longer than the timeout (a paused replay):
+            # a new stream, a new baseline. A silence is not: the late poses after it must show
             self.reset()
         self._last_stamp, self._last_arrival = stamp_ns, arrival_ns
+        self._repeated_ns = arrival_ns
         d = arrival_ns - stamp_ns
         index = arrival_ns // self._bucket_ns
         bucket = self._bucket
