@@ -64,14 +64,15 @@ def test_zero_stamps_and_a_replay_are_judged_by_arrival():
     assert delay.effective_arrival_ns(arrival, arrival - OFFSET - 60_000 * MS) == arrival
 
 
-def test_a_sample_republished_with_its_stamp_adds_no_delay():
-    """The tracker repeats its partner's last sample at its own rate (a held pose: for seconds)."""
+def test_a_sample_republished_with_its_stamp_ages():
+    """The tracker repeats a silent partner's last sample until it is stale: the sample grows old."""
     delay = LeaderDelay(STALE)
     feed(delay, 1.0, lambda t: 0.0)
     stamp = int(1.0 * 1e9) - OFFSET
-    for k in range(200):  # 2 s of the same sample at 100 Hz
-        arrival = int((1.0 + 0.002 + 0.01 * k) * 1e9)
-        assert delay.effective_arrival_ns(arrival, stamp) > arrival - 10 * MS
+    for k in range(60):  # 0.6 s of the same sample at 100 Hz
+        arrival = int((1.002 + 0.01 * k) * 1e9)
+        late = arrival - delay.effective_arrival_ns(arrival, stamp)
+        assert abs(late - 0.01 * k * 1e9) < 5 * MS  # as old as the time since it was new
 
 
 def test_a_stream_that_goes_on_after_a_held_pose_is_fresh():

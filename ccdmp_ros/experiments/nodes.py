@@ -84,14 +84,21 @@ def partner_series():
 
 
 def _node_specs(model_path):
-    """``(name, module, parameters)`` of the tracker and the ccdmp node (autostart)."""
+    """
+    Return ``(name, module, parameters)`` of the tracker and the ccdmp node (autostart).
+
+    The node's staleness timeout is long: the probe holds the partner at the bag's first pose, one
+    stamp, until the goals flow and the bag's own samples come through (up to a few seconds on a
+    loaded machine), and a pose held with its stamp grows old (``leader_freshness``); a pause would
+    stop the node's clock, which the comparison with the offline rollout does not model.
+    """
     return [("leader_tracker", "leader_tracker", {
                 "partner_topics": [PARTNER_TOPIC], "output_topic": LEADER_TOPIC, "world_frame": FRAME,
                 "rate_hz": RATE_HZ, "stale_timeout_s": 0.5}),
             ("ccdmp_node", "ccdmp_node", {
                 "model_path": str(model_path), "rate_hz": RATE_HZ, "leader_topic": LEADER_TOPIC,
                 "goal_topic": GOAL_TOPIC, "leader_source": "topic", "world_frame": FRAME,
-                "autostart": True, "stale_timeout_s": 0.5})]
+                "autostart": True, "stale_timeout_s": 5.0})]
 
 
 def _player(bag, env, log_dir):

@@ -30,8 +30,9 @@ the queue too.
 Edge cases, as they are handled:
 
 * a zero stamp (a publisher that does not stamp) has no delay to measure: arrival only;
-* the same stamp again (the tracker republishing its partner's last sample at its own rate, a
-  pose held) adds no delay: it keeps the last new sample's;
+* the same stamp again (the tracker republishing its partner's last sample until the partner is
+  stale, a pose held) ages like the measurement it is: a partner that went silent is stale
+  ``stale_timeout_s`` after its last new pose, not after the tracker's last republication;
 * a stamp from the future (a clock glitch) gives a small ``d`` once: a bucket's median ignores a
   lone sample, so it never lowers the baseline of closed buckets (it could for the first half
   second, before any bucket closed);
@@ -92,9 +93,11 @@ class LeaderDelay:
             return arrival_ns
         last_stamp, last_arrival = self._last_stamp, self._last_arrival
         if last_stamp is not None and last_stamp - self.stale_ns <= stamp_ns <= last_stamp:
-            # the same sample again (a tracker faster than its partner, a pose held): it adds no
-            # delay of its own; its freshness is its arrival, as the tracker judges it
+            # the same sample again (a tracker republishing a partner that went silent, a pose held):
+            # it ages like the measurement it is, and does not enter the baseline
             self._repeated_ns = arrival_ns
+            baseline = min(self._medians) if self._medians else self._first_min
+            self.delay_ns = max(arrival_ns - stamp_ns - baseline, 0)
             return arrival_ns - self.delay_ns
         if last_stamp is not None and (stamp_ns < last_stamp - self.stale_ns
                                        or self._repeated_ns - last_arrival > self.stale_ns):
