@@ -192,11 +192,16 @@ def _services_stale_pause_and_resume(h, node, goals, leader):
     assert h.wait_for(lambda: len(goals.phases_since(t_start)) > 5, 5)
     assert 0.0 <= before - goals.phases_since(t_start)[0][1] < 0.05
 
-    # reset: a new run from the beginning (follower phase back near 1, elapsed near 0).
+    # reset: a new run from the beginning (follower phase back near 1, elapsed near 0). Its first
+    # phase is the first whose elapsed time went back: the service's reply can reach us a few ticks
+    # after the new run's first goals (the reply's latency is not what this checks)
+    t_call = time.monotonic()
     assert h.trigger("/ccdmp/reset").success
     t_reset = time.monotonic()
     assert h.wait_for(lambda: len(goals.phases_since(t_reset)) > 5, 5)
-    first = goals.phases_since(t_reset)[0]
+    around = goals.phases_since(t_call - 0.05)
+    new_run = next(k for k in range(1, len(around)) if around[k][2] < around[k - 1][2])
+    first = around[new_run]
     assert first[2] < 0.05 and first[1] > 0.95, first
     assert node.stats.runs == 2
 
