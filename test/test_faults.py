@@ -185,7 +185,11 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         states = h.log("/ccdmp/state", String, lambda m: (m.data,), qos=LATCHED_QOS)
         leader = h.poses("/ccdmp/leader_pose")
         goals = h.poses("/ccdmp/follower_goal")
-        assert h.wait_for(lambda: goals.count() > 150, 30), process_output(node) + process_output(tracker)
+        # both of our subscriptions matched and hearing before the first fault: a subscriber matched late
+        # (discovery on a loaded machine can take seconds) would miss the freeze, or hear goals before
+        # any of the leader poses behind them
+        assert h.wait_for(lambda: goals.count() > 150 and leader.count() > 150, 30), \
+            process_output(node) + process_output(tracker)
         t_ready = time.monotonic()
         # the stream stops and resumes: the partner's process frozen, then thawed
         os.kill(partners[0].pid, signal.SIGSTOP)

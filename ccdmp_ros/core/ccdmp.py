@@ -259,6 +259,15 @@ class CCDMP:
         self.amplitude_scale = scale
         self._apply_amplitude(now)
 
+    def natural_duration(self) -> float:
+        """
+        Return how long the motion lasts (s).
+
+        Its longest discrete level's duration, or three periods of its follower when every level is periodic.
+        """
+        discrete = [lv.duration for lv in self.levels if lv.kind == "discrete"]
+        return max(discrete) if discrete else self.levels[-1].duration * 3
+
     def pattern_reach(self) -> float:
         """
         Return the periodic follower's farthest point from its anchor (m) at amplitude scale 1.

@@ -241,6 +241,7 @@ class DiscreteDMP(Primitive):
         if s < span:
             super()._forcing_into(s, out)
         else:
+            self._fill_to(self._scaled.shape[0])
             np.multiply(self._scaled[-1], math.exp(-self.alpha * (s - span)), out=out)
 
     def _forcing_table_at(self, s):
@@ -280,19 +281,19 @@ class DiscreteDMP(Primitive):
         self.scaling = S
         self._apply_scaling()
 
-    def _apply_scaling(self):
-        """Return the scaled forcing table; an ``"approach"`` block turns row by row with the progress."""
-        super()._apply_scaling()
-        if self._table is None or not self._planes:
-            return
-        left = approach_weight(np.arange(self._table.shape[0]) / self._res)  # at every row
+    def _scale_rows(self, a, b):
+        """Return the scaled table's rows ``[a, b)``; an ``"approach"`` block turns row by row with the progress."""
+        out = super()._scale_rows(a, b)
+        if not self._planes:
+            return out
+        left = approach_weight(np.arange(a, b) / self._res)  # at every row
         for rows, c, (u, w, theta) in self._planes:
-            f = self._table[:, rows]
+            f = self._table[a:b, rows]
             fu, fw = (f @ u)[:, None], (f @ w)[:, None]
             phi = (theta * left)[:, None]
             # R(phi) f in the plane (u, w), times the size ratio
-            self._scaled[:, rows] = c * (f + np.sin(phi) * (fu * w - fw * u) + (np.cos(phi) - 1.0) * (fu * u + fw * w))
-        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
+            out[:, rows] = c * (f + np.sin(phi) * (fu * w - fw * u) + (np.cos(phi) - 1.0) * (fu * u + fw * w))
+        return out
 
     def set_goal(self, goal: ArrayLike) -> None:
         """Move the goal; the current position is kept, the scaling follows the new start->goal."""

@@ -38,6 +38,10 @@ from ccdmp_ros.core.errors import CCDMPError
 __all__ = ["Primitive", "MAX_STEP_ROWS", "check_vector", "is_even_grid", "check_even_grid"]
 
 MAX_STEP_ROWS = 4  # longest integration step, in forcing-table rows (longer steps are split)
+#: Rows of the forcing table scaled at a time, as the progress reaches them. A new start or goal
+#: rescales the table; scaled whole it took 11-14 ms for 1000 basis functions (50 000 rows), in
+#: the control loop's tick that began the run; a block of rows costs a fraction of a millisecond.
+SCALE_BLOCK_ROWS = 2048
 
 
 def check_vector(name: str, value: ArrayLike, dim: int) -> NDArray[np.float64]:
@@ -176,6 +180,7 @@ class Primitive:
         """
         self._table = None
         self._scaled = None
+        self._filled = 0
         self._res = self._table_resolution()
         n = int(np.ceil(self._table_span() * self._res)) + 1
         self._span = (n - 1) / self._res
@@ -199,11 +204,42 @@ class Primitive:
         return self.amplitude * self.scaling
 
     def _apply_scaling(self):
+        """
+        Scale the forcing table anew (a new scaling or amplitude): its first rows now, the rest as the progress comes.
+
+        ``_scaled`` holds the scaled table and ``_dscaled`` its row differences (the slope of the
+        linear interpolation); rows ``[0, _filled)`` are valid. The online step reads the table
+        inline while the index is below ``_last_index`` (``_filled - 1``) and otherwise goes through
+        :meth:`_forcing_into`, which scales the next block first: no check is added to the step.
+        """
         if self._table is None:
             return
-        self._scaled = self._table @ self._scale_matrix().T
-        self._dscaled = np.diff(self._scaled, axis=0, append=self._scaled[-1:])
-        self._last_index = self._scaled.shape[0] - 1.0
+        if self._scaled is None or self._scaled.shape != self._table.shape:
+            self._scaled = np.empty_like(self._table)
+            self._dscaled = np.empty_like(self._table)
+        self._scale_T = self._scale_matrix().T.copy()
+        self._filled = 0
+        self._fill_to(SCALE_BLOCK_ROWS)
+
+    def _scale_rows(self, a: int, b: int) -> NDArray[np.float64]:
+        """Return the scaled forcing table's rows ``[a, b)`` (a subclass adds what varies row by row)."""
+        return self._table[a:b] @ self._scale_T
+
+    def _fill_to(self, k: int) -> None:
+        """Make the scaled rows ``[0, k)`` valid, a block of :data:`SCALE_BLOCK_ROWS` at least at a time."""
+        n = self._table.shape[0]
+        a = self._filled
+        k = min(k, n)
+        if k <= a:
+            return
+        b = min(n, max(k, a + SCALE_BLOCK_ROWS))
+        self._scaled[a:b] = self._scale_rows(a, b)
+        lo = max(a - 1, 0)  # the slope of the last valid row needed this block's first row
+        np.subtract(self._scaled[lo + 1:b], self._scaled[lo:b - 1], out=self._dscaled[lo:b - 1])
+        if b == n:
+            self._dscaled[n - 1] = 0.0
+        self._filled = b
+        self._last_index = b - 1.0
 
     def forcing(self, s: ArrayLike) -> NDArray[np.float64]:
         """
@@ -216,6 +252,8 @@ class Primitive:
     def _forcing_into(self, s, out):
         x = self._table_index(s)
         i = int(x)
+        if i + 2 > self._filled:
+            self._fill_to(i + 2)
         np.multiply(self._dscaled[i], x - i, out=out)
         out += self._scaled[i]
 
@@ -385,6 +423,7 @@ class Primitive:
 
     def _forcing_table_at(self, s):
         self._ensure_table()
+        self._fill_to(self._table.shape[0])
         x = self._table_indices(s)
         i = x.astype(int)
         return self._scaled[i] + self._dscaled[i] * (x - i)[:, None]

@@ -242,8 +242,7 @@ def natural_duration(model: CCDMP) -> float:
 
     Its longest discrete level's duration, or three periods of its follower when every level is periodic.
     """
-    discrete = [lv.duration for lv in model.levels if lv.kind == "discrete"]
-    return max(discrete) if discrete else model.levels[-1].duration * 3
+    return model.natural_duration()
 
 
 def rollout_grid(model: CCDMP, observed: tuple[ArrayLike, ArrayLike] | None, dt: float,

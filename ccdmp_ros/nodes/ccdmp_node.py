@@ -441,11 +441,14 @@ class CCDMPNode(Node):
                                  "model's primitive (leader_source)")
             # the scale checked against this model's pattern (its reach is computed here, off the loop)
             model.set_amplitude_scale(self.params["amplitude_scale"], ramp_s=0.0)
-            plan_model = copy.deepcopy(model)
             # prepared here, off the control loop: a model's first reset builds its forcing tables
-            # (10 ms and more for 1000 basis functions), which the run's first tick would do
+            # (10 ms and more for 1000 basis functions), which the run's first tick would do; the
+            # planner's copy is taken after it, so that the planner's thread does not build them
+            # again while the run begins (CPU work in another thread slows the loop's ticks)
             leader = self._leader.copy() if self._leader_arrival_ns is not None else IDENTITY
             model.reset(ros_now_s(self), leader_pose=leader if use_topic else None)
+            plan_model = copy.deepcopy(model)
+            plan_model.reset(0.0, leader_pose=leader if use_topic else None)  # plans run from t = 0
         except CCDMPError as exc:
             keep = "keeping the running model" if self.model is not None else "no model loaded"
             return False, f"cannot load {path!r} ({keep}): {first_line(exc)}", None
