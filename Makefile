@@ -24,8 +24,9 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
+# the slowest tests are listed: the suite is kept under about five minutes on two cores
 test: $(STAMP)
-	ROS_LOG_DIR=$$(mktemp -d) $(PY) -m pytest -q test
+	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=20 test; rc=$$?; rm -rf "$$logs"; exit $$rc
 
 .PHONY: experiments
 experiments: $(STAMP)

@@ -21,7 +21,9 @@ test's own ``ROS_DOMAIN_ID`` and logs into a temporary ``ROS_LOG_DIR``.
 
 from __future__ import annotations
 
+import atexit
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -41,6 +43,15 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="ccdmp-test-log-"))
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: Where the node subprocesses' output goes: one folder per test run, removed when it ends (a
+#: failing test has already put the output it needs into its message, see process_output).
+LOG_DIR = tempfile.mkdtemp(prefix="ccdmp-test-logs-")
+atexit.register(shutil.rmtree, LOG_DIR, ignore_errors=True)
+
+
+def log_file(prefix: str):
+    """Return a new file in :data:`LOG_DIR`, open for writing, for a subprocess's output."""
+    return tempfile.NamedTemporaryFile(prefix=f"{prefix}-", suffix=".log", dir=LOG_DIR, delete=False)
 
 
 def _param_arg(name: str, value) -> str:
@@ -71,7 +82,7 @@ def start_node_process(module: str, domain_id: int, params: dict | None = None,
         cmd += ["--params-file", params_file]
     for k, v in (params or {}).items():
         cmd += ["-p", _param_arg(k, v)]
-    log = tempfile.NamedTemporaryFile(prefix=f"{module}-", suffix=".log", delete=False)
+    log = log_file(module)
     proc = subprocess.Popen(cmd, env=ros_env(domain_id), stdout=log, stderr=subprocess.STDOUT,
                             cwd=cwd or REPO)
     proc.log_path = log.name  # type: ignore[attr-defined]

@@ -28,7 +28,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -36,7 +35,7 @@ import pytest
 
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import (_param_arg, handover_demo, process_output, RosHarness, stop_process,
+from node_helpers import (_param_arg, handover_demo, log_file, process_output, RosHarness, stop_process,
                           write_handover_bag)
 from ros_env import ros_env
 
@@ -70,7 +69,7 @@ def start_learner(cwd, params, read_only=(), umask=UMASK):
     else:
         for d in read_only:
             os.chmod(d, 0o555)
-    log = tempfile.NamedTemporaryFile(prefix="ccdmp_learner-", suffix=".log", delete=False)
+    log = log_file("ccdmp_learner")
     proc = subprocess.Popen(cmd, env=ros_env(DOMAIN), stdout=log, stderr=subprocess.STDOUT, cwd=str(cwd),
                             preexec_fn=lambda: os.umask(umask))
     proc.log_path = log.name

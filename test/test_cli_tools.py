@@ -24,7 +24,6 @@ import importlib
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -34,7 +33,7 @@ import yaml
 
 from ccdmp_ros.cli import build_parser, VERBS
 from ccdmp_ros.ros.session import RosSession
-from node_helpers import PoseStreamer, process_output, stop_process
+from node_helpers import log_file, PoseStreamer, process_output, stop_process
 from ros_env import ros_env
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -78,7 +77,7 @@ def refused(r, verb, *words):
 
 def start_exe(name, domain, *ros_args):
     """Start a node's console script with ``--ros-args *ros_args``; output into a log file."""
-    log = tempfile.NamedTemporaryFile(prefix=f"{name}-", suffix=".log", delete=False)
+    log = log_file(name)
     cmd = [_exe(name)] + (["--ros-args", *ros_args] if ros_args else [])
     proc = subprocess.Popen(cmd, env=ros_env(domain), stdout=log, stderr=subprocess.STDOUT, cwd=REPO)
     proc.log_path = log.name

@@ -36,7 +36,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 from geometry_msgs.msg import PoseStamped
@@ -50,8 +49,8 @@ from ccdmp_ros.io.model_file import load_model
 from ccdmp_ros.nodes.ccdmp_learner import FLUSH_S
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_PUB_QOS, STREAM_SUB_QOS
 from msg_adapters import pose_to_pose_stamped
-from node_helpers import (_param_arg, compose, handover_demo, HANDOVER_OFFSET, PoseStreamer, process_output, REPO,
-                          RosHarness, stop_process, write_handover_bag)
+from node_helpers import (_param_arg, compose, handover_demo, HANDOVER_OFFSET, log_file, PoseStreamer, process_output,
+                          REPO, RosHarness, stop_process, write_handover_bag)
 from ros_env import ros_env
 
 ROOT = os.geteuid() == 0
@@ -95,7 +94,7 @@ def start(what, domain, params=None, ns=None, cwd=None, wrap=()):
         cmd += ["--ros-args"] + (["-r", f"__ns:={ns}"] if ns else [])
         for k, v in (params or {}).items():
             cmd += ["-p", _param_arg(k, v)]
-    log = tempfile.NamedTemporaryFile(prefix="ccdmp-faults-", suffix=".log", delete=False)
+    log = log_file("ccdmp-faults")
     proc = subprocess.Popen([*wrap, *cmd], env=ros_env(domain), stdout=log, stderr=subprocess.STDOUT,
                             cwd=str(cwd or REPO))
     proc.log_path = log.name

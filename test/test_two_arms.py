@@ -27,15 +27,14 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 import numpy as np
 import pytest
 import yaml
 
-from node_helpers import (angle_between, compose, min_jerk, partner_motion, PoseStreamer, process_output, REPO,
-                          ros_env, RosHarness, stop_process, yaw_quat)
+from node_helpers import (angle_between, compose, log_file, min_jerk, partner_motion, PoseStreamer, process_output,
+                          REPO, ros_env, RosHarness, stop_process, yaw_quat)
 
 CONFIG = os.path.join(REPO, "config", "two_arms.yaml")
 
@@ -90,7 +89,7 @@ def start_arm_node(module, ns, domain, cwd, remaps=()):
            "--params-file", CONFIG]
     for rule in remaps:
         cmd += ["-r", rule]
-    log = tempfile.NamedTemporaryFile(prefix=f"{module}-{ns.strip('/')}-", suffix=".log", delete=False)
+    log = log_file(f"{module}-{ns.strip('/')}")
     proc = subprocess.Popen(cmd, env=ros_env(domain), stdout=log, stderr=subprocess.STDOUT, cwd=str(cwd))
     proc.log_path = log.name
     return proc
