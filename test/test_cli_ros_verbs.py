@@ -154,12 +154,46 @@ def test_play_refuses_bad_input_in_one_line(tmp_path, ros_domain):
     for args, word in (
         (["play", str(tmp_path / "missing")], "does not exist"),
         (["play", str(tmp_path), "--rate", "0"], "--rate"),
+        (["play", str(tmp_path), "--subscribers", "0"], "--subscribers"),
+        (["play", str(tmp_path), "--subscribers", "2.5"], "--subscribers"),
     ):
         res = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", *args], env=env,
                              capture_output=True, text=True, timeout=30, cwd=REPO)
         assert res.returncode == 2, res.stderr
         assert word in res.stderr
         assert "Traceback" not in res.stderr and len(res.stderr.strip().splitlines()) == 1
+
+
+def test_play_waits_for_the_subscribers_it_is_told_of(tmp_path, ros_domain, capsys):
+    """
+    ``--subscribers 2`` with one reader: the player waits out ``--wait`` before it plays; with two it starts at once.
+
+    A script that knows its readers (the experiments' tracker and recorder) thus never has the bag
+    played before one of them is matched (a reader not yet discovered is not in the graph's count).
+    """
+    t = 0.01 * np.arange(5)
+    bag = tmp_path / "b"
+    bags.write_pose_bag(bag, {"/a": (t, _poses(5), "world")})
+    first = _Receiver(["/a"], [PoseStamped])
+    second = None
+    try:
+        start = time.monotonic()
+        assert play(str(bag), wait=1.5, subscribers=2) == 0
+        waited = time.monotonic() - start
+        assert waited > 1.5, waited  # one reader of two: it waited the whole --wait
+        time.sleep(0.2)  # the last sample on its way
+        assert len(first.got["/a"]) == 5  # and then played to the reader it had
+        second = _Receiver(["/a"], [PoseStamped])
+        start = time.monotonic()
+        assert play(str(bag), wait=20.0, subscribers=2) == 0
+        waited = time.monotonic() - start
+        time.sleep(0.2)
+        assert waited < 10.0, waited  # both matched: it did not wait out the 20 s
+        assert len(second.got["/a"]) == 5 and len(first.got["/a"]) == 10
+    finally:
+        first.close()
+        if second is not None:
+            second.close()
 
 
 def test_play_subprocess_exits_when_done(tmp_path, ros_domain):

@@ -104,6 +104,39 @@ def test_discrete_online_step_equals_offline_rollout():
     assert np.max(np.abs(np.array(dys) - dY)) < 1e-9
 
 
+@pytest.mark.parametrize("scaling", ["approach", "rotation"])
+def test_a_new_start_scales_the_forcing_table_as_the_progress_reaches_it(scaling):
+    """
+    A new start and goal rescale the forcing table a block at a time (a run's start costs a block, not the table).
+
+    Stepped across every block boundary from a new start, goal and at uneven times, the states equal,
+    bit for bit, those of the same primitive whose table was scaled whole before its first step; the
+    offline rollout agrees with both.
+    """
+    from ccdmp_ros.core.primitive import SCALE_BLOCK_ROWS
+
+    t, y = smooth_demo()
+    lazy, whole = fit(t, y, n_basis=400, scaling=scaling), fit(t, y, n_basis=400, scaling=scaling)
+    rows = lazy._table_span() * lazy._table_resolution()
+    assert rows > 8 * SCALE_BLOCK_ROWS  # the motion crosses many blocks
+    times = np.cumsum(np.r_[0.0, np.random.default_rng(3).uniform(0.001, 0.02, 300)])
+    start, goal = np.array([0.0, 0.3, 0.1]), np.array([0.7, 0.2, 0.4])
+    for d in (lazy, whole):
+        d.set_goal(goal)
+        d.reset(0.0, start)
+    assert lazy._filled <= SCALE_BLOCK_ROWS  # only the first block at the start
+    whole._fill_to(whole._table.shape[0])
+    a = np.array([np.r_[lazy.step(float(tt))] for tt in times])
+    b = np.array([np.r_[whole.step(float(tt))] for tt in times])
+    assert lazy._filled == lazy._table.shape[0]  # the motion's end read the last rows
+    assert np.array_equal(a, b)
+    lazy.reset(0.0, start)
+    Y, _ = lazy.rollout(t)
+    lazy.reset(0.0, start)
+    assert np.max(np.abs(np.array([lazy.step(float(tt))[0].copy() for tt in t]) - Y)) < 1e-9
+    assert np.linalg.norm(Y[-1] - goal) < 1e-3  # and it is the new goal's motion
+
+
 def test_step_returns_views_that_must_be_copied():
     # documented contract: step returns views; the values are the current state
     t, y = smooth_demo()

@@ -19,7 +19,9 @@ Publishes the bag's serialized messages on their topics at their recorded (log-t
 divided by ``R`` (:mod:`ccdmp_ros.ros.bag_player`); with ``--clock`` also
 ``rosgraph_msgs/msg/Clock`` on ``/clock`` (the bag's time, at ``--clock-rate`` Hz and just
 before each message). Before starting it waits up to ``--wait`` seconds for every topic to
-have a subscriber. Prints one JSON line: bag, messages, topics, duration_s, interrupted.
+have a subscriber (``--subscribers N``: N of them, for a script that knows its readers; a reader
+not discovered yet is not counted otherwise). Prints one JSON line: bag, messages, topics,
+duration_s, interrupted.
 
 Exit status: 0 done, 2 bad input (one line on stderr), 130 interrupted.
 """
@@ -45,11 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     parser.add_argument("--topics", nargs="+", default=None, metavar="TOPIC", help="play only these topics")
     parser.add_argument("--wait", type=float, default=1.0, metavar="S",
                         help="wait up to S seconds for every topic to have a subscriber (default 1.0)")
+    parser.add_argument("--subscribers", type=int, default=1, metavar="N",
+                        help="wait for N subscribers of every topic instead (default 1)")
     return parser
 
 
 def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0, topics=None,
-         wait: float = 1.0, stop_event: threading.Event | None = None) -> int:
+         wait: float = 1.0, stop_event: threading.Event | None = None, subscribers=1) -> int:
     """
     Publish a bag's messages with their recorded timing.
 
@@ -66,9 +70,11 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
     topics : list of str, optional
         Play only these topics.
     wait : float
-        Seconds to wait for every topic to have a subscriber.
+        Seconds to wait for every topic to have ``subscribers`` subscribers (then it plays anyway).
     stop_event : threading.Event, optional
         Ends playback early when set (SIGINT/SIGTERM set it too).
+    subscribers : int
+        Subscribers every topic must have before the wait ends early (a whole number >= 1).
 
     Returns
     -------
@@ -79,15 +85,16 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
     from ccdmp_ros.ros.bag_player import BagPlayer, load_playlist
     from ccdmp_ros.ros.names import unique_name
     from ccdmp_ros.ros.session import RosSession
-    from ccdmp_ros.ros.tool_support import error, positive_option, stop_on_signals
+    from ccdmp_ros.ros.tool_support import count_option, error, positive_option, stop_on_signals
 
     stop = stop_event or threading.Event()
     try:
         rate = positive_option("--rate", rate)
+        subscribers = count_option("--subscribers", subscribers)
         clock_rate = positive_option("--clock-rate", clock_rate) if clock else None
         playlist = load_playlist(bag, topics, without_clock=clock)
         with stop_on_signals(stop), RosSession(unique_name("ccdmp_play"), stop=stop) as session:
-            player = BagPlayer(session, playlist, rate, clock_rate)
+            player = BagPlayer(session, playlist, rate, clock_rate, subscribers=subscribers)
             player.wait_for_subscribers(wait)
             result = player.play(stop)
     except CCDMPError as exc:
@@ -100,4 +107,4 @@ def play(bag, rate: float = 1.0, clock: bool = False, clock_rate: float = 100.0,
 def main(args: argparse.Namespace) -> int:
     """``ccdmp play``: :func:`play` with the parsed arguments."""
     return play(args.bag, rate=args.rate, clock=args.clock, clock_rate=args.clock_rate,
-                topics=args.topics, wait=args.wait)
+                topics=args.topics, wait=args.wait, subscribers=args.subscribers)

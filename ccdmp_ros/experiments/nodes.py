@@ -102,9 +102,14 @@ def _node_specs(model_path):
 
 
 def _player(bag, env, log_dir):
-    """``ccdmp play BAG`` in a process of its own, so that its timing does not depend on ours."""
-    return Child.command("ccdmp_play", [sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "10"],
-                         env, log_dir)
+    """
+    ``ccdmp play BAG`` in a process of its own, so that its timing does not depend on ours.
+
+    It waits for both readers of the partner's topic (the tracker and the recorder): a player that
+    had discovered only one of them once played the whole bag before the tracker was matched.
+    """
+    cmd = [sys.executable, "-m", "ccdmp_ros.cli", "play", str(bag), "--wait", "10", "--subscribers", "2"]
+    return Child.command("ccdmp_play", cmd, env, log_dir)
 
 
 def _hold(probe, pose, stamp, until, children, what, timeout=20.0):

@@ -164,6 +164,10 @@ class BagPlayer:
         Publish ``/clock`` at this many Hz (None: no clock).
     note : callable
         Where warnings go (a topic whose type is not installed is skipped).
+    subscribers : int
+        How many subscribers each topic must have before :meth:`wait_for_subscribers` is done.
+        A script that knows its readers says how many: a reader this process has not discovered
+        yet is not counted otherwise, and would miss the start of the bag.
 
     Raises
     ------
@@ -173,10 +177,11 @@ class BagPlayer:
     """
 
     def __init__(self, session, playlist: Playlist, rate: float = 1.0,
-                 clock_rate: float | None = None, note=info):
+                 clock_rate: float | None = None, note=info, subscribers: int = 1):
         self.session = session
         self.playlist = playlist
         self.rate = rate
+        self.subscribers = subscribers
         self.pubs = {}
         for topic in playlist.topics:
             info_ = playlist.infos[topic]
@@ -196,12 +201,12 @@ class BagPlayer:
         pubs = dict(self.pubs)
         if self._clock is not None:
             pubs["/clock"] = self._clock.pub
-        return (all(p.get_subscription_count() > 0 for p in self.pubs.values())
+        return (all(p.get_subscription_count() >= self.subscribers for p in self.pubs.values())
                 and all(p.get_subscription_count() >= count(t) for t, p in pubs.items()))
 
     def wait_for_subscribers(self, timeout: float) -> bool:
         """
-        Wait up to ``timeout`` s for every topic's subscribers and for every known reader to be matched.
+        Wait up to ``timeout`` s for ``subscribers`` matched readers of every topic, and every reader the graph knows.
 
         Every reader the graph knows (of ``/clock`` too): Fast DDS can block ``publish`` while a
         reader is still being matched, which would stall the start of the stream.

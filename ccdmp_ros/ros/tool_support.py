@@ -28,7 +28,7 @@ import threading
 
 from ccdmp_ros.core.errors import CCDMPError, first_line
 
-__all__ = ["info", "error", "positive_option", "stop_on_signals"]
+__all__ = ["info", "error", "positive_option", "count_option", "stop_on_signals"]
 
 
 def info(msg) -> None:
@@ -55,6 +55,17 @@ def positive_option(flag: str, value) -> float:
         raise CCDMPError(f"{flag} {value!r} must be a positive number") from exc
     if not (math.isfinite(v) and v > 0):
         raise CCDMPError(f"{flag} {v!r} must be a positive number")
+    return v
+
+
+def count_option(flag: str, value, most: int = 10000) -> int:
+    """``value`` as an int; CCDMPError naming ``flag`` unless it is a whole number from 1 to ``most``."""
+    try:
+        v = int(str(value).strip())
+    except ValueError as exc:
+        raise CCDMPError(f"{flag} {value!r} must be a whole number from 1 to {most}") from exc
+    if not 1 <= v <= most:
+        raise CCDMPError(f"{flag} {v} must be a whole number from 1 to {most}")
     return v
 
 
