@@ -309,7 +309,7 @@ class CCDMP:
 
     def _set_follower_gain(self, t: float, leader_progress: float) -> None:
         lv = self.levels[-1]
-        gain = self._follower_gain(t, leader_progress)
+        gain = self._follower_gain(t, leader_progress)  # first: it ends a finished ramp, which the test reads
         if lv.amplitude_profile is None and self._amplitude_ramp is None:
             lv.primitive.primitive.clear_gain()  # none: no product per step
         else:

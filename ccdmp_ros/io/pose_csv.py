@@ -32,6 +32,7 @@ import csv
 import io
 import math
 import os
+import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -85,8 +86,11 @@ def _read_rows_fast(text: str, columns: list[int]):
     if lines < 1:
         return None
     try:
-        a = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, usecols=columns, comments=None,
-                       quotechar='"', ndmin=2, dtype=float)
+        with warnings.catch_warnings():
+            # "input contained no data" (blank lines only): the row-by-row reader says what is wrong
+            warnings.simplefilter("ignore", UserWarning)
+            a = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, usecols=columns, comments=None,
+                           quotechar='"', ndmin=2, dtype=float)
     except ValueError:
         return None
     if a.shape[0] != lines:
