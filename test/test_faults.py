@@ -308,6 +308,9 @@ def publish_demo(h, duration, rate_hz=100.0, fault_at=None, fault=None):
     pa = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
     pr = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
     assert h.wait_for(lambda: pa.get_subscription_count() >= 1 and pr.get_subscription_count() >= 1, 20)
+    # matched both ways: the recorder's new subscriptions (made by record_start) can match these
+    # publishers after the publishers matched them, and drop what comes in between
+    time.sleep(0.5)
     t, leader, follower = handover_demo(duration, rate_hz)
     t0, base = time.monotonic(), time.time()
     for k in range(len(t)):
