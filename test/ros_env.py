@@ -26,8 +26,10 @@ temporary folder.
 
 from __future__ import annotations
 
+import atexit
 import itertools
 import os
+import shutil
 import tempfile
 
 import pytest
@@ -37,6 +39,9 @@ import pytest
 DOMAIN_BASE = int(os.environ.get("CCDMP_TEST_DOMAIN_BASE", "60"))
 DOMAIN_COUNT = 20
 _counter = itertools.count()
+#: The ROS log folders of one test run, under one folder that is removed when the run ends.
+_LOG_ROOT = tempfile.mkdtemp(prefix="ccdmp-test-ros-logs-")
+atexit.register(shutil.rmtree, _LOG_ROOT, ignore_errors=True)
 
 
 def next_domain_id() -> int:
@@ -77,14 +82,14 @@ def ros_env(domain_id: int, **extra) -> dict:
     -------
     dict
         A copy of ``os.environ`` with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``,
-        ``ROS_DOMAIN_ID`` and ``ROS_LOG_DIR`` (a new temporary folder) set and
+        ``ROS_DOMAIN_ID`` and ``ROS_LOG_DIR`` (a new folder, removed when the test run ends) set and
         ``ROS_LOCALHOST_ONLY`` removed.
 
     """
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(shifted_domain(int(domain_id)))
-    env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-test-log-")
+    env["ROS_LOG_DIR"] = tempfile.mkdtemp(prefix="ccdmp-test-log-", dir=_LOG_ROOT)
     env.pop("ROS_LOCALHOST_ONLY", None)
     env.pop("ROS_STATIC_PEERS", None)
     env["PYTHONUNBUFFERED"] = "1"

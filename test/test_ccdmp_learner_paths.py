@@ -152,7 +152,7 @@ def test_learner_writes_only_under_model_dir(learner, tmp_path):
         ("models/out/x.yaml", ["outside", str(outside)]),    # through the folder symlink
         ("models/link.yaml", ["outside", str(victim)]),      # the file symlink
         ("models", ["folder", "itself"]),                    # the folder itself
-        ("/tmp/ccdmp-learner-escape.yaml", ["outside"]),
+        (str(tmp_path / "escape.yaml"), ["outside"]),      # an absolute path beside model_dir
     ]:
         (res,) = h.set_params("ccdmp_learner", {"output_path": output})
         assert res.successful, res.reason
@@ -162,7 +162,7 @@ def test_learner_writes_only_under_model_dir(learner, tmp_path):
                  check=True)
     refused(h.trigger("/ccdmp_learner/learn"), "inside the follower input")
     assert snapshot(tmp_path) == before
-    assert not os.path.exists("/tmp/ccdmp-learner-escape.yaml")
+    assert not (tmp_path / "escape.yaml").exists()
     assert victim.read_text() == "the user's file\n"
 
     # inside model_dir: written, with the mode of the learner's umask (002: rw-rw-r--)

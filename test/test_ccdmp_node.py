@@ -341,6 +341,15 @@ def test_model_leader_runs_without_topic(tmp_path):
         # The wiping circle (6 cm across) is drawn around an anchor that moves along +x.
         assert 0.045 < np.ptp(xy[:, 1]) < 0.075, np.ptp(xy[:, 1])
         assert xy[-1, 0] > xy[0, 0]
+        # a scale that draws the pattern out of reach is refused as an int too (`param set ... 1000`),
+        # and the parameter and the model keep the scale they had
+        for value in (1000, 1000.0):
+            (res,) = h.set_params("ccdmp", {"amplitude_scale": value})
+            assert not res.successful and "at most 1.5 m" in res.reason, (value, res.reason)
+            assert node.params["amplitude_scale"] == 1.0 and node.model.amplitude_scale == 1.0
+        (res,) = h.set_params("ccdmp", {"amplitude_scale": 2})  # an int in range: taken
+        assert res.successful, res.reason
+        assert node.model.amplitude_scale == 2.0
     finally:
         h.close()
 

@@ -13,6 +13,7 @@
 # limitations under the License.
 
 """Physical properties of the Coordinate Change DMP (Sec. III-C, IV-A/B, Fig. 6)."""
+import copy
 import tracemalloc
 
 from hypothesis import given, settings
@@ -352,6 +353,37 @@ def test_an_amplitude_change_during_a_run_is_ramped_without_a_step():
     late = t > 4.0
     tail = to_frame_all(leader[late], np.array(online)[late])
     assert np.max(np.abs(tail[:, :3] - loc3[late, :3])) < 1e-3, "scale 3 after the ramp"
+
+
+def test_a_second_amplitude_change_during_a_ramp_starts_where_the_ramp_is():
+    """
+    1 -> 3, and 50 ms later -> 1: the second ramp starts from the scale the first had reached, no step.
+
+    It started from the first ramp's target (3) instead: the goal moved 13.7 mm in one 5 ms tick.
+    """
+    model, t = wiping_model()
+    model.set_amplitude_scale(3.0)
+    steps3, dv3 = (x[100:].max() for x in _goal_steps(model, t))
+    model.set_amplitude_scale(1.0)
+    model.reset(0.0)
+    goals = []
+    for tt in t:
+        if abs(tt - 2.75) < 1e-9:
+            model.set_amplitude_scale(3.0, float(tt))
+        if abs(tt - 2.80) < 1e-9:
+            model.set_amplitude_scale(1.0, float(tt))
+        goals.append(model.step(float(tt))[0][:3].copy())
+    goals = np.array(goals)
+    steps = np.linalg.norm(np.diff(goals, axis=0), axis=1)
+    dv = np.linalg.norm(np.diff(goals, 2, axis=0), axis=1)
+    k = int(round(2.75 / DT))
+    assert steps[k - 3:k + 60].max() <= 1.05 * steps3, steps[k - 3:k + 60].max()
+    assert dv[k - 3:k + 60].max() <= dv3, dv[k - 3:k + 60].max()
+    # a pattern's reach is its own, whatever gain a ramp gives it at the moment
+    model.set_amplitude_scale(3.0, float(t[-1]))
+    reach_mid_ramp = copy.deepcopy(model)
+    reach_mid_ramp._pattern_reach = None
+    assert abs(reach_mid_ramp.pattern_reach() - model.pattern_reach()) < 1e-9
 
 
 def test_an_amplitude_that_leaves_the_workspace_is_refused():

@@ -137,6 +137,18 @@ def test_a_new_start_scales_the_forcing_table_as_the_progress_reaches_it(scaling
     assert np.linalg.norm(Y[-1] - goal) < 1e-3  # and it is the new goal's motion
 
 
+def test_a_rollout_on_an_uneven_grid_leaves_the_state_as_it_was():
+    """An offline rollout on an uneven progress grid (online steps, then restored) leaves the state as it was."""
+    t, y = smooth_demo()
+    d = fit(t, y)
+    d.start_from([0.2, -0.3, 0.1])
+    before = d.y.copy(), d.dy.copy()
+    first, _ = d.rollout_progress(np.array([0.0, 0.1, 0.3, 0.35]))
+    assert np.array_equal(d.y, before[0]) and np.array_equal(d.dy, before[1])
+    again, _ = d.rollout_progress(np.array([0.0, 0.1, 0.3, 0.35]))  # from the same state
+    assert np.array_equal(first, again)
+
+
 def test_step_returns_views_that_must_be_copied():
     # documented contract: step returns views; the values are the current state
     t, y = smooth_demo()

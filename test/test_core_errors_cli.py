@@ -31,6 +31,7 @@ from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.trajectory import derivatives
+from ros_env import next_domain_id, ros_env
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
@@ -272,7 +273,7 @@ def test_cli_learn_prints_json(files, capsys):
 
 
 def test_cli_subprocess_learn_and_rollout(files, tmp_path):
-    env = dict(os.environ)
+    env = ros_env(next_domain_id())  # the ROS verbs (record, play, ...) stay on this machine
     env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
     model = str(tmp_path / "m.yaml")
     r = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "learn", "--mode", "discrete-discrete",

@@ -201,7 +201,9 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         kill(partners[0])
         t_kill = time.monotonic()
         partners.append(start([PARTNER, "1000", "0.3"], domain))
-        assert h.wait_for(lambda: len(goals.since(t_kill)) > 100, 30), process_output(node)
+        # a second of goals after the new process's: the goals counted since the kill include the
+        # ~stale_timeout_s of them before the stream stopped
+        assert h.wait_for(lambda: len(goals.since(t_kill)) > 200, 30), process_output(node)
         time.sleep(0.3)
         g, lp = goals.since(t_ready), leader.since(t_ready)
         ga, gs, gp = np.array([r[0] for r in g]), np.array([r[1] for r in g]), np.array([r[2] for r in g])

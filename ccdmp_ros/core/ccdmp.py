@@ -252,9 +252,9 @@ class CCDMP:
                              f"{MAX_PATTERN_REACH_M / self.pattern_reach():.3g})")
         scale = float(scale)
         now = self.clock.time if t is None else float(t)
+        start = self._ramped_amplitude(now)  # where the scale is now: part way along a ramp still running
         self._amplitude_ramp = None
-        if self._started and ramp_s > 0 and self.levels[-1].kind == "periodic" and scale != self.amplitude_scale:
-            start = self._ramped_amplitude(now)
+        if self._started and ramp_s > 0 and self.levels[-1].kind == "periodic" and scale != start:
             self._amplitude_ramp = (start, scale, now, now + ramp_s)
         self.amplitude_scale = scale
         self._apply_amplitude(now)
@@ -280,6 +280,7 @@ class CCDMP:
             reach = 0.0
             if lv.kind == "periodic":
                 prim = copy.deepcopy(lv.primitive)
+                prim.primitive.clear_gain()  # the pattern itself: not an amplitude profile's or a ramp's share of it
                 prim.primitive.set_amplitude(1.0)
                 prim.start()
                 p, _ = prim.rollout_progress(np.linspace(0.0, 1.0, 257))

@@ -403,8 +403,7 @@ class Primitive:
 
         The online steps themselves, from a copy of the online state that is then restored.
         """
-        saved = (self._B.copy(), self._parity, self._s, None if self._gain is None else self._gain.copy(),
-                 self.y is self._B[0])
+        saved = (self._B.copy(), self._parity, self._s, None if self._gain is None else self._gain.copy())
         y = np.empty((s.size, self.dim))
         dy = np.empty((s.size, self.dim))
         try:
@@ -415,10 +414,9 @@ class Primitive:
                 y[k] = yk
                 dy[k] = dyk
         finally:
-            B, self._parity, self._s, g, at_a = saved
+            B, self._parity, self._s, self._gain = saved
             self._B[:] = B
-            self._gain = g
-            self.y, self.dy = (self._B[0], self._B[1]) if at_a else (self._B[5], self._B[6])
+            self._bind_views()  # y and dy where the restored parity's last step wrote them
         return y, dy
 
     def _forcing_table_at(self, s):

@@ -211,9 +211,17 @@ class _Recording:
                 self._write(writer)
             self._write(writer)
             writer.close()
+            writer = None
         except (CCDMPError, OSError) as exc:
             self.error = exc if isinstance(exc, CCDMPError) else CCDMPError(f"{exc.filename or ''} {exc.strerror}")
+        except Exception as exc:  # noqa: B902 - the storage's own errors (sqlite3, rosbags): record_stop reports them
+            self.error = CCDMPError(f"{self.path}: {type(exc).__name__}: {first_line(exc)}")
         finally:
+            if writer is not None:
+                try:
+                    writer.close()  # what was committed stays readable
+                except Exception:  # noqa: B902 - already failing: the first error is the one reported
+                    pass
             self._opened.set()
 
     def _write(self, writer) -> None:

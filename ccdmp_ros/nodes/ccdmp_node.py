@@ -406,7 +406,9 @@ class CCDMPNode(Node):
         """Refuse an amplitude scale that would draw the loaded model's periodic pattern out of reach."""
         model = self.model
         for q in parameters:
-            if q.name == "amplitude_scale" and model is not None and isinstance(q.value, float) and q.value > 0:
+            # an int too: `param set ... amplitude_scale 5` arrives as one (a double parameter takes it)
+            if (q.name == "amplitude_scale" and model is not None and isinstance(q.value, (int, float))
+                    and not isinstance(q.value, bool) and q.value > 0):
                 reach = model.pattern_reach() * q.value
                 if reach > MAX_PATTERN_REACH_M:
                     return SetParametersResult(successful=False, reason=(
