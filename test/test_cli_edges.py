@@ -202,6 +202,27 @@ def test_rollout_sizes_that_cannot_be_computed_are_refused(files, tmp_path, caps
     assert read_out(out)[0].size == 10001
 
 
+def test_the_step_bound_counts_the_steps_of_many_basis_functions(tmp_path, capsys):
+    """
+    A 1000-basis model takes 12 000 integration steps per demonstration: ``--duration 5000`` is refused.
+
+    The bound counted 512 steps per demonstration whatever the model: 1.3e6 steps, accepted, for a
+    rollout that integrates 3e7 of them (a 1.4 GB forcing array).
+    """
+    from ccdmp_ros.io import jobs
+    from node_helpers import handover_demo
+
+    model = str(tmp_path / "big.yaml")
+    t, leader, follower = handover_demo(rate_hz=500.0)
+    jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader), n_basis=1000, output=model)
+    out = tmp_path / "o.csv"
+    refused_in_process(capsys, ["rollout", model, "-o", out, "--duration", "5000", "--dt", "0.01"], "rollout",
+                       "integration steps")
+    assert not out.exists()
+    assert ccdmp_main(["rollout", model, "-o", out, "--duration", "3"]) == 0  # its own motion: taken
+    assert read_out(out)[0].size > 100
+
+
 def test_an_observed_leader_too_long_for_the_step_is_refused(files, tmp_path, capsys):
     """The duration of an observed ``--leader`` (1e9 s between its first and last stamp) is bounded the same way."""
     t, lead = np.array([0.0, 1e9]), np.tile([0.6, 0.0, 0.3, 0, 0, 0, 1.0], (2, 1))

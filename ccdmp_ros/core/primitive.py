@@ -241,6 +241,10 @@ class Primitive:
         self._filled = b
         self._last_index = b - 1.0
 
+    def steps_per_progress(self) -> float:
+        """Return the integration steps a unit of progress takes at most (steps of ``MAX_STEP_ROWS`` table rows)."""
+        return self._res / MAX_STEP_ROWS
+
     def forcing(self, s: ArrayLike) -> NDArray[np.float64]:
         """
         Return the scaled forcing term ``scale * f`` at progress values ``s`` (n,), as the steps read it.

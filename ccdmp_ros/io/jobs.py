@@ -39,11 +39,9 @@ import os
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from ccdmp_ros.core.basis import TABLE_RESOLUTION
 from ccdmp_ros.core.ccdmp import CCDMP
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.learning import learn_ccdmp
-from ccdmp_ros.core.primitive import MAX_STEP_ROWS
 from ccdmp_ros.core.trajectory import resample_poses
 from ccdmp_ros.io.files import check_not_an_input, check_parent_folder
 from ccdmp_ros.io.model_file import load_model, save_model
@@ -270,13 +268,17 @@ def _check_steps(model: CCDMP, duration: float) -> None:
     """
     Refuse a rollout whose levels would take more than :data:`MAX_ROLLOUT_STEPS` integration steps.
 
-    A level is integrated in steps of at most ``MAX_STEP_ROWS`` forcing-table rows
-    (``TABLE_RESOLUTION`` rows per demonstration or cycle), however long ``dt`` is; the follower
-    runs ``tfr`` times as fast, so a large ``tfr`` over a long duration means many steps.
+    A level's primitive is integrated in steps of at most ``MAX_STEP_ROWS`` rows of its forcing
+    table, however long ``dt`` is (:meth:`Primitive.steps_per_progress`: the table has more rows
+    the more basis functions it has, 12 000 steps per demonstration for 1000 of them); the follower
+    runs ``tfr`` times as fast, so a large ``tfr`` over a long duration means many steps. An
+    observed leader's poses are given, not integrated.
     """
     for i, lv in enumerate(model.levels):
+        if lv.observed or lv.primitive is None:
+            continue
         rate = model.temporal_factor_ratio if i == len(model.levels) - 1 else 1.0
-        steps = duration * rate / lv.duration * TABLE_RESOLUTION / MAX_STEP_ROWS
+        steps = duration * rate / lv.duration * lv.primitive.primitive.steps_per_progress()
         if not steps <= MAX_ROLLOUT_STEPS:
             raise CCDMPError(f"a rollout of {duration:g} s with --tfr {model.temporal_factor_ratio:g} would take "
                              f"{steps:.3g} integration steps, more than {MAX_ROLLOUT_STEPS:.0e}: shorten --duration "
