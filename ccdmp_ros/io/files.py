@@ -128,10 +128,10 @@ def _link_new(tmp: str, path: str) -> str:
             except OSError:  # no hard links on this file system: claim the name, then fill it
                 os.close(os.open(candidate, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o600))
                 os.replace(tmp, candidate)
-                return candidate
-            os.unlink(tmp)
+            else:
+                os.unlink(tmp)
             return candidate
-        except FileExistsError:
+        except FileExistsError:  # taken, by the link or by the claim: the next name
             n += 1
             candidate = f"{stem}-{n}{suffix}"
 

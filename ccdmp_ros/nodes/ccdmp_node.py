@@ -157,8 +157,8 @@ from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main, ros_now_s
 from ccdmp_ros.ros.frames import FrameLookup, tf2_available
 from ccdmp_ros.ros.parameters import (check_non_empty, check_non_negative, check_one_of, check_positive, check_topic,
-                                      DescribedParameters, FloatListSpec, MAX_RATE_HZ, MAX_TIMEOUT_S, MIN_RATE_HZ,
-                                      MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, TIMEOUT_CONSTRAINTS)
+                                      DescribedParameters, FloatListSpec, is_number, MAX_RATE_HZ, MAX_TIMEOUT_S,
+                                      MIN_RATE_HZ, MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, TIMEOUT_CONSTRAINTS)
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import accept_pose_stamped, diagnostic_array, text_message
@@ -406,9 +406,8 @@ class CCDMPNode(Node):
         """Refuse an amplitude scale that would draw the loaded model's periodic pattern out of reach."""
         model = self.model
         for q in parameters:
-            # an int too: `param set ... amplitude_scale 5` arrives as one (a double parameter takes it)
-            if (q.name == "amplitude_scale" and model is not None and isinstance(q.value, (int, float))
-                    and not isinstance(q.value, bool) and q.value > 0):
+            # an int too: `param set ... amplitude_scale 5` arrives as one
+            if q.name == "amplitude_scale" and model is not None and is_number(q.value) and q.value > 0:
                 reach = model.pattern_reach() * q.value
                 if reach > MAX_PATTERN_REACH_M:
                     return SetParametersResult(successful=False, reason=(

@@ -96,8 +96,7 @@ class LeaderDelay:
             # the same sample again (a tracker republishing a partner that went silent, a pose held):
             # it ages like the measurement it is, and does not enter the baseline
             self._repeated_ns = arrival_ns
-            baseline = min(self._medians) if self._medians else self._first_min
-            self.delay_ns = max(arrival_ns - stamp_ns - baseline, 0)
+            self.delay_ns = max(arrival_ns - stamp_ns - self._baseline(), 0)
             return arrival_ns - self.delay_ns
         if last_stamp is not None and (stamp_ns < last_stamp - self.stale_ns
                                        or self._repeated_ns - last_arrival > self.stale_ns):
@@ -115,10 +114,11 @@ class LeaderDelay:
                 self._medians.append(values[len(values) // 2])
             bucket = self._bucket = (index, [])
         bucket[1].append(d)
-        if self._medians:
-            baseline = min(self._medians)
-        else:
+        if not self._medians:
             self._first_min = d if self._first_min is None else min(self._first_min, d)
-            baseline = self._first_min
-        self.delay_ns = max(d - baseline, 0)
+        self.delay_ns = max(d - self._baseline(), 0)
         return arrival_ns - self.delay_ns
+
+    def _baseline(self) -> int:
+        """Return the smallest closed bucket's median delay (before the first bucket closed, the smallest delay)."""
+        return min(self._medians) if self._medians else self._first_min

@@ -55,6 +55,7 @@ __all__ = [
     "check_topic",
     "check_topic_list",
     "FloatListSpec",
+    "is_number",
     "MIN_RATE_HZ", "MAX_RATE_HZ", "MIN_TIMEOUT_S", "MAX_TIMEOUT_S", "RATE_CONSTRAINTS", "TIMEOUT_CONSTRAINTS",
 ]
 
@@ -70,14 +71,15 @@ TIMEOUT_CONSTRAINTS = f"{MIN_TIMEOUT_S:g} <= s <= {MAX_TIMEOUT_S:g}"
 Check = Callable[[Any], "str | None"]
 
 
-def _is_number(v) -> bool:
+def is_number(v) -> bool:
+    """Return True for an int or a float (a double parameter takes both), not a bool."""
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
 def _bounded(lower_ok: Callable[[float], bool], lower_text: str, maximum: float | None,
              minimum: float | None = None, zero_ok: bool = False) -> Check:
     def check(v):
-        if not _is_number(v) or not math.isfinite(v) or not lower_ok(v):
+        if not is_number(v) or not math.isfinite(v) or not lower_ok(v):
             return f"must be a finite number {lower_text}, got {v!r}"
         if maximum is not None and v > maximum:
             return f"must be at most {maximum:g}, got {v!r}"
@@ -225,7 +227,7 @@ class ParamSpec:
 
     def reason(self, value) -> str | None:
         """One-line reason why ``value`` is refused, or None."""
-        if self.is_number and not _is_number(value):
+        if self.is_number and not is_number(value):
             return f"{self.name} must be a number, got {value!r}"
         if self.check is not None:
             tail = self.check(value)
@@ -339,7 +341,7 @@ class FloatListSpec(ParamSpec):
     def reason(self, value) -> str | None:
         """One-line reason why ``value`` is refused, or None (unset reads as empty)."""
         if value is not None and (isinstance(value, (str, bytes)) or not hasattr(value, "__len__")
-                                  or not all(_is_number(v) for v in value)):
+                                  or not all(is_number(v) for v in value)):
             return f"{self.name} must be a list of numbers, got {value!r}"
         return super().reason([] if value is None else list(value))
 
