@@ -200,6 +200,9 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         # another process takes over: the first killed, a new one 0.3 m along y with stamps from 1000 s
         kill(partners[0])
         t_kill = time.monotonic()
+        # the new process a second later: one that came up within stale_timeout_s (and a tick) would
+        # leave no silence to see, and the restart is what this part is about
+        time.sleep(1.0)
         partners.append(start([PARTNER, "1000", "0.3"], domain))
         # a second of goals after the new process's: the goals counted since the kill include the
         # ~stale_timeout_s of them before the stream stopped
