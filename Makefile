@@ -24,9 +24,17 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
-# the slowest tests are listed: the suite is kept under about five minutes on two cores
+# The whole suite, in TEST_WORKERS processes (pytest-xdist; a test file stays on one worker: the nodes a
+# module starts are shared by its tests). The slowest tests are listed.
+TEST_WORKERS ?= 3
 test: $(STAMP)
-	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=20 test; rc=$$?; rm -rf "$$logs"; exit $$rc
+	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=20 test; \
+	  rc=$$?; rm -rf "$$logs"; exit $$rc
+
+# The quick inner loop: no DDS, nothing slow (the core, io, msg_adapters and the command line's files).
+.PHONY: test-quick
+test-quick: $(STAMP)
+	$(PY) -m pytest -q -n $(TEST_WORKERS) -m "not dds and not slow" test
 
 .PHONY: experiments
 experiments: $(STAMP)

@@ -12,11 +12,82 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Shared pytest set-up: every in-process ROS test can use the ``ros_domain`` fixture."""
+"""
+The suite's set-up: the helpers package on the path, the ROS domain fixtures and the ``dds`` guard.
+
+Tests are grouped by layer (``core/``, ``io/``, ``msg_adapters/``, ``ros/``, ``nodes/``, ``cli/``), one file
+per module or verb, with the cross-cutting runs in ``system/`` and the ROS package gates in
+``package/``. Marks: ``dds`` (the test talks DDS: nodes, sessions, subprocesses on a domain) and
+``slow`` (several seconds or more: the system runs, the lint gates); ``pytest -m "not dds"`` is the
+quick inner loop.
+"""
 
 import os
 import sys
 
+import pytest
+
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from ros_env import ros_domain  # noqa: E402,F401  (fixture made available suite-wide)
+from helpers import domains  # noqa: E402  (after the path is set)
+
+
+@pytest.hookimpl(tryfirst=True)
+def pytest_runtest_setup(item):
+    """Let the test (and the fixtures it sets up) acquire domains only if it is marked ``dds``."""
+    domains.ALLOCATOR.allowed = item.get_closest_marker("dds") is not None
+    domains.ALLOCATOR.current = item.nodeid
+
+
+@pytest.fixture
+def ros_domain():
+    """
+    Give the test a domain of its own, also set in ``os.environ`` for in-process rclpy, restored afterwards.
+
+    Yields
+    ------
+    int
+        The domain id.
+
+    """
+    domain = domains.ALLOCATOR.acquire()
+    old = domains.use_domain(domain)
+    try:
+        yield domain
+    finally:
+        domains.restore(old)
+        domains.ALLOCATOR.release(domain)
+
+
+@pytest.fixture(scope="module")
+def module_domain():
+    """
+    Hold a domain for a whole module: the nodes a module starts once and its tests share.
+
+    Yields
+    ------
+    int
+        The domain id (not set in ``os.environ``: pass it to the sessions and processes).
+
+    """
+    domain = domains.ALLOCATOR.acquire()
+    try:
+        yield domain
+    finally:
+        domains.ALLOCATOR.release(domain)
+
+
+#: The order the folders run in: the longest first, so that parallel workers (make test: pytest-xdist,
+#: one file per worker at a time) do not end on a long file started last.
+RUN_ORDER = ("system", "nodes", "cli", "package", "ros", "io", "msg_adapters", "core")
+
+
+def pytest_collection_modifyitems(config, items):
+    """Run the folders in :data:`RUN_ORDER` (a stable sort: the order within a file is kept)."""
+    root = os.path.dirname(os.path.abspath(__file__))
+
+    def rank(item):
+        folder = os.path.relpath(str(item.path), root).split(os.sep)[0]
+        return RUN_ORDER.index(folder) if folder in RUN_ORDER else len(RUN_ORDER)
+
+    items.sort(key=rank)

@@ -44,7 +44,7 @@ in transit, not as stale.
 Exits 1 if a safety property fails: a goal over the limits or not finite, a stale goal presented
 as fresh, no recovery within ``--max-recovery-s``, a process that ended, or namespaces left
 behind; exits 2 if the run could not be made (or a cut did not cut). ``--json FILE`` writes the
-figures (test/test_two_hosts.py reads them).
+figures (test/system/test_two_hosts.py reads them).
 """
 
 from __future__ import annotations

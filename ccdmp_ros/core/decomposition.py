@@ -44,7 +44,7 @@ average remain and the periods are averaged on the measured phase, not on a fixe
 fit starts from the moving average's residual, its phase from a complex demodulation (however far
 the tempo drifts), and runs on about 40 samples per cycle; the final ``D`` uses every sample.
 
-Stated accuracy, asserted in ``test/test_core_decomposition.py`` (a 0.59 m minimum-jerk path, or a
+Stated accuracy, asserted in ``test/core/test_decomposition.py`` (a 0.59 m minimum-jerk path, or a
 0.4 m one bowed sideways by 0.15 m, under a two-harmonic 40 mm pattern with 0.3 mm of noise, at
 100 Hz; worst of 12 noise draws in brackets):
 

@@ -1,0 +1,197 @@
+# Copyright 2026 ccdmp_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""ccdmp_learner as its own process: learn from a bag, failures, record then learn."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
+
+from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
+from ccdmp_ros.ros.qos import STREAM_PUB_QOS
+from helpers.data import compose, handover_demo, HANDOVER_OFFSET, write_handover_bag
+from helpers.nodes import process_output, RosHarness, start_node_process, stop_process
+from msg_adapters import pose_to_pose_stamped
+
+pytestmark = pytest.mark.dds
+
+
+@pytest.fixture
+def learner(tmp_path, ros_domain):
+    domain = ros_domain
+    proc = start_node_process("ccdmp_learner", domain, {"model_dir": str(tmp_path / "models")})
+    h = RosHarness(domain_id=domain)
+    try:
+        h.wait_for_service("/ccdmp_learner/learn", timeout=30)
+    except AssertionError:
+        h.close()
+        stop_process(proc)
+        raise AssertionError(process_output(proc)) from None
+    yield h, proc
+    h.close()
+    rc = stop_process(proc)
+    assert rc == 0, process_output(proc)
+
+
+def check_handover_model(path):
+    """Check that the learned model reproduces the handover: demo leader in, demo handover pose out."""
+    from ccdmp_ros.io.model_file import load_model
+
+    model = load_model(path)
+    assert model.mode == "discrete-discrete" and model.leader_is_observed
+    t, leader, follower = handover_demo()
+    tt = np.arange(0, 3.0, 0.01)
+    lead = np.vstack([leader, np.repeat(leader[-1:], tt.size - len(leader), axis=0)])
+    out, _lead, _levels = model.rollout(tt, leader_poses=lead, follower_start=follower[0])
+    expected = compose(leader[-1], HANDOVER_OFFSET)
+    assert np.linalg.norm(out[-1, :3] - expected[:3]) < 0.005
+    # and it followed the demonstrated path, not just the end point
+    assert np.max(np.linalg.norm(out[: len(t), :3] - follower[:, :3], axis=1)) < 0.02
+
+
+def test_learn_round_trip_and_failures(learner, tmp_path):
+    h, proc = learner
+    bag = write_handover_bag(str(tmp_path / "demo"))
+    output = tmp_path / "models" / "handover.yaml"  # the learner writes only under its model_dir
+    h.set_params("ccdmp_learner", {"bag_path": bag, "output_path": str(output)})
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    info = json.loads(r.message)
+    assert info["model"] == str(output) and info["mode"] == "discrete-discrete"
+    assert info["samples"] == 201 and info["rmse_m"] < 0.005, info
+    check_handover_model(str(output))
+    good = output.read_bytes()
+
+    short = str(tmp_path / "short")
+    t, leader, follower = handover_demo()
+    write_pose_bag(short, {"/partner/pose": (t[:2], leader[:2], "world"),
+                           "/robot/pose": (t[:2], follower[:2], "world")})
+    straight = str(tmp_path / "straight")
+    write_pose_bag(straight, {"/robot/pose": (t, follower, "world")})
+    (tmp_path / "not_a_bag").mkdir()
+    failures = [
+        ({"bag_path": str(tmp_path / "nowhere")}, "does not exist"),
+        ({"bag_path": str(tmp_path / "not_a_bag")}, "not_a_bag"),
+        ({"bag_path": bag, "follower_topic": "/nope"}, "/nope"),
+        ({"bag_path": short, "follower_topic": "/robot/pose"}, ""),
+        ({"bag_path": straight, "leader_topic": "", "mode": "discrete-discrete"},
+         "leader_topic is empty"),
+        ({"bag_path": straight, "leader_topic": "", "mode": "discrete-periodic"}, ""),
+    ]
+    for params, words in failures:
+        results = h.set_params("ccdmp_learner", params)
+        assert all(x.successful for x in results), [x.reason for x in results]
+        r = h.trigger("/ccdmp_learner/learn")
+        assert not r.success, (params, r.message)
+        assert words in r.message and r.message and "\n" not in r.message, r.message
+        # A failed fit never replaces the existing model.
+        assert output.read_bytes() == good
+    # The node kept serving: a good fit still works, now into a new file under model_dir.
+    h.set_params("ccdmp_learner", {"bag_path": bag, "leader_topic": "/partner/pose",
+                                   "mode": "discrete-discrete", "output_path": ""})
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message
+    new = json.loads(r.message)["model"]
+    assert new.startswith(str(tmp_path / "models")) and os.path.exists(new)
+
+
+def test_learning_options_reach_the_model(learner, tmp_path):
+    """smoothing_s, leader_scaling and follower_scaling are the learner's parameters too."""
+    import yaml
+
+    h, proc = learner
+    bag = write_handover_bag(str(tmp_path / "demo"))
+    output = tmp_path / "models" / "options.yaml"
+    results = h.set_params("ccdmp_learner", {"bag_path": bag, "output_path": str(output), "smoothing_s": 0.2,
+                                             "follower_scaling": "rotation", "leader_scaling": "none"})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    assert json.loads(r.message)["smoothing_s"] == pytest.approx(0.21)
+    doc = yaml.safe_load(output.read_text())
+    assert [lv["primitive"]["scaling"] for lv in doc["levels"]] == ["none", "rotation"]
+    for name, value, words in [("smoothing_s", -1.0, "smoothing_s must be a finite number >= 0"),
+                               ("follower_scaling", "sideways", "follower_scaling must be one of approach")]:
+        (res,) = h.set_params("ccdmp_learner", {name: value})
+        assert not res.successful and words in res.reason, res.reason
+
+
+def test_bad_parameters_refused(learner):
+    h, _proc = learner
+    for name, value, words in [
+        ("mode", "discrete", "mode must be one of discrete-discrete"),
+        ("n_basis", 0, "n_basis must be an integer in [2, 1000]"),
+        ("n_basis", 12.5, "Wrong parameter type"),
+        ("follower_topic", "", "follower_topic must be a topic name"),
+        ("leader_topic", "bad topic", "leader_topic must be a valid topic name"),
+        ("model_dir", "", "model_dir must be a non-empty string"),
+    ]:
+        (res,) = h.set_params("ccdmp_learner", {name: value})
+        assert not res.successful, (name, value)
+        assert words in res.reason, res.reason
+
+
+def test_record_then_learn(learner, tmp_path):
+    h, proc = learner
+    r = h.trigger("/ccdmp_learner/record_stop")
+    assert not r.success and r.message == "not recording"
+    r = h.trigger("/ccdmp_learner/record_start")
+    assert r.success, r.message
+    assert not h.trigger("/ccdmp_learner/record_start").success  # already recording
+    pa = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
+    pr = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
+    assert h.wait_for(lambda: pa.get_subscription_count() >= 1
+                      and pr.get_subscription_count() >= 1, 20)
+    t, leader, follower = handover_demo()
+    # Learning while recording is refused.
+    r = h.trigger("/ccdmp_learner/learn")
+    assert not r.success and "record_stop" in r.message
+    t0 = time.monotonic()
+    base = time.time()
+    for k in range(len(t)):
+        pa.publish(pose_to_pose_stamped(leader[k], base + t[k], "world"))
+        pr.publish(pose_to_pose_stamped(follower[k], base + t[k], "world"))
+        time.sleep(max(0.0, t0 + (k + 1) * 0.01 - time.monotonic()))
+    time.sleep(0.3)
+    r = h.trigger("/ccdmp_learner/record_stop")
+    assert r.success, r.message
+    info = json.loads(r.message)
+    assert info["messages"] == {"/partner/pose": len(t), "/robot/pose": len(t)}, info
+    (bag,) = h.get_params("ccdmp_learner", ["bag_path"])
+    assert bag == info["bag"] and bag.startswith(str(tmp_path / "models"))
+    tr, poses, frame = read_pose_topic(bag, "/robot/pose")
+    assert frame == "world" and len(tr) == len(t)
+    np.testing.assert_allclose(poses[:, :3], follower[:, :3], atol=1e-12)
+    np.testing.assert_allclose(tr - tr[0], t, atol=1e-6)
+
+    output = tmp_path / "models" / "recorded.yaml"
+    h.set_params("ccdmp_learner", {"output_path": str(output)})
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message
+    assert json.loads(r.message)["rmse_m"] < 0.005
+    check_handover_model(str(output))
+
+    # A recording that got nothing on a topic fails and leaves bag_path alone.
+    h.set_params("ccdmp_learner", {"follower_topic": "/silent/pose"})
+    assert h.trigger("/ccdmp_learner/record_start").success
+    time.sleep(0.3)
+    r = h.trigger("/ccdmp_learner/record_stop")
+    assert not r.success and "/silent/pose" in r.message
+    assert h.get_params("ccdmp_learner", ["bag_path"]) == [bag]

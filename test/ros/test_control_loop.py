@@ -1,0 +1,100 @@
+# Copyright 2026 ccdmp_ros maintainers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""ControlLoop: phase-locked deadlines on the ROS clock, skips instead of bursts, timer under sim time."""
+import time
+
+import pytest
+
+pytestmark = pytest.mark.dds
+
+rclpy = pytest.importorskip("rclpy")
+from rclpy.context import Context  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+
+from ccdmp_ros.ros.control_loop import ControlLoop  # noqa: E402
+
+
+@pytest.fixture
+def node(ros_domain):
+    ctx = Context()
+    rclpy.init(context=ctx)
+    made = []
+
+    def make(sim=False):
+        n = rclpy.create_node(f"loop_test_{len(made)}", context=ctx,
+                              parameter_overrides=[Parameter("use_sim_time", value=sim)])
+        made.append(n)
+        return n
+
+    yield make
+    for n in made:
+        n.destroy_node()
+    rclpy.try_shutdown(context=ctx)
+
+
+def run_polls(loop, seconds, stall_at=None, stall_s=0.0):
+    end = time.monotonic() + seconds
+    stalled = False
+    while time.monotonic() < end:
+        if stall_at is not None and not stalled and time.monotonic() > end - seconds + stall_at:
+            time.sleep(stall_s)
+            stalled = True
+        time.sleep(min(loop.poll(), 0.01))
+
+
+def test_deadlines_are_phase_locked_and_hold_the_rate(node):
+    n = node()
+    fired = []
+    loop = ControlLoop(n, 200.0, lambda: fired.append(time.monotonic_ns()))
+    assert loop.take_over() and loop.external
+    run_polls(loop, 1.0)
+    # 200 Hz for 1 s (the first deadline is one period after the first poll)
+    assert 190 <= len(fired) <= 200, len(fired)
+    # phase-locked: the k-th tick is near k periods after the first, no drift accumulates
+    drift_ms = ((fired[-1] - fired[0]) - (len(fired) - 1) * 5_000_000) / 1e6
+    assert abs(drift_ms) < 5.0, drift_ms
+
+
+def test_a_stall_longer_than_a_period_skips_instead_of_bursting(node):
+    n = node()
+    fired = []
+    loop = ControlLoop(n, 100.0, lambda: fired.append(time.monotonic_ns()))
+    loop.take_over()
+    run_polls(loop, 1.0, stall_at=0.3, stall_s=0.2)
+    gaps = [(b - a) / 1e6 for a, b in zip(fired, fired[1:])]
+    # no burst: after the 200 ms stall ticks resume at the period, never back to back
+    assert min(gaps) > 5.0, min(gaps)
+    assert max(gaps) >= 150.0
+    # the ~20 ticks of the stall are skipped, the others kept
+    assert 70 <= len(fired) <= 85, len(fired)
+
+
+def test_sim_time_keeps_the_rclpy_timer(node):
+    n = node(sim=True)
+    loop = ControlLoop(n, 100.0, lambda: None)
+    assert not loop.take_over() and not loop.external
+    assert loop._timer is not None
+
+
+def test_rate_change_applies_from_now(node):
+    n = node()
+    fired = []
+    loop = ControlLoop(n, 50.0, lambda: fired.append(time.monotonic_ns()))
+    loop.take_over()
+    run_polls(loop, 0.5)
+    loop.set_rate(200.0)
+    before = len(fired)
+    run_polls(loop, 0.5)
+    assert 90 <= len(fired) - before <= 101
