@@ -59,6 +59,9 @@ PARAMETER_RESEND_S = 2.0
 #: A new client waits this long after its service appears before it is used, for the same
 #: reason (Trigger services are not always idempotent, so they are not sent twice).
 SETTLE_S = 0.2
+#: How often a wait for a service looks at the graph (rclpy's own ``wait_for_service`` sleeps
+#: 0.25 s between looks: most of a command-line call's time once discovery took 50-200 ms).
+SERVICE_POLL_S = 0.01
 
 
 def _new_context(domain_id):
@@ -297,12 +300,21 @@ class RosSession:
             fresh = True
         else:
             fresh = False
-        if not client.wait_for_service(timeout_sec=timeout):
+        if not self._wait_for_server(client, timeout):
             self._check_health()
             raise self.error_type(missing or f"service {name} not available within {timeout:g} s")
         if fresh:
             self.spin_until_time(time.monotonic() + SETTLE_S)
         return client
+
+    def _wait_for_server(self, client, timeout: float) -> bool:
+        """Poll ``client.service_is_ready()`` every :data:`SERVICE_POLL_S` until true or ``timeout`` s passed."""
+        end = time.monotonic() + timeout
+        while self.context.ok() and not client.service_is_ready():
+            left = end - time.monotonic()
+            if left <= 0.0 or self.stop.wait(min(SERVICE_POLL_S, left)):
+                break
+        return client.service_is_ready()
 
     def call(self, client, request, timeout: float, what: str, stop=None,
              resend_s: float | None = None):

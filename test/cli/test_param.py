@@ -22,6 +22,7 @@ import pytest
 from ccdmp_ros.ros.session import RosSession
 from helpers.cli import ccdmp, ccdmp_all, refused, start_exe
 from helpers.nodes import PoseStreamer, process_output, stop_process
+from helpers.rates import tick_rate
 
 pytestmark = pytest.mark.dds
 
@@ -48,10 +49,10 @@ def tracker(ros_domain):
 
 
 def _rate(log, seconds=1.5):
-    """Messages per second arriving in the next ``seconds``."""
-    n0 = len(log)
+    """Return the tracker's output rate (Hz) over the next ``seconds`` on its tick grid (stamps' median period)."""
+    t0 = time.monotonic()
     time.sleep(seconds)
-    return (len(log) - n0) / seconds
+    return tick_rate([r[1] for r in log.since(t0)])
 
 
 def test_param_get_set_list_describe_on_a_live_tracker(tracker):

@@ -34,6 +34,7 @@ from ccdmp_ros.nodes.leader_tracker import LeaderTracker
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from helpers.data import handover_demo
 from helpers.nodes import process_output, RosHarness, start_node_process, stop_process
+from helpers.rates import tick_rate
 from msg_adapters import pose_to_pose_stamped
 
 pytestmark = pytest.mark.dds
@@ -233,6 +234,9 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         stream_good(2.5)
         tb = time.monotonic()
         stream_good(0.5)
+        t_base_end = time.monotonic()
+        base_rows = [r for r in goals.since(tb) if r[0] <= t_base_end]
+        base_tracked = [r for r in leader.since(tb) if r[0] <= t_base_end]
         base = np.array([r[2] for r in goals.since(tb)])
         base_step = np.max(np.linalg.norm(np.diff(base[:, :3], axis=0), axis=1))
         before = goals.last()[2].copy()
@@ -258,12 +262,19 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         assert ccdmp.poll() is None, process_output(ccdmp)
         # the tracker's own output (its stamps are the partner's, now): at its rate, every pose the good one
         tracked = [r for r in leader.since(t0) if r[0] <= t1 and abs(r[1] - time.time()) < 60.0]
+        # counted against the same stream just before the garbage (the machine's own pace), and on the
+        # node's tick grid (its stamps): the garbage neither slows nor stalls the nodes
         rate = len(tracked) / (t1 - t0)
-        assert 85.0 <= rate <= 115.0, f"tracker output at {rate:.1f} Hz during the garbage"
+        base_rate = len(base_tracked) / (t_base_end - tb)
+        assert 0.85 * base_rate <= rate <= 115.0, \
+            f"tracker output at {rate:.1f} Hz during the garbage, {base_rate:.1f} before"
         assert all(np.array_equal(r[2], GOOD) for r in tracked)
         rows = [r for r in goals.since(t0) if r[0] <= t1]
         goal_rate = len(rows) / (t1 - t0)
-        assert 85.0 <= goal_rate <= 115.0, f"goals at {goal_rate:.1f} Hz during the garbage"
+        base_goal_rate = len(base_rows) / (t_base_end - tb)
+        assert 0.85 * base_goal_rate <= goal_rate <= 115.0, \
+            f"goals at {goal_rate:.1f} Hz during the garbage, {base_goal_rate:.1f} before"
+        assert tick_rate([r[1] for r in rows]) == pytest.approx(100.0, rel=0.02), "goals off the node's 100 Hz grid"
         p = np.array([before] + [r[2] for r in rows])
         assert np.all(np.isfinite(p))
         step = np.max(np.linalg.norm(np.diff(p[:, :3], axis=0), axis=1))

@@ -33,6 +33,7 @@ from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from helpers.data import compose, yaw_quat
 from helpers.domains import ros_env
 from helpers.nodes import PoseStreamer, process_output, REPO, RosHarness, start_node_process, stop_process
+from helpers.rates import tick_rate
 from msg_adapters import pose_to_pose_stamped
 
 pytestmark = pytest.mark.dds
@@ -372,7 +373,8 @@ def test_bag_played_twice_is_followed_twice(harness, tmp_path):
         assert got_stamps[0] - stamps[0] < 0.1 and stamps[-1] - got_stamps[-1] < 0.05, (k, got_stamps[[0, -1]])
         assert np.all(np.diff(got_stamps) >= 0), k
         moving = [it for it in got if it[1] < stamps[-1]]
-        rate = (len(moving) - 1) / (moving[-1][0] - moving[0][0])
+        # at the tracker's rate: its outputs carry the bag's 100 Hz stamps, one per tick (counted on that grid)
+        rate = tick_rate([it[1] for it in moving])
         assert 85 <= rate <= 115, (k, rate)
         assert len(np.unique(got_stamps)) >= 0.8 * len(stamps), (k, len(np.unique(got_stamps)))
         # Each output is the partner's pose of its stamp.

@@ -59,7 +59,8 @@ def test_node_bad_params_file_is_one_line(exe, tmp_path, ros_domain):
                         (["--params-file", str(not_yaml)], [str(not_yaml), "not YAML"]),
                         (["--params-file", str(tmp_path)], ["not a file"]),
                         (["--bogus-option"], ["--bogus-option"])):
-        r = subprocess.run([console_script(exe), "--ros-args", *args], env=env, capture_output=True, text=True, timeout=30)
+        r = subprocess.run([console_script(exe), "--ros-args", *args], env=env, capture_output=True, text=True,
+                           timeout=30)
         lines = r.stderr.strip().splitlines()
         assert r.returncode == 2 and len(lines) == 1 and "Traceback" not in r.stderr, (args, r.stderr)
         assert "cannot start" in lines[0] and all(w in lines[0] for w in words), (args, lines)

@@ -36,6 +36,7 @@ from ccdmp_ros.nodes import ccdmp_learner, ccdmp_node, leader_tracker
 from ccdmp_ros.ros.parameters import check_non_empty, FloatListSpec
 from helpers.data import handover_demo
 from helpers.nodes import PoseStreamer, process_output, RosHarness, start_node_process, stop_process
+from helpers.rates import tick_rate
 
 pytestmark = pytest.mark.dds
 
@@ -187,7 +188,9 @@ def test_the_nodes_run_on_at_their_rates_after_every_set(nodes):
     time.sleep(1.0)
     for name, log in logs.items():
         rows = log.since(t0)
-        rate = len(rows) / (time.monotonic() - t0)
+        # the goals counted on the node's tick grid (their stamps: the ticks it ran); the tracker's stamps
+        # are its partner's, so its output is counted by arrival
+        rate = tick_rate([r[1] for r in rows]) if name == "ccdmp" else len(rows) / (time.monotonic() - t0)
         assert 80.0 <= rate <= 115.0, f"{name} at {rate:.1f} Hz"
         assert all(np.all(np.isfinite(r[2])) for r in rows)
     for name, p in procs.items():

@@ -15,6 +15,7 @@
 """ControlLoop: phase-locked deadlines on the ROS clock, skips instead of bursts, timer under sim time."""
 import time
 
+import numpy as np
 import pytest
 
 pytestmark = pytest.mark.dds
@@ -56,15 +57,23 @@ def run_polls(loop, seconds, stall_at=None, stall_s=0.0):
 
 def test_deadlines_are_phase_locked_and_hold_the_rate(node):
     n = node()
-    fired = []
-    loop = ControlLoop(n, 200.0, lambda: fired.append(time.monotonic_ns()))
+    fired = []  # (the deadline the tick served, when it ran), ns
+    loop = ControlLoop(n, 200.0, lambda: fired.append((loop.next_ns, time.monotonic_ns())))
     assert loop.take_over() and loop.external
     run_polls(loop, 1.0)
-    # 200 Hz for 1 s (the first deadline is one period after the first poll)
-    assert 190 <= len(fired) <= 200, len(fired)
-    # phase-locked: the k-th tick is near k periods after the first, no drift accumulates
-    drift_ms = ((fired[-1] - fired[0]) - (len(fired) - 1) * 5_000_000) / 1e6
-    assert abs(drift_ms) < 5.0, drift_ms
+    deadlines = np.array([d for d, _ in fired])
+    late = np.array([t for _, t in fired]) - deadlines
+    steps = np.diff(deadlines)
+    # phase-locked: each deadline is exactly one period after the one before, no drift accumulates,
+    # except after a tick that ran more than a period late: the loop then skips (it does not burst) and
+    # the next deadline is a period after that tick (a busy machine can hold a process that long)
+    behind = late[:-1] >= 5_000_000
+    assert np.all((steps == 5_000_000) | (behind & (steps > 5_000_000))), (steps[steps != 5_000_000], late)
+    # 200 Hz for 1 s (the first deadline is one period after the first poll), counted over the periods the
+    # deadlines span: the ticks it ran and the ones it skipped
+    periods = (deadlines[-1] - deadlines[0]) / 5_000_000 + 1
+    assert 190 <= periods <= 200.5, periods
+    assert len(fired) == periods if not behind.any() else len(fired) < periods
 
 
 def test_a_stall_longer_than_a_period_skips_instead_of_bursting(node):

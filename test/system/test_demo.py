@@ -28,6 +28,7 @@ import pytest
 from ccdmp_ros.core.poses import compose, to_frame
 from ccdmp_ros.io.bags import read_pose_topic
 from helpers.domains import ros_env
+from helpers.rates import tick_rate
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -122,8 +123,13 @@ def test_demo_reaches_the_handover_pose(demo):
 
 
 def test_demo_rate_and_latency(demo):
-    _, summary, _ = demo
-    assert abs(summary["rate_hz"] - 100.0) < 5.0, summary["rate_hz"]
+    out, summary, _ = demo
+    # the goal stream's rate on the node's tick grid (its stamps: the ticks it ran), and what it sent arrived:
+    # the rate the demo measured by arrival is the rate of the ticks the node ran
+    stamps, _, _ = read_pose_topic(out / "run", "/ccdmp/follower_goal")
+    assert tick_rate(stamps) == pytest.approx(100.0, rel=0.02), tick_rate(stamps)
+    ran = (len(stamps) - 1) / (stamps[-1] - stamps[0])
+    assert summary["rate_hz"] == pytest.approx(ran, rel=0.05), (summary["rate_hz"], ran)
     assert summary["goals"] > 400  # 5.3 s of run at 100 Hz
     lat = summary["latency_ms"]
     # two 100 Hz sampling stages (tracker, ccdmp) plus transport: a few tens of ms at most

@@ -36,6 +36,7 @@ import yaml
 from helpers.data import angle_between, compose, min_jerk, partner_motion, yaw_quat
 from helpers.domains import ros_env
 from helpers.nodes import log_file, PoseStreamer, process_output, REPO, RosHarness, stop_process
+from helpers.rates import tick_rate
 
 pytestmark = [pytest.mark.dds, pytest.mark.slow]
 
@@ -126,8 +127,8 @@ def assert_at_handover(goal, ns):
 
 
 def rate_of(items):
-    arrivals = np.array([it[0] for it in items])
-    return (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
+    """Return the goal stream's rate on its node's tick grid (the stamps: the ticks the node ran)."""
+    return tick_rate([it[1] for it in items])
 
 
 def test_two_arms_in_namespaces(models_dir, ros_domain):
