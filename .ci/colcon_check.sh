@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Build the package with colcon in a throw-away workspace, as a Jazzy user would, and check that
 # every executable is where `ros2 run ccdmp_ros <exe>` looks: install/ccdmp_ros/lib/ccdmp_ros/<exe>.
-# Then `colcon test` runs the whole suite there (pytest, as setup.py declares) and
-# `colcon test-result` must show every test of the suite run and none failed.
+# Then `colcon test` runs the suite there (pytest, as setup.py declares) and `colcon test-result` must
+# show every test of it run and none failed. COLCON_PYTEST_ARGS (pytest arguments, for example one test
+# file) narrows what colcon runs; unset, it is the whole suite.
 set -euo pipefail
 venv=$(cd "${1:-.venv}" && pwd)
 src=$(cd "$(dirname "$0")/.." && pwd)
@@ -37,10 +38,13 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-42}"
 export ROS_LOG_DIR="$ws/ros-log"
 export PYTHONDONTWRITEBYTECODE=1
-expected=$(cd "$ws/src" && "$venv/bin/python" -m pytest --collect-only -q -p no:cacheprovider | tail -n 1 |
+read -r -a selection <<< "${COLCON_PYTEST_ARGS:-}"
+expected=$(cd "$ws/src" && "$venv/bin/python" -m pytest --collect-only -q -p no:cacheprovider "${selection[@]}" | tail -n 1 |
            sed -n 's/^\([0-9][0-9]*\) tests\{0,1\} collected.*/\1/p')
-echo "the suite has ${expected:-no} tests"
-if ! "${colcon[@]}" test --packages-select ccdmp_ros --return-code-on-test-failure \
+echo "the selection (${COLCON_PYTEST_ARGS:-the whole suite}) has ${expected:-no} tests"
+pytest_args=()
+[ ${#selection[@]} -gt 0 ] && pytest_args=(--pytest-args "${selection[@]}")
+if ! "${colcon[@]}" test --packages-select ccdmp_ros --return-code-on-test-failure "${pytest_args[@]}" \
        --event-handlers console_cohesion+ > "$ws/colcon-test.log" 2>&1; then
   cat "$ws/colcon-test.log"
   echo "FAILED: colcon test"
