@@ -24,9 +24,10 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
-# The whole suite, in TEST_WORKERS processes (pytest-xdist; a test file stays on one worker: the nodes a
+# The whole suite, in TEST_WORKERS processes (two: a third loaded these two cores enough to starve the
+# fault tests' partner processes for 0.3 s) (pytest-xdist; a test file stays on one worker: the nodes a
 # module starts are shared by its tests). The slowest tests are listed.
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 2
 test: $(STAMP)
 	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=20 test; \
 	  rc=$$?; rm -rf "$$logs"; exit $$rc
