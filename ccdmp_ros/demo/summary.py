@@ -39,9 +39,16 @@ def _stats_ms(x, *qs):
 
 
 def goal_stream(goals):
-    """``(arrivals (n,) s, periods (n-1,) s, rate Hz)`` of the goals as the demo received them."""
+    """
+    ``(arrivals (n,) s, periods (n-1,) s, rate Hz)`` of the goals as the demo received them.
+
+    The periods are the arrivals'; the rate counts the goals received over the node's own clock
+    (their stamps: the ticks it ran), so a receiver that the machine holds back and that then gets
+    a burst does not lower it, while a goal that never arrived does.
+    """
     arrivals = np.array([g[0] for g in goals], dtype=np.int64) * 1e-9
-    return arrivals, np.diff(arrivals), (len(arrivals) - 1) / (arrivals[-1] - arrivals[0])
+    stamps = np.array([g[1] for g in goals], dtype=float)
+    return arrivals, np.diff(arrivals), (len(stamps) - 1) / (stamps[-1] - stamps[0])
 
 
 def latencies(sent, leader, goals):

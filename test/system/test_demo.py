@@ -124,8 +124,9 @@ def test_demo_reaches_the_handover_pose(demo):
 
 def test_demo_rate_and_latency(demo):
     out, summary, _ = demo
+    assert abs(summary["rate_hz"] - 100.0) < 5.0, summary["rate_hz"]
     # the goal stream's rate on the node's tick grid (its stamps: the ticks it ran), and what it sent arrived:
-    # the rate the demo measured by arrival is the rate of the ticks the node ran
+    # the rate the demo measured (the goals it received, over their stamps) is that of the ticks the bag recorded
     stamps, _, _ = read_pose_topic(out / "run", "/ccdmp/follower_goal")
     assert tick_rate(stamps) == pytest.approx(100.0, rel=0.02), tick_rate(stamps)
     ran = (len(stamps) - 1) / (stamps[-1] - stamps[0])
