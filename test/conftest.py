@@ -15,7 +15,7 @@
 """
 The suite's set-up: the helpers package on the path, the ROS domain fixtures and the ``dds`` guard.
 
-Tests are grouped by layer (``core/``, ``io/``, ``msg_adapters/``, ``ros/``, ``nodes/``, ``cli/``), one file
+Tests are grouped by layer (``core/``, ``io/``, ``adapters/`` (msg_adapters), ``ros/``, ``nodes/``, ``cli/``), one file
 per module or verb, with the cross-cutting runs in ``system/`` and the ROS package gates in
 ``package/``. Marks: ``dds`` (the test talks DDS: nodes, sessions, subprocesses on a domain) and
 ``slow`` (several seconds or more: the system runs, the lint gates); ``pytest -m "not dds"`` is the
@@ -79,7 +79,7 @@ def module_domain():
 
 #: The order the folders run in: the longest first, so that parallel workers (make test: pytest-xdist,
 #: one file per worker at a time) do not end on a long file started last.
-RUN_ORDER = ("system", "nodes", "cli", "package", "ros", "io", "msg_adapters", "core")
+RUN_ORDER = ("system", "nodes", "cli", "package", "ros", "io", "adapters", "core")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -91,7 +91,9 @@ def read_document(path: str | os.PathLike) -> object:
     try:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as exc:
-        raise CCDMPError(f"{path}: not a model file (not UTF-8 text at byte {exc.start})") from exc
+        # utf-8-sig counts from after a byte order mark: name the byte's offset in the file
+        start = exc.start + (3 if data.startswith(b"\xef\xbb\xbf") else 0)
+        raise CCDMPError(f"{path}: not a model file (not UTF-8 text at byte {start})") from exc
     try:
         return yaml.load(text, Loader=_NoAliasLoader)  # noqa: S506 - a safe loader: no tags run code
     except yaml.YAMLError as exc:

@@ -25,9 +25,10 @@ import sys
 import pytest
 
 from ccdmp_ros.cli.call import call
-from helpers.cli import ccdmp, ccdmp_all, refused, start_exe
+from ccdmp_ros.ros.remote_parameters import format_value
+from helpers.cli import ccdmp, refused, start_exe
 from helpers.domains import ros_env
-from helpers.nodes import ParamTarget, process_output, REPO, stop_process
+from helpers.nodes import ParamTarget, process_output, REPO, RosHarness, stop_process
 
 pytestmark = pytest.mark.dds
 
@@ -110,13 +111,16 @@ def test_call_subprocess_prints_json(ros_domain):
 def test_call_set_is_all_or_nothing_across_nodes(ros_domain):
     tracker = start_exe("leader_tracker", ros_domain)
     node = start_exe("ccdmp_node", ros_domain, "-p", "autostart:=false")
+    # the values are read by this test's own session, as `ccdmp param get` prints them (that verb has its
+    # own tests): one discovery for the whole test instead of one per read
+    h = RosHarness(domain_id=ros_domain)
     try:
         def get(*pairs):
-            """Return the values of ``(node, name)`` pairs, read side by side."""
-            out = ccdmp_all(*[("param", "get", n, name, "--timeout", "20") for n, name in pairs], domain=ros_domain)
-            for r in out:
-                assert r.returncode == 0, (r.stderr, process_output(tracker), process_output(node))
-            return tuple(r.stdout.strip() for r in out)
+            """Return the values of ``(node, name)`` pairs as ``ccdmp param get`` prints them."""
+            try:
+                return tuple(format_value(h.get_params(n, [name], 20)[0]) for n, name in pairs)
+            except AssertionError as exc:
+                raise AssertionError(f"{exc}\n{process_output(tracker)}\n{process_output(node)}") from exc
 
         assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("1.0", "100.0")
         # the last value is refused by the node: nothing of the list is set, on either node
@@ -138,5 +142,6 @@ def test_call_set_is_all_or_nothing_across_nodes(ros_domain):
         assert r.returncode in (0, 1) and '"success"' in r.stdout, r.stderr
         assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("2.0", "50.0")
     finally:
+        h.close()
         stop_process(node)
         stop_process(tracker)

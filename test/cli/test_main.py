@@ -108,17 +108,25 @@ def test_every_option_of_every_verb_has_help():
     assert "folder" in texts[(("demo",), ("--out",))]
 
 
-def test_help_of_every_verb_exits_0_and_version_is_the_package_version():
+def test_help_of_every_verb_exits_0_and_version_is_the_package_version(capsys):
     from importlib.metadata import version
 
+    # the installed command, end to end
     r = ccdmp("--version")
     assert r.returncode == 0 and r.stdout.strip() == f"ccdmp {version('ccdmp_ros')}", (r.stdout, r.stderr)
     assert version("ccdmp_ros") == importlib.import_module("ccdmp_ros").__version__
+    r = ccdmp("learn", "--help")
+    assert r.returncode == 0 and r.stdout.startswith("usage: ccdmp learn"), r.stderr
+    # every verb's help, in process (the same parser; no interpreter start-up per verb)
     for path in [(), *[(v,) for v in VERBS], ("param", "set"), ("topic", "echo"), ("bag", "info")]:
-        r = ccdmp(*path, "--help")
-        assert r.returncode == 0 and r.stdout.startswith("usage: ccdmp"), (path, r.stderr)
-    r = ccdmp("param", "frobnicate")
-    assert r.returncode == 2 and "Traceback" not in r.stderr
+        with pytest.raises(SystemExit) as exit_:
+            main([*path, "--help"])
+        out = capsys.readouterr()
+        assert exit_.value.code == 0 and out.out.startswith("usage: ccdmp"), (path, out.err)
+    with pytest.raises(SystemExit) as exit_:
+        main(["param", "frobnicate"])
+    err = capsys.readouterr().err
+    assert exit_.value.code == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
 
 
 def test_bad_arguments_are_one_line_with_exit_2():

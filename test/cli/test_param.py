@@ -58,7 +58,10 @@ def _rate(log, seconds=1.5):
 def test_param_get_set_list_describe_on_a_live_tracker(tracker):
     domain, session, log, proc = tracker
     node = "/leader_tracker"
-    r = ccdmp("param", "list", node, domain=domain)
+    # the reads are independent: side by side (each command waits for its own discovery)
+    r, described, described_topics, rate, frame = ccdmp_all(
+        ("param", "list", node), ("param", "describe", node, "rate_hz"), ("param", "describe", node, "partner_topics"),
+        ("param", "get", node, "rate_hz"), ("param", "get", node, "world_frame"), domain=domain)
     assert r.returncode == 0, r.stderr
     rows = {line.split()[0]: line.split(None, 1)[1] for line in r.stdout.splitlines()}
     assert rows["rate_hz"].split() == ["double", "100.0"]
@@ -66,14 +69,13 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
     assert rows["partner_topics"].endswith('["/partner/pose"]')
     assert rows["world_frame"].split() == ["string", "world"]
 
-    r = ccdmp("param", "describe", node, "rate_hz", domain=domain)
+    r = described
     assert r.returncode == 0, r.stderr
     assert "Description: Output rate in Hz." in r.stdout and "Constraints: 0.1 <= rate_hz <= 10000" in r.stdout
     assert "Read only: false" in r.stdout and "Value: 100.0" in r.stdout
-    r = ccdmp("param", "describe", node, "partner_topics", domain=domain)
+    r = described_topics
     assert "Read only: true" in r.stdout and "Type: string_array" in r.stdout
 
-    rate, frame = ccdmp_all(("param", "get", node, "rate_hz"), ("param", "get", node, "world_frame"), domain=domain)
     assert rate.stdout.strip() == "100.0" and frame.stdout.strip() == "world"
     assert 80 < _rate(log) < 120  # the tracker publishes at its rate_hz, 100 Hz
     # set changes what the node reports and what it does

@@ -21,7 +21,7 @@ import pytest
 import yaml
 
 from ccdmp_ros.ros.session import RosSession
-from helpers.cli import ccdmp, refused, start_exe
+from helpers.cli import ccdmp, ccdmp_all, refused, refused_in_process, start_exe
 from helpers.nodes import PoseStreamer, process_output, stop_process
 
 pytestmark = pytest.mark.dds
@@ -48,17 +48,18 @@ def tracker(ros_domain):
         stop_process(proc)
 
 
-def test_topic_list_and_echo_print_the_published_values(tracker):
+def test_topic_list_and_echo_print_the_published_values(tracker, capsys):
     domain, session, log, proc = tracker
     # a fresh participant discovers the others in about a second; under the suite's load it can take longer
-    r = ccdmp("topic", "list", "--wait", "5", domain=domain)
+    # (the three independent commands side by side: each watches the graph for its --wait)
+    r, typed, r_echo = ccdmp_all(("topic", "list", "--wait", "5"), ("topic", "list", "-t", "--wait", "5"),
+                                 ("topic", "echo", "/ccdmp/leader_pose", "--count", "3"), domain=domain)
     assert r.returncode == 0, r.stderr
     names = r.stdout.split()
     assert "/ccdmp/leader_pose" in names and "/partner/pose" in names and names == sorted(names)
-    r = ccdmp("topic", "list", "-t", "--wait", "5", domain=domain)
-    assert "/ccdmp/leader_pose [geometry_msgs/msg/PoseStamped]" in r.stdout.splitlines()
+    assert "/ccdmp/leader_pose [geometry_msgs/msg/PoseStamped]" in typed.stdout.splitlines()
 
-    r = ccdmp("topic", "echo", "/ccdmp/leader_pose", "--count", "3", domain=domain)
+    r = r_echo
     assert r.returncode == 0, r.stderr
     assert r.stdout.endswith("---\n")
     docs = [yaml.safe_load(d) for d in r.stdout.split("---\n") if d.strip()]
@@ -78,8 +79,9 @@ def test_topic_list_and_echo_print_the_published_values(tracker):
 
     refused(ccdmp("topic", "echo", "/no/such/topic", "--wait", "1", domain=domain), "topic", "/no/such/topic",
             "not found")
-    refused(ccdmp("topic", "echo", "/ccdmp/leader_pose", "--count", "0", domain=domain), "topic", "--count")
-    refused(ccdmp("topic", "echo", "/ccdmp/leader_pose", "--timeout", "-1", domain=domain), "topic", "--timeout")
+    # refusals of the arguments themselves: in process (the same command, no discovery to wait for)
+    refused_in_process(capsys, ["topic", "echo", "/ccdmp/leader_pose", "--count", "0"], "topic", "--count")
+    refused_in_process(capsys, ["topic", "echo", "/ccdmp/leader_pose", "--timeout", "-1"], "topic", "--timeout")
 
 
 def test_topic_echo_exits_2_when_no_message_comes(ros_domain):
