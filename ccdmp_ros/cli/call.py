@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import threading
 
 from ccdmp_ros.core.errors import CCDMPError
@@ -77,7 +78,21 @@ def parse_set(item: str):
         value = text
     if value is None:
         raise CCDMPError(f"--set {item!r}: VALUE must not be empty or null")
-    return node, name.strip(), value, text
+    return node, name.strip(), _exponent_floats(value), text
+
+
+#: A number with an exponent and no point (``1e-3``, ``2E+16``): a float in YAML 1.2 and to ROS's own
+#: parameter parser, a string to PyYAML's YAML 1.1 resolver.
+_EXPONENT_FLOAT = re.compile(r"[-+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)[eE][-+]?[0-9]+")
+
+
+def _exponent_floats(value):
+    """Return ``value`` with strings that are numbers in exponent form read as floats (lists too)."""
+    if isinstance(value, list):
+        return [_exponent_floats(v) for v in value]
+    if isinstance(value, str) and _EXPONENT_FLOAT.fullmatch(value.strip()):
+        return float(value)
+    return value
 
 
 def _set_all(session, parsed, timeout: float) -> None:

@@ -104,6 +104,7 @@ class CanonicalClock:
         self.rates = [float(r) for r in rates]
         self.rate_factors = [1.0] * n
         self.speed_factors = [1.0] * n
+        self._driven = False  # drive() set the speed factors to the partner's: advance() puts them back
         self.warps = [None] * n
         self.progress = [0.0] * n
         self._n = n
@@ -167,6 +168,10 @@ class CanonicalClock:
         list is the clock's own and changes with the next call.
         """
         self._check_time(t)
+        if self._driven:
+            self._driven = False
+            if not self.paused:
+                self._set_speed_factors(t)
         if self.paused:
             self.time = t
         elif not self._integrating:
@@ -258,7 +263,8 @@ class CanonicalClock:
                 sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0))
         p[0] += ds0
         self.time = t
-        # a later advance() continues from here on time
+        # a later advance() continues from here on time, at the demonstrated speeds
+        self._driven = True
         self._anchor_time = t
         self._anchor_progress[:] = p
         return p

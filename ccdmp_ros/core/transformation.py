@@ -69,9 +69,11 @@ def step_coefficient_values(K: float, h: float) -> tuple[float, float, float, fl
     if wh < 1e-3:
         # Taylor series (third order in h): the closed form below cancels badly for tiny steps.
         h2 = h * h
-        return (1.0 - K * h2 / 2.0 + w * K * h2 * h / 3.0, h - w * h2 + K * h2 * h / 2.0,
-                h2 / 3.0 - w * h2 * h / 3.0, h2 / 6.0,
-                -K * h + w * K * h2, 1.0 - 2.0 * w * h + 1.5 * K * h2, h / 2.0 - w * h2, h / 2.0)
+        h3 = h2 * h
+        return (1.0 - K * h2 / 2.0 + w * K * h3 / 3.0, h - w * h2 + K * h3 / 2.0,
+                h2 / 3.0 - w * h3 / 4.0, h2 / 6.0 - w * h3 / 12.0,
+                -K * h + w * K * h2 - K * K * h3 / 2.0, 1.0 - 2.0 * w * h + 1.5 * K * h2 - 2.0 * w * K * h3 / 3.0,
+                h / 2.0 - 2.0 * w * h2 / 3.0 + 3.0 * K * h3 / 8.0, h / 2.0 - w * h2 / 3.0 + K * h3 / 8.0)
     E = math.exp(-wh)
     P = 1.0 - (1.0 + wh) * E
     Q = h * (1.0 - E)

@@ -190,7 +190,8 @@ def plan_run(model, follower_start=None, leader_pose=None, ratio: float = 1.0, a
     """
     duration = model.natural_duration() * max(1.0, 1.0 / ratio)  # a slower follower takes longer
     dt = max(dt, duration / (MAX_PLAN_POINTS - 1))
-    n = max(2, int(math.ceil(duration / dt)) + 1)
+    # (a ratio of the two rounds up past MAX_PLAN_POINTS - 1 for some durations: it is capped)
+    n = min(MAX_PLAN_POINTS, max(2, int(math.ceil(duration / dt)) + 1))
     t = np.arange(n) * dt
     model.set_temporal_factor_ratio(ratio, 0.0, ramp_s=0.0)
     model.set_amplitude_scale(amplitude, 0.0, ramp_s=0.0)

@@ -96,7 +96,7 @@ def get_message_class(msgtype: str):
 
     """
     parts = msgtype.split("/")
-    if len(parts) != 3 or not all(parts):
+    if len(parts) != 3 or not all(parts) or parts[1] not in ("msg", "srv", "action") or not parts[2][0].isupper():
         raise CCDMPError(f"{msgtype!r} is not a ROS type name (pkg/msg/Name)")
     try:
         from rosidl_runtime_py.utilities import get_message
@@ -106,6 +106,10 @@ def get_message_class(msgtype: str):
         if get_message is not None:
             return get_message(msgtype)
         pkg, kind, name = parts
-        return getattr(importlib.import_module(f"{pkg}.{kind}"), name)
+        cls = getattr(importlib.import_module(f"{pkg}.{kind}"), name)
     except (ImportError, AttributeError, ValueError) as exc:
         raise CCDMPError(f"message type {msgtype} is not installed") from exc
+    # a generated interface class: its metaclass imports the type support (not any attribute of a module)
+    if not (isinstance(cls, type) and hasattr(cls, "__import_type_support__") or hasattr(cls, "Request")):
+        raise CCDMPError(f"{msgtype!r} is not a ROS interface type")
+    return cls

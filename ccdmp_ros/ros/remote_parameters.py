@@ -70,7 +70,18 @@ def _list_as_declared(name: str, value: list, current_type: int) -> list:
     return value
 
 
+#: The range of a ROS integer parameter (int64).
+_INT64 = (-2 ** 63, 2 ** 63 - 1)
+
+
+def _check_int64(name: str, value) -> None:
+    ints = value if isinstance(value, list) else [value]
+    if any(_is_int(v) and not _INT64[0] <= v <= _INT64[1] for v in ints):
+        raise CCDMPError(f"parameter {name}: {value!r} is not a parameter value (integers are 64-bit)")
+
+
 def _as_declared(name: str, value, text: str, current_type: int):
+    _check_int64(name, value)
     if isinstance(value, dict):
         raise CCDMPError(f"parameter {name}: a mapping is not a parameter value")
     if current_type == T.PARAMETER_DOUBLE and _is_int(value):

@@ -177,10 +177,10 @@ def message_to_plain(msg):
         return {name: message_to_plain(getattr(msg, name)) for name in msg.get_fields_and_field_types()}
     if isinstance(msg, (bytes, bytearray)):
         return list(msg)
+    if hasattr(msg, "tolist") and not hasattr(msg, "__len__"):
+        return msg.tolist()  # a numpy scalar (numpy.float64 is a float too, and YAML cannot write it)
     if isinstance(msg, (str, bool, int, float)) or msg is None:
         return msg
-    if hasattr(msg, "tolist") and not hasattr(msg, "__len__"):
-        return msg.tolist()  # a numpy scalar
     if hasattr(msg, "__iter__"):
         return [message_to_plain(v) for v in msg]
     return msg.item() if hasattr(msg, "item") else str(msg)
