@@ -25,7 +25,7 @@ import pytest
 
 from ccdmp_ros.cli import main
 from ccdmp_ros.core.errors import CCDMPError
-from helpers.cli import ccdmp, ccdmp_main, content, refused, refused_in_process
+from helpers.cli import ccdmp, ccdmp_in_process, ccdmp_main, content, refused, refused_in_process
 from helpers.data import handover, read_out, write_csv
 
 
@@ -50,9 +50,9 @@ def test_learn_and_rollout_refuse_to_overwrite_their_input(edges, tmp_path):
     Before the fix both exited 0: the demonstration became a model, the model a CSV.
     """
     before = content(edges["follower"], edges["model"])
-    refused(ccdmp("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower",
-                  edges["follower"], "-o", edges["follower"]), "learn", "follower input", edges["follower"])
-    refused(ccdmp("rollout", edges["model"], "-o", edges["model"]), "rollout", "model input", edges["model"])
+    refused(ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower",
+                             edges["follower"], "-o", edges["follower"]), "learn", "follower input", edges["follower"])
+    refused(ccdmp_in_process("rollout", edges["model"], "-o", edges["model"]), "rollout", "model input", edges["model"])
     assert content(edges["follower"], edges["model"]) == before
 
 
@@ -119,8 +119,8 @@ def test_csv_encodings(edges, tmp_path, capsys):
     }
     for name, (data, words) in cases.items():
         (tmp_path / name).write_bytes(data)
-    r = ccdmp("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower",
-              tmp_path / "latin1.csv", "-o", tmp_path / "m.yaml")
+    r = ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower",
+                         tmp_path / "latin1.csv", "-o", tmp_path / "m.yaml")
     refused(r, "learn", "latin1.csv", *cases["latin1.csv"][1])
     for name, (_data, words) in cases.items():
         refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", "--leader", edges["leader"],
@@ -147,7 +147,7 @@ def test_rollout_sizes_that_cannot_be_computed_are_refused(edges, tmp_path, caps
     Python exception's text (and ``--tfr 1000 --duration 100`` took 14 s and 3.5 GB).
     """
     out = tmp_path / "o.csv"
-    refused(ccdmp("rollout", edges["model"], "-o", out, "--duration", "1e300"), "rollout",
+    refused(ccdmp_in_process("rollout", edges["model"], "-o", out, "--duration", "1e300"), "rollout",
             "--duration", "samples", "1e+07")
     for extra, words in [
         (["--dt", "1e-9", "--duration", "1e6"], ["1e+15 samples"]),
@@ -201,7 +201,7 @@ def test_implausible_positions_are_refused_and_nothing_non_finite_is_written(edg
     Before the fix ``--follower-start 1e308 0 0`` and ``--leader-goal 1e308 0 0`` exited 0 with NaN in the CSV.
     """
     out = tmp_path / "o.csv"
-    refused(ccdmp("rollout", edges["model"], "-o", out, "--follower-start", "1e308", "0", "0"), "rollout",
+    refused(ccdmp_in_process("rollout", edges["model"], "-o", out, "--follower-start", "1e308", "0", "0"), "rollout",
             "--follower-start", "plausible", "1000 m")
     for extra, words in [(["--leader-goal", "1e308", "0", "0"], ["--leader-goal", "plausible"]),
                          (["--leader-goal", "0", "-1001", "0"], ["--leader-goal", "1001 m"]),
@@ -235,8 +235,8 @@ def test_a_too_short_demonstration_names_its_file_or_topic(edges, tmp_path, caps
     t, lead, fol, _ = handover()
     short = write_csv(tmp_path / "short.csv", t[:3], fol[:3])
     short_leader = write_csv(tmp_path / "short_leader.csv", t[:3], lead[:3])
-    refused(ccdmp("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower", short,
-                  "-o", tmp_path / "m.yaml"), "learn", "short.csv", "3 samples", "30 basis functions")
+    refused(ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", edges["leader"], "--follower", short,
+                             "-o", tmp_path / "m.yaml"), "learn", "short.csv", "3 samples", "30 basis functions")
     refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", "--leader", short_leader, "--follower",
                                 edges["follower"], "-o", tmp_path / "m.yaml"], "learn", "short_leader.csv", "3 samples")
     from ccdmp_ros.io.bags import write_pose_bag
@@ -263,7 +263,7 @@ def test_loading_a_model_never_runs_code(edges, tmp_path, capsys):
         evil = tmp_path / f"evil{k}.yaml"
         evil.write_text(f"format: ccdmp_ros/model\nversion: 1\nmode: discrete-discrete\nlevels: {tag}{arg}\n")
         if k == 0:
-            refused(ccdmp("rollout", evil, "-o", tmp_path / "o.csv"), "rollout", evil.name)
+            refused(ccdmp_in_process("rollout", evil, "-o", tmp_path / "o.csv"), "rollout", evil.name)
         else:
             refused_in_process(capsys, ["rollout", evil, "-o", tmp_path / "o.csv"], "rollout", evil.name)
     assert not marker.exists() and not (tmp_path / "o.csv").exists()
@@ -272,14 +272,14 @@ def test_loading_a_model_never_runs_code(edges, tmp_path, capsys):
 def test_writers_refuse_a_missing_folder_instead_of_creating_it(files, hand_model, tmp_path):
     """Refuse ``learn -o``, ``rollout -o``, ``demo --out``, ``record -o`` into a missing folder: exit 2, none made."""
     missing = tmp_path / "no" / "such"
-    refused(ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
-                  files["follower_csv"], "-o", missing / "x.yaml"), "learn", str(missing), "does not exist")
-    refused(ccdmp("rollout", hand_model, "-o", missing / "x.csv"), "rollout", str(missing), "does not exist")
+    refused(ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+                             files["follower_csv"], "-o", missing / "x.yaml"), "learn", str(missing), "does not exist")
+    refused(ccdmp_in_process("rollout", hand_model, "-o", missing / "x.csv"), "rollout", str(missing), "does not exist")
     refused(ccdmp("demo", "--out", missing / "demo"), "demo", str(missing), "does not exist")
     refused(ccdmp("record", "-o", missing / "bag", "/a"), "record", str(missing), "does not exist")
     assert not (tmp_path / "no").exists()
-    r = ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
-              files["follower_csv"], "-o", "/nonexistent/x.yaml")
+    r = ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+                         files["follower_csv"], "-o", "/nonexistent/x.yaml")
     refused(r, "learn", "/nonexistent", "does not exist")
     assert not os.path.exists("/nonexistent")
 
@@ -288,17 +288,17 @@ def test_writers_refuse_a_missing_folder_instead_of_creating_it(files, hand_mode
 def test_models_and_csvs_get_the_users_file_mode(files, tmp_path, umask):
     """Files are written as any new file of the user (``0o666 & ~umask``, not 0600), atomically, no temporary left."""
     model = tmp_path / "m.yaml"
-    r = ccdmp("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
-              files["follower_csv"], "-o", model, umask=umask)
+    r = ccdmp_in_process("learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+                         files["follower_csv"], "-o", model, umask=umask)
     assert r.returncode == 0, r.stderr
     out = tmp_path / "out.csv"
-    r = ccdmp("rollout", model, "-o", out, umask=umask)
+    r = ccdmp_in_process("rollout", model, "-o", out, umask=umask)
     assert r.returncode == 0, r.stderr
     for path in (model, out):
         assert (os.stat(path).st_mode & 0o777) == 0o666 & ~umask, (path, oct(os.stat(path).st_mode))
     # rewriting replaces the file (rename), with the mode of the current umask
     first = os.stat(out).st_ino
-    r = ccdmp("rollout", model, "-o", out, "--duration", "1", umask=0o077)
+    r = ccdmp_in_process("rollout", model, "-o", out, "--duration", "1", umask=0o077)
     assert r.returncode == 0, r.stderr
     assert os.stat(out).st_ino != first and (os.stat(out).st_mode & 0o777) == 0o600
     assert read_out(out)[0][-1] == pytest.approx(1.0)

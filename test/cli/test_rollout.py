@@ -24,7 +24,7 @@ from ccdmp_ros.cli import main
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import CCDMP, Level
 from ccdmp_ros.core.errors import CCDMPError
-from helpers.cli import ccdmp, one_line_error, refused
+from helpers.cli import ccdmp_in_process, one_line_error, refused
 from helpers.data import read_out, write_csv
 
 
@@ -123,15 +123,16 @@ def test_cli_rollout_bad_options_exit_2(hand_model, tmp_path, capsys):
 def test_rollout_refuses_options_it_would_ignore(files, hand_model, wipe_model, tmp_path):
     """Refuse ``--amplitude`` on a discrete follower, ``--leader-goal`` with an observed leader: exit 2, no CSV."""
     out = tmp_path / "out.csv"
-    refused(ccdmp("rollout", hand_model, "-o", out, "--amplitude", "2"), "rollout", "--amplitude", "discrete")
-    refused(ccdmp("rollout", hand_model, "-o", out, "--amplitude", "1"), "rollout", "--amplitude")
-    refused(ccdmp("rollout", hand_model, "-o", out, "--leader", files["leader_csv"], "--leader-goal", "1", "2", "3"),
-            "rollout", "--leader-goal", "--leader")
+    refused(ccdmp_in_process("rollout", hand_model, "-o", out, "--amplitude", "2"), "rollout", "--amplitude",
+            "discrete")
+    refused(ccdmp_in_process("rollout", hand_model, "-o", out, "--amplitude", "1"), "rollout", "--amplitude")
+    refused(ccdmp_in_process("rollout", hand_model, "-o", out, "--leader", files["leader_csv"], "--leader-goal", "1",
+                             "2", "3"), "rollout", "--leader-goal", "--leader")
     assert not out.exists()
     # the same options where they mean something are taken
-    r = ccdmp("rollout", wipe_model, "-o", out, "--amplitude", "2", "--duration", "2")
+    r = ccdmp_in_process("rollout", wipe_model, "-o", out, "--amplitude", "2", "--duration", "2")
     assert r.returncode == 0, r.stderr
-    r = ccdmp("rollout", hand_model, "-o", out, "--leader-goal", "0.75", "0.2", "0.4")
+    r = ccdmp_in_process("rollout", hand_model, "-o", out, "--leader-goal", "0.75", "0.2", "0.4")
     assert r.returncode == 0, r.stderr
     _, _, lead = read_out(out)
     np.testing.assert_allclose(lead[-1, :3], [0.75, 0.2, 0.4], atol=5e-3)

@@ -16,14 +16,17 @@
 The ``ccdmp`` command line as the tests run it: the real console script in a subprocess, or in process.
 
 :func:`ccdmp` runs the installed command (the end-to-end tests: what a user's shell runs, with its
-exit status and streams); :func:`ccdmp_main` and :func:`refused_in_process` run ``ccdmp_ros.cli.main``
-in the test's process (the tests about the command line itself: arguments, refusals, files), which
-costs no interpreter start-up. :func:`refused` checks the one-line refusal every verb gives.
+exit status and streams); :func:`ccdmp_in_process`, :func:`ccdmp_main` and :func:`refused_in_process`
+run ``ccdmp_ros.cli.main`` in the test's process (the tests about the command line itself:
+arguments, refusals, files), which costs no interpreter start-up. :func:`refused` checks the one-line
+refusal every verb gives.
 """
 
 from __future__ import annotations
 
 from concurrent.futures import ThreadPoolExecutor
+import contextlib
+import io
 import os
 import subprocess
 import sys
@@ -54,6 +57,27 @@ def ccdmp(*args, domain=None, umask=None, cwd=None, timeout=120):
     return subprocess.run([console_script("ccdmp"), *[str(a) for a in args]], env=env, capture_output=True, text=True,
                           timeout=timeout, cwd=cwd or REPO,
                           preexec_fn=(lambda: os.umask(umask)) if umask is not None else None)
+
+
+def ccdmp_in_process(*args, umask=None):
+    """
+    Run ``ccdmp args`` in this process as :func:`ccdmp` runs it in a subprocess; return a CompletedProcess.
+
+    For the verbs that talk no DDS (``learn``, ``rollout``): the same ``main``, the same exit status and
+    streams, without an interpreter's start-up. ``umask``: this process's umask while it runs.
+    """
+    out, err = io.StringIO(), io.StringIO()
+    old_umask = os.umask(umask) if umask is not None else None
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            try:
+                rc = main([str(a) for a in args])
+            except SystemExit as exc:  # argparse's exits
+                rc = exc.code
+    finally:
+        if old_umask is not None:
+            os.umask(old_umask)
+    return subprocess.CompletedProcess(["ccdmp", *map(str, args)], rc, out.getvalue(), err.getvalue())
 
 
 def ccdmp_all(*calls, domain=None):
