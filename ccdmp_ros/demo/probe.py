@@ -44,6 +44,8 @@ class Probe:
     """
 
     def __init__(self, session):
+        from ccdmp_ros.ros.qos import MEASUREMENT_SUB_QOS
+
         self.session = session
         self.node = session.node
         self.clock = session.clock
@@ -51,8 +53,9 @@ class Probe:
         self.partner_pub = self.partner.publisher
         self.msg = self.partner.msg
         ros_ns = lambda: self.clock.now().nanoseconds  # noqa: E731 - the logs' arrival clock
-        self.leader = session.poses(LEADER_TOPIC, clock=ros_ns)
-        self.goals = session.poses(GOAL_TOPIC, clock=ros_ns)
+        # a measurement: nothing that arrived may be dropped because this process was busy
+        self.leader = session.poses(LEADER_TOPIC, qos=MEASUREMENT_SUB_QOS, clock=ros_ns)
+        self.goals = session.poses(GOAL_TOPIC, qos=MEASUREMENT_SUB_QOS, clock=ros_ns)
 
     @property
     def children(self):

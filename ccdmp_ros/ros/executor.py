@@ -114,6 +114,11 @@ def spin_loop(executor, context=None, timeout_sec: float = 0.1, stop=None, loops
             executor.spin_once(timeout_sec=wait)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: B902 - re-raised unless the context is gone
+        # a signal shut the context down while the executor waited: rcl then refuses the wait set
+        # ("the given context is not valid"); that is the shutdown, not a failure
+        if context.ok():
+            raise
 
 
 class _Background:

@@ -214,11 +214,26 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         ga, gs, gp = np.array([r[0] for r in g]), np.array([r[1] for r in g]), np.array([r[2] for r in g])
         la = np.array([r[0] for r in lp])
 
-        # two silences in the tracker's output and in the goals, one per fault, nothing more
+        # two silences in the tracker's output and in the goals, one per fault, nothing more; but for a
+        # pause the node said it made (~/state paused, then running) while the tracker's output went on:
+        # its leader's poses arrived late (a loaded machine queues them), and the node computes no goal
+        # from a pose older than the timeout; that is the pause the node must make
+        said = [(r[0], r[1]) for r in states.snapshot()]
+        leader_gaps = gaps(la, 0.1)
+
+        def announced_late_pause(gap):
+            paused = any(text == "paused" and abs(t - gap[0]) < 0.15 for t, text in said)
+            resumed = any(text == "running" and abs(t - gap[1]) < 0.15 for t, text in said)
+            quiet_leader = any(a < gap[1] and gap[0] < b for a, b in leader_gaps)
+            return paused and resumed and not quiet_leader
+
         for name, arrivals in (("leader", la), ("goals", ga)):
             found = gaps(arrivals, 0.1)
+            if name == "goals":
+                found = [gap for gap in found if not announced_late_pause(gap)]
             assert len(found) == 2, (name, [(a - t_stop, b - t_stop) for a, b in found], t_cont - t_stop,
-                                     t_kill - t_stop)
+                                     t_kill - t_stop, [(t - t_stop, text) for t, text in said],
+                                     process_output(node)[-2000:])
             freeze, restart = found
             # each begins within stale_timeout_s (and a tick or two) of the fault, ends after the partner is back
             assert 0 < freeze[0] - t_stop < STALE_S + 0.1 and freeze[1] > t_cont, (name, freeze, t_stop, t_cont)
