@@ -24,12 +24,13 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
-# The whole suite, in TEST_WORKERS processes (two: a third loaded these two cores enough to starve the
-# fault tests' partner processes for 0.3 s) (pytest-xdist; a test file stays on one worker: the nodes a
-# module starts are shared by its tests). The slowest tests are listed.
+# The whole suite, in TEST_WORKERS processes (pytest-xdist; two: a third loaded these two cores enough
+# to hold the system runs' processes for 0.3 s). A test file stays on one worker (the nodes a module
+# starts are shared by its tests) and the system runs share one (test/conftest.py). The slowest tests
+# are listed.
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadfile --durations=20 test; \
+	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 test; \
 	  rc=$$?; rm -rf "$$logs"; exit $$rc
 
 # The quick inner loop: no DDS, nothing slow (the core, io, msg_adapters and the command line's files).

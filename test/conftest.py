@@ -83,11 +83,20 @@ RUN_ORDER = ("system", "nodes", "cli", "package", "ros", "io", "adapters", "core
 
 
 def pytest_collection_modifyitems(config, items):
-    """Run the folders in :data:`RUN_ORDER` (a stable sort: the order within a file is kept)."""
+    """
+    Run the folders in :data:`RUN_ORDER` (a stable sort: the order within a file is kept), and group them.
+
+    For pytest-xdist's ``--dist loadgroup`` (``make test``): a file's tests stay on one worker (its
+    module's nodes are started once), and the system runs (each several node processes, a player, a
+    recorder) all on one worker, one after the other: two of them at once loaded these two cores
+    enough that DDS matching a new participant held a publisher for 0.3 s.
+    """
     root = os.path.dirname(os.path.abspath(__file__))
 
-    def rank(item):
-        folder = os.path.relpath(str(item.path), root).split(os.sep)[0]
-        return RUN_ORDER.index(folder) if folder in RUN_ORDER else len(RUN_ORDER)
+    def folder(item):
+        return os.path.relpath(str(item.path), root).split(os.sep)[0]
 
-    items.sort(key=rank)
+    items.sort(key=lambda item: RUN_ORDER.index(folder(item)) if folder(item) in RUN_ORDER else len(RUN_ORDER))
+    for item in items:
+        group = "system" if folder(item) == "system" else os.path.relpath(str(item.path), root)
+        item.add_marker(pytest.mark.xdist_group(group))
