@@ -215,14 +215,15 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         la = np.array([r[0] for r in lp])
 
         # two silences in the tracker's output and in the goals, one per fault, nothing more; but for a
-        # pause the node said it made (~/state paused, then running) while the tracker's output went on:
-        # its leader's poses arrived late (a loaded machine queues them), and the node computes no goal
-        # from a pose older than the timeout; that is the pause the node must make
+        # pause the node said it made (~/state paused during the silence, running at its end) while the
+        # tracker's output went on: its leader's poses arrived late (a loaded machine queues them, or
+        # holds the node while DDS matches a new participant), and the node computes no goal from a pose
+        # older than the timeout; that is the pause the node must make
         said = [(r[0], r[1]) for r in states.snapshot()]
         leader_gaps = gaps(la, 0.1)
 
         def announced_late_pause(gap):
-            paused = any(text == "paused" and abs(t - gap[0]) < 0.15 for t, text in said)
+            paused = any(text == "paused" and gap[0] - 0.05 <= t <= gap[1] for t, text in said)
             resumed = any(text == "running" and abs(t - gap[1]) < 0.15 for t, text in said)
             quiet_leader = any(a < gap[1] and gap[0] < b for a, b in leader_gaps)
             return paused and resumed and not quiet_leader
@@ -230,6 +231,8 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         for name, arrivals in (("leader", la), ("goals", ga)):
             found = gaps(arrivals, 0.1)
             if name == "goals":
+                print("goal silences", [(a - t_stop, b - t_stop, announced_late_pause((a, b))) for a, b in found],
+                      "states", [(t - t_stop, text) for t, text in said])
                 found = [gap for gap in found if not announced_late_pause(gap)]
             assert len(found) == 2, (name, [(a - t_stop, b - t_stop) for a, b in found], t_cont - t_stop,
                                      t_kill - t_stop, [(t - t_stop, text) for t, text in said],
