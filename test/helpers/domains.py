@@ -105,6 +105,13 @@ class DomainAllocator:
 ALLOCATOR = DomainAllocator(DOMAIN_BASE, DOMAIN_COUNT, *worker())
 
 
+def check_held(domain_id: int) -> None:
+    """Refuse a domain the allocator did not give to a running test (a fixed id can meet another worker's)."""
+    if int(domain_id) not in ALLOCATOR.held:
+        raise DomainError(f"domain {domain_id} was not given by the allocator (use the ros_domain or module_domain "
+                          f"fixture); held: {sorted(ALLOCATOR.held)}")
+
+
 def ros_env(domain_id: int, **extra) -> dict:
     """
     Environment for a ROS 2 subprocess on ``domain_id``, localhost only.
@@ -124,6 +131,7 @@ def ros_env(domain_id: int, **extra) -> dict:
         ``ROS_LOCALHOST_ONLY`` removed.
 
     """
+    check_held(domain_id)
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(int(domain_id))

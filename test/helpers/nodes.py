@@ -38,7 +38,7 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from ccdmp_ros.ros.session import RosSession
-from helpers.domains import ros_env
+from helpers.domains import check_held, ros_env
 from msg_adapters import pose_to_pose_stamped
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
@@ -124,6 +124,7 @@ class RosHarness(RosSession):
     error_type = AssertionError
 
     def __init__(self, domain_id: int, spin: bool = True):
+        check_held(domain_id)
         super().__init__("test_probe", domain_id=domain_id, executor="single", spin_thread=spin)
 
 

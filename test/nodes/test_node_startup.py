@@ -33,8 +33,8 @@ CASES = [
 
 
 @pytest.mark.parametrize("module,params,name", CASES)
-def test_bad_startup_parameter_exits_2_with_one_line(module, params, name):
-    proc = start_node_process(module, 88, params)
+def test_bad_startup_parameter_exits_2_with_one_line(module, params, name, ros_domain):
+    proc = start_node_process(module, ros_domain, params)
     try:
         code = proc.wait(timeout=30)
     finally:
@@ -50,10 +50,10 @@ def test_bad_startup_parameter_exits_2_with_one_line(module, params, name):
     ("ccdmp_node", "stale_timeout_s: 1.0e+300", "stale_timeout_s must be at most 86400"),
     ("leader_tracker", "stale_timeout_s: 1.0e+300", "stale_timeout_s must be at most 86400"),
 ])
-def test_bad_parameter_in_a_params_file_exits_2_with_one_line(module, text, name, tmp_path):
+def test_bad_parameter_in_a_params_file_exits_2_with_one_line(module, text, name, tmp_path, ros_domain):
     path = tmp_path / "params.yaml"
     path.write_text("/**:\n  ros__parameters:\n    " + text + "\n")
-    proc = start_node_process(module, 88, params_file=str(path))
+    proc = start_node_process(module, ros_domain, params_file=str(path))
     try:
         code = proc.wait(timeout=30)
     finally:

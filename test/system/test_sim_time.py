@@ -119,9 +119,10 @@ def lockstep_run(model_path, domain_id):
         assert not rclpy.ok(context=h.context)
 
 
-def test_sim_time_lockstep_is_deterministic_and_reaches_handover(model_path):
-    stamps1, goals1, leaders1 = lockstep_run(model_path, 95)
-    stamps2, goals2, leaders2 = lockstep_run(model_path, 96)
+def test_sim_time_lockstep_is_deterministic_and_reaches_handover(model_path, ros_domain, module_domain):
+    # two runs, each on a domain of its own (from the allocator: a fixed id once met another worker's test)
+    stamps1, goals1, leaders1 = lockstep_run(model_path, ros_domain)
+    stamps2, goals2, leaders2 = lockstep_run(model_path, module_domain)
 
     # Goals are stamped with simulated time: one per 10 ms step, from the first step on.
     ns = np.arange(1, STEPS + 1) * (2 * HALF_NS)
