@@ -116,6 +116,21 @@ def gaps(arrivals, longer_than):
     return [(a[i], a[i + 1]) for i in k]
 
 
+#: Output for less than this between two silences is one silence (a partner process that stutters as it starts).
+RESUME_S = 0.2
+
+
+def merged(found, shorter_than):
+    """Return the gaps ``found`` with those that follow the previous one within ``shorter_than`` s joined."""
+    out = []
+    for start, end in found:
+        if out and start - out[-1][1] < shorter_than:
+            out[-1] = (out[-1][0], end)
+        else:
+            out.append((start, end))
+    return out
+
+
 def dedup(states):
     """Return the state names (first word) without repeats."""
     kinds = [s.split()[0] for s in states]
@@ -229,7 +244,9 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
             return paused and resumed and not quiet_leader
 
         for name, arrivals in (("leader", la), ("goals", ga)):
-            found = gaps(arrivals, 0.1)
+            # a new partner process whose first poses come, then stop for a while as DDS matches it to
+            # its other readers (its publish() held ~0.3 s), has not yet come back: one restart silence
+            found = merged(gaps(arrivals, 0.1), RESUME_S)
             if name == "goals":
                 print("goal silences", [(a - t_stop, b - t_stop, announced_late_pause((a, b))) for a, b in found],
                       "states", [(t - t_stop, text) for t, text in said])
