@@ -70,10 +70,11 @@ STREAM_PUB_QOS = _profile(reliable=True, transient=False, depth=10)
 #: Subscribers of the pose streams (see the module docstring).
 STREAM_SUB_QOS = _profile(reliable=False, transient=False, depth=10)
 
-#: A probe that measures a stream (the demo's, the experiments'): as the stream subscribers, with a
-#: queue deep enough that what arrived while its process was held up (a busy machine stalls a Python
-#: process for tens of ms) is still there when it takes it; ten samples went in 100 ms at 100 Hz.
-MEASUREMENT_SUB_QOS = _profile(reliable=False, transient=False, depth=1000)
+#: A probe that measures a stream (the demo's, the experiments'): reliable (a sample lost on the way
+#: is sent again: the nodes' streams are published reliable), with a queue deep enough that what
+#: arrived while its process was held up (a busy machine stalls a Python process for tens of ms) is
+#: still there when it takes it; ten samples went in 100 ms at 100 Hz.
+MEASUREMENT_SUB_QOS = _profile(reliable=True, transient=False, depth=1000)
 
 #: Latched state: the last message is given to every subscriber that joins later.
 LATCHED_QOS = _profile(reliable=True, transient=True, depth=1)
