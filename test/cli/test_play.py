@@ -127,10 +127,11 @@ def test_play_rate_and_clock(tmp_path, ros_domain, capsys):
     played = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     arrival = np.array([a for a, _ in rx.got["/a"]])
     assert len(arrival) == len(t)
-    # 0.5 s of bag at rate 2: the arrivals against the bag's times have slope 1/2 (fitted over every message,
-    # so one late arrival on a busy machine does not decide it), and the player says it played 0.25 s
-    slope = np.polyfit(t - t[0], arrival - arrival[0], 1)[0]
-    assert abs(slope - 0.5) < 0.04, slope
+    # 0.5 s of bag at rate 2: each interval between arrivals is half the bag's (the median over every
+    # message, so a late first match or one late arrival on a busy machine does not decide it), and the
+    # player says it played 0.25 s
+    ratio = float(np.median(np.diff(arrival) / np.diff(t)))
+    assert abs(ratio - 0.5) < 0.04, (ratio, np.diff(arrival))
     assert abs(played["duration_s"] - 0.25) < 0.02, played
     # it returns once played: within its wait for subscribers (3 s, set above), the playing and a second
     assert time.monotonic() - start < 3.0 + played["duration_s"] + 1.0
