@@ -204,14 +204,19 @@ class BagPlayer:
         return (all(p.get_subscription_count() >= self.subscribers for p in self.pubs.values())
                 and all(p.get_subscription_count() >= count(t) for t, p in pubs.items()))
 
-    def wait_for_subscribers(self, timeout: float) -> bool:
+    def wait_for_subscribers(self, timeout: float, settle: float = 0.0) -> bool:
         """
         Wait up to ``timeout`` s for ``subscribers`` matched readers of every topic, and every reader the graph knows.
 
         Every reader the graph knows (of ``/clock`` too): Fast DDS can block ``publish`` while a
-        reader is still being matched, which would stall the start of the stream.
+        reader is still being matched, which would stall the start of the stream. Once they are
+        matched, wait ``settle`` s more: matching is one-sided, and a best-effort reader that has
+        not matched this writer yet drops what comes first (0.3 s of a bag was seen lost so).
         """
-        return self.session.spin_until(self._ready, timeout)
+        matched = self.session.spin_until(self._ready, timeout)
+        if matched and settle > 0:
+            self.session.spin_until_time(time.monotonic() + settle)
+        return matched
 
     def play(self, stop) -> PlayResult:
         """Publish every message at its time; ``stop`` (threading.Event) set ends early."""

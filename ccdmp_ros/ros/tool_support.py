@@ -58,6 +58,17 @@ def positive_option(flag: str, value) -> float:
     return v
 
 
+def seconds_option(flag: str, value) -> float:
+    """``value`` as a float; CCDMPError naming ``flag`` unless it is finite and >= 0 (a duration that may be zero)."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError) as exc:
+        raise CCDMPError(f"{flag} {value!r} must be a number of seconds >= 0") from exc
+    if not (math.isfinite(v) and v >= 0):
+        raise CCDMPError(f"{flag} {v!r} must be a number of seconds >= 0")
+    return v
+
+
 def count_option(flag: str, value, most: int = 10000) -> int:
     """``value`` as an int; CCDMPError naming ``flag`` unless it is a whole number from 1 to ``most``."""
     try:

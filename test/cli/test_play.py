@@ -151,6 +151,8 @@ def test_play_refuses_bad_input_in_one_line(tmp_path, ros_domain):
         (["play", str(tmp_path), "--rate", "0"], "--rate"),
         (["play", str(tmp_path), "--subscribers", "0"], "--subscribers"),
         (["play", str(tmp_path), "--subscribers", "2.5"], "--subscribers"),
+        (["play", str(tmp_path), "--settle", "-1"], "--settle"),
+        (["play", str(tmp_path), "--settle", "nan"], "--settle"),
     ):
         res = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", *args], env=env,
                              capture_output=True, text=True, timeout=30, cwd=REPO)
@@ -189,6 +191,37 @@ def test_play_waits_for_the_subscribers_it_is_told_of(tmp_path, ros_domain, caps
         first.close()
         if second is not None:
             second.close()
+
+
+def test_play_settles_after_matching_before_the_first_message(tmp_path, ros_domain):
+    """
+    ``settle``: the first message leaves that long after the player and its reader have met, not before.
+
+    The player matching a reader does not mean the reader has matched the player: a best-effort
+    reader drops what comes first (0.31 s of a bag was lost so in a CI run).
+    """
+    t = 0.01 * np.arange(5)
+    bag = tmp_path / "b"
+    bags.write_pose_bag(bag, {"/a": (t, random_poses(5), "world")})
+    rx = _Receiver(["/a"], [PoseStamped])
+    try:
+        rcs = []
+        player = threading.Thread(target=lambda: rcs.append(play(str(bag), wait=20.0, settle=1.5)))
+        player.start()
+        met = None  # when the reader's side first knows the player's writer
+        while player.is_alive():
+            if met is None and rx.session.node.count_publishers("/a") > 0:
+                met = time.monotonic()
+            time.sleep(0.005)
+        player.join()
+        time.sleep(0.2)
+        assert rcs == [0] and met is not None
+        assert len(rx.got["/a"]) == 5
+        first = rx.got["/a"][0][0]
+        # 1.5 s of settling after the player's match; the two sides meet within a fraction of it
+        assert first - met > 1.0, first - met
+    finally:
+        rx.close()
 
 
 def test_play_subprocess_exits_when_done(tmp_path, ros_domain):

@@ -360,7 +360,7 @@ def test_bag_played_twice_is_followed_twice(harness, tmp_path):
     for k in range(2):
         t_start = time.monotonic()
         run = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "play", str(tmp_path / "partner"),
-                              "--wait", "10"],
+                              "--wait", "10", "--settle", "1.0"],
                              env=env, cwd=REPO, capture_output=True, text=True, timeout=60)
         assert run.returncode == 0, run.stdout + run.stderr
         # the pass is over once the source went stale and the output stopped
