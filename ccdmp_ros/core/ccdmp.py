@@ -41,6 +41,10 @@ an estimator of the partner's phase (periodic leader, :mod:`ccdmp_ros.core.partn
 progress (discrete leader, :mod:`ccdmp_ros.core.partner_progress`) along the learned leader
 primitive gives the leader's progress each step (:meth:`CanonicalClock.drive`), and the followers
 keep pace with the partner through the temporal factor ratio.
+
+The first follower runs in the frame :attr:`CCDMP.leader_frame` makes of the leader's pose: the
+leader's full pose as in the paper (default), or only its position and heading, or its position,
+with its orientation low-passed or not (:mod:`ccdmp_ros.core.leader_frame`).
 """
 from __future__ import annotations
 
@@ -55,6 +59,7 @@ from ccdmp_ros.core import poses
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.canonical_clock import CanonicalClock
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.leader_frame import LeaderFrame
 from ccdmp_ros.core.pose_dmp import PosePrimitive
 from ccdmp_ros.core.primitive import check_even_grid
 from ccdmp_ros.core.profiles import AmplitudeProfile, TempoProfile
@@ -113,16 +118,19 @@ class CCDMP:
     levels : list of Level
         ``levels[0]`` is the leader in the world frame; the last one is the follower whose pose
         :meth:`step` returns.
+    leader_frame : LeaderFrame, optional
+        How the first follower hangs on the leader (default: the leader's full pose, Eq. 5).
 
     """
 
-    def __init__(self, levels: list[Level]) -> None:
+    def __init__(self, levels: list[Level], leader_frame: LeaderFrame | None = None) -> None:
         if len(levels) < 2:
             raise CCDMPError("a CCDMP needs a leader and at least one follower")
         for lv in levels[1:]:
             if lv.primitive is None:
                 raise CCDMPError("only the first level (the leader) can be an observed agent")
         self.levels = levels
+        self.leader_frame = leader_frame or LeaderFrame()
         self.mode = "-".join(lv.kind for lv in levels)
         self.clock = CanonicalClock([lv.kind for lv in levels], [1.0 / lv.duration for lv in levels])
         for i, lv in enumerate(levels[1:], start=1):
@@ -142,6 +150,9 @@ class CCDMP:
         # arrays above are written from them (the follower's each step, the others when read)
         self._level_pose = [tuple(row) for row in self._poses.tolist()]
         self._level_twist = [tuple(row) for row in self._twists.tolist()]
+        # the frame the first follower runs in, made from the leader's pose (its own pose by default)
+        self._frame_pose = self._level_pose[0]
+        self._frame_twist = self._level_twist[0]
         self._phase = np.zeros(5)
         self.clock_source = "time"
         self.estimator = None  # the partner's phase or progress estimator (clock_source "partner")
@@ -399,6 +410,8 @@ class CCDMP:
             self._level_pose[0], self._level_twist[0] = tuple(p.tolist()), tuple(tw.tolist())
         self._obs[0] = self._level_pose[0]
         self._obs_t[0], self._obs_t[1] = float(t0), None
+        self.leader_frame.reset(t0, self._level_pose[0])
+        self._update_frame(t0)
         if self.estimator is not None:
             self.estimator.reset(float(t0), self._level_pose[0] if leader_pose is not None else None)
         # intermediate levels from their demonstrated starts
@@ -406,7 +419,8 @@ class CCDMP:
             prim = self.levels[i].primitive
             if i == len(self.levels) - 1 and follower_start is not None:
                 start = poses.normalize_poses(follower_start, "follower start")
-                prim.start(poses.to_frame(np.array(self._level_pose[i - 1]), start))
+                parent = self._frame_pose if i == 1 else self._level_pose[i - 1]
+                prim.start(poses.to_frame(np.array(parent), start))
             else:
                 prim.start()
             self._compose(i, tuple(prim.pose.tolist()), tuple(prim.twist.tolist()))
@@ -415,16 +429,29 @@ class CCDMP:
         self._started = True
         return self.pose, self.twist
 
+    def _update_frame(self, t: float) -> None:
+        """Make the first follower's frame from the leader's pose and twist at ``t`` (:attr:`leader_frame`)."""
+        if self.leader_frame.is_identity:
+            self._frame_pose, self._frame_twist = self._level_pose[0], self._level_twist[0]
+        else:
+            self._frame_pose, self._frame_twist = self.leader_frame.update(t, self._level_pose[0],
+                                                                           self._level_twist[0])
+
     def _compose(self, i: int, local_pose: tuple[float, ...], local_twist: tuple[float, ...]) -> None:
         """
         Global pose/twist of level ``i`` from level ``i-1``'s and its local ones, on floats (eq. 5).
 
+        Level 1 hangs on the leader's frame (:attr:`leader_frame`), the others on the level before.
         The online step's innermost work, on float tuples (no array is read or written). Its three
         rotations are :func:`ccdmp_ros.core.poses.rotate_scalar` written out: a call per rotation
         is extra work on every step of every level (``benchmarks/bench_core.py`` times the step).
         """
-        px, py, pz, qx, qy, qz, qw = self._level_pose[i - 1]
-        vx, vy, vz, wx, wy, wz = self._level_twist[i - 1]
+        if i == 1:
+            px, py, pz, qx, qy, qz, qw = self._frame_pose
+            vx, vy, vz, wx, wy, wz = self._frame_twist
+        else:
+            px, py, pz, qx, qy, qz, qw = self._level_pose[i - 1]
+            vx, vy, vz, wx, wy, wz = self._level_twist[i - 1]
         lx, ly, lz, lqx, lqy, lqz, lqw = local_pose
         ax, ay, az, bx, by, bz = local_twist
         # R l = l + w t + u x t with t = 2 u x l (u, w: the quaternion's vector and scalar parts)
@@ -486,6 +513,7 @@ class CCDMP:
             prog = clock.advance(t)
             self._level_pose[0], self._level_twist[0] = self.levels[0].primitive.advance_floats(
                 prog[0], clock.speed_factors[0])
+        self._update_frame(t)
         factors = clock.speed_factors
         levels = self.levels
         last = len(levels) - 1
@@ -618,6 +646,7 @@ class CCDMP:
         else:
             lp = leader_poses
         in_world = [lp]  # every level's global poses
+        frame = self.leader_frame.frames(el, lp)  # what the first follower hangs on
         for i in range(1, len(self.levels)):
             lv = self.levels[i]
             prim = lv.primitive
@@ -626,7 +655,7 @@ class CCDMP:
                 # the gain follows the leader's progress sample by sample, as in step()
                 gain = lv.amplitude_profile.at(progress[0])
             local, _ = prim.rollout_progress(progress[i], gain=gain)
-            in_world.append(poses.compose(in_world[-1], local))
+            in_world.append(poses.compose(frame if i == 1 else in_world[-1], local))
         self.reset(t[0], follower_start=follower_start,
                    leader_pose=None if leader_poses is None else leader_poses[0])
         return in_world[-1], in_world[0], in_world

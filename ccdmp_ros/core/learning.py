@@ -33,6 +33,7 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import AmplitudeProfile, CCDMP, Level, MODES, TempoProfile
 from ccdmp_ros.core.decomposition import average_period, decompose, dominant_frequency, moving_average
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.leader_frame import LeaderFrame
 from ccdmp_ros.core.pose_dmp import (largest_turn_deg, MAX_TURN_DEG, mean_quaternion, PosePrimitive,
                                      unwrap_rotation_vectors)
 from ccdmp_ros.core.poses import angle_between, to_frame
@@ -114,7 +115,7 @@ def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_bas
 
 def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = None, n_basis: int = 30,
                 samples: int | None = None, leader_scaling: str = "rotation", follower_scaling: str = "approach",
-                smoothing_s: float | None = None) -> tuple[CCDMP, dict]:
+                smoothing_s: float | None = None, leader_frame: LeaderFrame | None = None) -> tuple[CCDMP, dict]:
     """
     Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
@@ -138,6 +139,9 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
         along the demonstrated directions.
     smoothing_s : float, optional
         Savitzky-Golay window of the derivatives in seconds (see :func:`smoothing_window`).
+    leader_frame : LeaderFrame, optional
+        How the follower hangs on the leader (:mod:`ccdmp_ros.core.leader_frame`): the follower's
+        local demonstration is its pose in that frame. Default: the leader's full pose (Eq. 5).
 
     Returns
     -------
@@ -167,11 +171,13 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     parts = _Parts(leader_poses) if leader is not None else _decomposed(t, follower_poses, report)
     leader_kind, follower_kind = mode.split("-")
     lead = _fit_leader(leader_kind, t, parts.leader, n_basis, leader_scaling, window, report)
-    local = to_frame(parts.leader, follower_poses)
+    frame = leader_frame or LeaderFrame()
+    local = to_frame(frame.frames(t, parts.leader), follower_poses)
     local[:, 3:] = quat.make_continuous(local[:, 3:])
     fol = _fit_follower(follower_kind, t, local, n_basis, follower_scaling, window, parts, report)
     model = CCDMP([Level(lead, observed=leader is not None, name="leader"),
-                   Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)])
+                   Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)],
+                  leader_frame=frame)
     model.demonstration = {"t": t, "leader": parts.leader, "follower": follower_poses}
     report.update(reproduction_errors(model, t, parts.leader, follower_poses))
     check_reproduction(report)

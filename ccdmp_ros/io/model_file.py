@@ -24,6 +24,9 @@ Schema ``ccdmp_ros/model`` version 1::
     frames: {world: world, levels: [leader, follower]}
     source: {...}                      # where the demonstration came from (free-form strings)
     fit: {rmse_m: ..., frequency_hz: ...}
+    leader_frame:                      # optional: how the follower hangs on the leader
+      attachment: pose                 # pose (default, Eq. 5) | heading | position
+      orientation_cutoff_hz: null      # low-pass of the leader's orientation (Hz), null: none
     levels:
       - name: leader
         observed: false                # true: at run time the leader is an observed agent
@@ -73,6 +76,8 @@ profiles ``progress`` / ``gain``                1 to 10000 points, progress in [
                                                 increasing, gains in [1e-3, 1e3]
 ``observed``, ``name``, ``scaling``, ``frames``  a bool, a string, one of the scaling modes, a
                                                 mapping with a frame name (``world``)
+``leader_frame``                                ``attachment`` one of pose, heading, position;
+                                                ``orientation_cutoff_hz`` null or in (0, 1000] Hz
 ==============================================  ==================================================
 
 Every number must be an int or a float (not a bool), finite. Kernel widths and centres, and
@@ -101,6 +106,7 @@ from ccdmp_ros.core.canonical_clock import DEFAULT_ALPHA
 from ccdmp_ros.core.ccdmp import AmplitudeProfile, CCDMP, Level, TempoProfile
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP, SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.core.leader_frame import ATTACHMENTS, LeaderFrame, MAX_CUTOFF_HZ
 from ccdmp_ros.core.periodic_dmp import PeriodicDMP
 from ccdmp_ros.core.pose_dmp import POSE_FLOORS, PosePrimitive, POSITION
 from ccdmp_ros.io.files import atomic_write
@@ -198,6 +204,7 @@ def model_to_dict(model: CCDMP, source: dict | None = None, fit: dict | None = N
         "frames": {"world": world_frame, "levels": [lv.name or f"level{i}" for i, lv in enumerate(model.levels)]},
         "source": {str(k): str(v) for k, v in (source or {}).items()},
         "fit": {str(k): _plain(v) for k, v in (fit or {}).items()},
+        "leader_frame": model.leader_frame.to_dict(),
         "levels": [level_to_dict(lv) for lv in model.levels],
     }
 
@@ -462,6 +469,19 @@ def model_info(doc: dict, path: str | None = None) -> ModelInfo:
                      world_frame=frames.get("world", "world") if isinstance(frames, dict) else "world")
 
 
+def _leader_frame(top: _Field) -> LeaderFrame:
+    """Return the optional ``leader_frame``: how the follower hangs on the leader (default: its full pose)."""
+    raw = top.get("leader_frame", required=False)
+    if raw is None:
+        return LeaderFrame()
+    f = _Field(f"{top.path}.leader_frame", raw)
+    attachment = f.string("attachment", ATTACHMENTS, default="pose")
+    cutoff = f.get("orientation_cutoff_hz", required=False)
+    if cutoff is not None:
+        cutoff = f.number("orientation_cutoff_hz", (1e-6, MAX_CUTOFF_HZ), unit=" Hz")
+    return LeaderFrame(attachment, cutoff)
+
+
 def model_from_dict(doc: object, where: str = "model", path: str | None = None) -> CCDMP:
     """
     Build a :class:`CCDMP` from a YAML document, validating every field.
@@ -475,7 +495,8 @@ def model_from_dict(doc: object, where: str = "model", path: str | None = None) 
     if not isinstance(raw_levels, list) or not 2 <= len(raw_levels) <= MAX_LEVELS:
         raise CCDMPError(f"{where}.levels: expected a list of 2 to {MAX_LEVELS} levels, got "
                          f"{len(raw_levels) if isinstance(raw_levels, list) else _short(raw_levels)}")
-    model = CCDMP([level_from_dict(f"{where}.levels[{i}]", entry) for i, entry in enumerate(raw_levels)])
+    model = CCDMP([level_from_dict(f"{where}.levels[{i}]", entry) for i, entry in enumerate(raw_levels)],
+                  leader_frame=_leader_frame(top))
     mode = top.get("mode")
     if mode != model.mode:
         raise CCDMPError(f"{where}.mode: says {_short(mode)} but the levels are {model.mode!r}")
