@@ -40,7 +40,8 @@ from ccdmp_ros.core.poses import angle_between, to_frame
 from ccdmp_ros.core.trajectory import check_poses, resample_poses
 
 __all__ = ["learn_ccdmp", "fit_periodic_poses", "smoothing_window", "reproduction_errors", "check_reproduction",
-           "pose_rmse", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S", "MAX_RMSE_M", "MAX_RMSE_DEG"]
+           "pose_rmse", "rest_onset", "cut_demonstration", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S", "MAX_RMSE_M",
+           "MAX_RMSE_DEG", "FOLLOWER_ENDS", "REST_RADIUS_M", "REST_MIN_S", "REST_MIN_SHARE", "REST_OUTLIERS"]
 
 #: A demonstration: sample times (n,) in seconds and global poses (n, 7) ``x y z qx qy qz qw``.
 PoseSamples = tuple[ArrayLike, ArrayLike]
@@ -48,6 +49,17 @@ PoseSamples = tuple[ArrayLike, ArrayLike]
 
 #: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
 MAX_DEFAULT_SMOOTHING_S = 0.1
+#: Where a discrete follower's local motion ends: where it comes to rest in the leader's frame, or the clip's end.
+FOLLOWER_ENDS = ("rest", "clip")
+#: A follower is at rest in the leader's frame when it stays within this distance (m) of where it
+#: ends (at least; more when its tracking noise there is larger, :func:`rest_onset`) ...
+REST_RADIUS_M = 0.001
+#: ... for at least this long (s) and :data:`REST_MIN_SHARE` of the clip: shorter holds are the
+#: last, slow part of the approach (a minimum-jerk reach spends its last 7 % within 2 cm of 0.8 m).
+REST_MIN_S = 0.3
+REST_MIN_SHARE = 0.1
+#: Share of the rest's samples that may lie outside the radius (tracking jumps, a tremor).
+REST_OUTLIERS = 0.1
 #: A reproduction worse than this is a wrong model, refused rather than saved.
 MAX_RMSE_M = 0.05
 MAX_RMSE_DEG = 10.0
@@ -73,6 +85,86 @@ def smoothing_window(n: int, dt: float | None = None, smoothing_s: float | None 
     if w >= n:
         raise CCDMPError(f"smoothing window of {w} samples is not shorter than the demonstration ({n} samples)")
     return w
+
+
+def rest_onset(t: NDArray[np.float64], positions: NDArray[np.float64]) -> tuple[int, NDArray[np.float64]] | None:
+    """
+    Return the sample where a motion comes to rest for the rest of the clip, or None if it does not.
+
+    Returns ``(k, p_e)``: the rest's first sample and where it rests.
+
+    The positions (n, 3) are first averaged over a centred window of ``REST_MIN_S / 3`` (tracking
+    noise averages out, a hold does not move). The rest is where they end: the median ``p_e`` of the
+    last :data:`REST_MIN_S` (at least 5 samples). Its radius is ``r = max(REST_RADIUS_M, 3 m_d)``, with
+    ``m_d`` the median distance of those last samples from ``p_e`` (the noise left at rest). The rest
+    starts at the first sample within ``r`` of ``p_e`` from which on at most :data:`REST_OUTLIERS` of
+    the samples lie outside ``r``, and counts only if it lasts :data:`REST_MIN_S` and
+    :data:`REST_MIN_SHARE` of the clip (a shorter hold is the slow end of the approach, not a rest).
+    """
+    n = t.size
+    dt = float(t[1] - t[0])
+    m = max(5, int(round(REST_MIN_S / dt)))
+    if n < 2 * m:
+        return None
+    w = max(1, int(round(REST_MIN_S / (3.0 * dt))) | 1)
+    smooth = moving_average(positions, w) if w > 1 else positions
+    end = np.median(smooth[-m:], axis=0)
+    d = np.linalg.norm(smooth - end, axis=1)
+    r = max(REST_RADIUS_M, 3.0 * float(np.median(d[-m:])))
+    outside = d > r
+    # share of the samples from k to the end that are outside the radius
+    tail_out = np.cumsum(outside[::-1])[::-1] / np.arange(n, 0, -1)
+    ok = (~outside) & (tail_out <= REST_OUTLIERS)
+    k = int(np.argmax(ok)) if ok.any() else n - 1
+    if not ok[k] or t[-1] - t[k] < max(REST_MIN_S, REST_MIN_SHARE * (t[-1] - t[0])):
+        return None
+    return k, end
+
+
+def _end_at_rest(local: NDArray[np.float64], k: int, rest: NDArray[np.float64], ends: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+    """
+    Return ``local[:k + 1]`` bent onto the rest: its last fifth shifted along a minimum-jerk ramp to end at ``rest``.
+
+    ``rest`` (3,) is where the follower rests, ``ends`` (m, 4) its orientations there (their mean is
+    the rest orientation). The sample where the rest starts lies within the rest's radius, so the bend is
+    at most that radius; the goal is then where the follower rests, not where the rest began.
+    """
+    out = local[:k + 1].copy()
+    j0 = max(0, k - max(5, (k + 1) // 5))
+    x = (np.arange(j0, k + 1) - j0) / max(k - j0, 1)
+    w = (x * x * x * (10.0 - 15.0 * x + 6.0 * x * x))[:, None]
+    out[j0:, :3] += w * (rest - out[k, :3])
+    q_rest = mean_quaternion(quat.make_continuous(ends))
+    r = quat.log(quat.multiply(q_rest, quat.conjugate(out[k, 3:])))
+    out[j0:, 3:] = quat.multiply(quat.exp(w * r), out[j0:, 3:])
+    out[:, 3:] = quat.make_continuous(out[:, 3:])
+    return out
+
+
+def cut_demonstration(samples: PoseSamples, start_s: float | None = None, end_s: float | None = None,
+                      what: str = "demonstration") -> PoseSamples:
+    """
+    Return the samples between ``start_s`` and ``end_s`` seconds after the clip's first sample.
+
+    None keeps that end. Refused when the cut leaves fewer than 2 samples or is not a time in the clip.
+    """
+    if start_s is None and end_s is None:
+        return samples
+    t = np.asarray(samples[0], dtype=float)
+    for name, v in (("start", start_s), ("end", end_s)):
+        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                              or v < 0):
+            raise CCDMPError(f"{what}: cut {name} must be a number of seconds >= 0 from the clip's start, got {v!r}")
+    rel = t - t[0] if t.size else t
+    lo = 0.0 if start_s is None else float(start_s)
+    hi = math.inf if end_s is None else float(end_s)
+    keep = (rel >= lo - 1e-9) & (rel <= hi + 1e-9)
+    if int(keep.sum()) < 2:
+        span = float(rel[-1]) if t.size else 0.0
+        raise CCDMPError(f"{what}: the cut from {lo:g} s to {hi:g} s keeps {int(keep.sum())} samples of a "
+                         f"{span:.3g} s clip (give times inside it)")
+    return t[keep], np.asarray(samples[1])[keep]
 
 
 def _frequency_of(t: NDArray[np.float64], poses: NDArray[np.float64]) -> float:
@@ -115,7 +207,8 @@ def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_bas
 
 def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = None, n_basis: int = 30,
                 samples: int | None = None, leader_scaling: str = "rotation", follower_scaling: str = "approach",
-                smoothing_s: float | None = None, leader_frame: LeaderFrame | None = None) -> tuple[CCDMP, dict]:
+                smoothing_s: float | None = None, leader_frame: LeaderFrame | None = None,
+                follower_end: str = "rest") -> tuple[CCDMP, dict]:
     """
     Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
@@ -142,6 +235,11 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     leader_frame : LeaderFrame, optional
         How the follower hangs on the leader (:mod:`ccdmp_ros.core.leader_frame`): the follower's
         local demonstration is its pose in that frame. Default: the leader's full pose (Eq. 5).
+    follower_end : {"rest", "clip"}
+        Where a discrete follower's local motion ends: ``rest``, where it comes to rest in the leader's
+        frame (:func:`rest_onset`; the clip's end when it does not), so that a receiver's hand that
+        holds the object and is carried on with it learns the handover's timing, not the carrying
+        away; ``clip``, the clip's end.
 
     Returns
     -------
@@ -155,7 +253,8 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
         primitive is periodic, ``window`` (samples per period, 3 decimals) and
         ``frequency_drift_pct`` (the per-cycle frequencies' range over their mean) for a
         decomposition, whose follower level carries the measured amplitude and tempo profiles
-        (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.core.canonical_clock`).
+        (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.core.canonical_clock`);
+        ``follower_end_s``, where a discrete follower's local motion ends (s after the start).
 
     Raises
     ------
@@ -165,6 +264,8 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
 
     """
     _check_options(mode, n_basis, leader is not None)
+    if follower_end not in FOLLOWER_ENDS:
+        raise CCDMPError(f"follower end {follower_end!r} is not one of {', '.join(FOLLOWER_ENDS)}")
     t, follower_poses, leader_poses = _on_even_grid(follower, leader, n_basis, samples)
     window = smoothing_window(t.size, float(t[1] - t[0]), smoothing_s)
     report = {"mode": mode, "samples": int(t.size), "smoothing_s": round(window * float(t[1] - t[0]), 6)}
@@ -174,7 +275,15 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     frame = leader_frame or LeaderFrame()
     local = to_frame(frame.frames(t, parts.leader), follower_poses)
     local[:, 3:] = quat.make_continuous(local[:, 3:])
-    fol = _fit_follower(follower_kind, t, local, n_basis, follower_scaling, window, parts, report)
+    end = t.size
+    if follower_kind == "discrete":
+        rest = rest_onset(t, local[:, :3]) if follower_end == "rest" else None
+        if rest is not None and rest[0] + 1 >= max(n_basis, window + 1):
+            k = rest[0]
+            local = _end_at_rest(local, k, rest[1], local[k:, 3:])
+            end = k + 1
+        report["follower_end_s"] = round(float(t[end - 1]), 6)
+    fol = _fit_follower(follower_kind, t[:end], local[:end], n_basis, follower_scaling, window, parts, report)
     model = CCDMP([Level(lead, observed=leader is not None, name="leader"),
                    Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)],
                   leader_frame=frame)
