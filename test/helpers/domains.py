@@ -50,10 +50,16 @@ class DomainError(RuntimeError):
 
 
 def worker() -> tuple[int, int]:
-    """Return this pytest-xdist worker's index and the number of workers (``(0, 1)`` without xdist)."""
+    """
+    Return this pytest-xdist worker's share of the ids and the number of workers (``(0, 1)`` without xdist).
+
+    A worker that replaces a crashed one is named past the count (``gw2`` of 2): it takes the share
+    of ``index % count``, which only a dead worker held.
+    """
     name = os.environ.get("PYTEST_XDIST_WORKER", "")
-    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
-    return (int(name[2:]) if name.startswith("gw") and name[2:].isdigit() else 0), max(count, 1)
+    count = max(int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1), 1)
+    index = int(name[2:]) if name.startswith("gw") and name[2:].isdigit() else 0
+    return index % count, count
 
 
 class DomainAllocator:
