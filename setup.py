@@ -22,6 +22,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(include=["ccdmp_ros", "ccdmp_ros.*", "msg_adapters", "msg_adapters.*"]),
+    # the real recordings of ccdmp_ros/data (ccdmp_ros.data.kth_handover_path), in wheels, installs and colcon builds
+    package_data={"ccdmp_ros.data": ["kth_handover/*.csv", "kth_handover/README.md", "kth_handover/LICENSE"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
