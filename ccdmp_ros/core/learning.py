@@ -39,8 +39,10 @@ from ccdmp_ros.core.pose_dmp import (largest_turn_deg, MAX_TURN_DEG, mean_quater
 from ccdmp_ros.core.poses import angle_between, to_frame
 from ccdmp_ros.core.trajectory import check_poses, resample_poses
 
-__all__ = ["learn_ccdmp", "fit_periodic_poses", "smoothing_window", "reproduction_errors", "check_reproduction",
-           "pose_rmse", "rest_onset", "cut_demonstration", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S", "MAX_RMSE_M",
+__all__ = ["learn_ccdmp", "learn_ccdmp_demonstrations", "MAX_DEMONSTRATIONS", "fit_periodic_poses", "smoothing_window",
+           "reproduction_errors", "check_reproduction",
+           "pose_rmse", "rest_onset", "closest_approach", "cut_demonstration", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S",
+           "MAX_RMSE_M",
            "MAX_RMSE_DEG", "FOLLOWER_ENDS", "REST_RADIUS_M", "REST_MIN_S", "REST_MIN_SHARE", "REST_OUTLIERS"]
 
 #: A demonstration: sample times (n,) in seconds and global poses (n, 7) ``x y z qx qy qz qw``.
@@ -49,8 +51,9 @@ PoseSamples = tuple[ArrayLike, ArrayLike]
 
 #: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
 MAX_DEFAULT_SMOOTHING_S = 0.1
-#: Where a discrete follower's local motion ends: where it comes to rest in the leader's frame, or the clip's end.
-FOLLOWER_ENDS = ("rest", "clip")
+#: Where a discrete follower's local motion ends: where it comes to rest in the leader's frame, where it comes
+#: closest to the leader, or the clip's end.
+FOLLOWER_ENDS = ("rest", "closest", "clip")
 #: A follower is at rest in the leader's frame when it stays within this distance (m) of where it
 #: ends (at least; more when its tracking noise there is larger, :func:`rest_onset`) ...
 REST_RADIUS_M = 0.001
@@ -235,11 +238,12 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     leader_frame : LeaderFrame, optional
         How the follower hangs on the leader (:mod:`ccdmp_ros.core.leader_frame`): the follower's
         local demonstration is its pose in that frame. Default: the leader's full pose (Eq. 5).
-    follower_end : {"rest", "clip"}
+    follower_end : {"rest", "closest", "clip"}
         Where a discrete follower's local motion ends: ``rest``, where it comes to rest in the leader's
         frame (:func:`rest_onset`; the clip's end when it does not), so that a receiver's hand that
         holds the object and is carried on with it learns the handover's timing, not the carrying
-        away; ``clip``, the clip's end.
+        away; ``closest``, where it comes closest to the leader (:func:`closest_approach`: a handover
+        whose tracked hand never rests on the object, a body tracker's wrist); ``clip``, the clip's end.
 
     Returns
     -------
@@ -273,24 +277,186 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     leader_kind, follower_kind = mode.split("-")
     lead = _fit_leader(leader_kind, t, parts.leader, n_basis, leader_scaling, window, report)
     frame = leader_frame or LeaderFrame()
-    local = to_frame(frame.frames(t, parts.leader), follower_poses)
-    local[:, 3:] = quat.make_continuous(local[:, 3:])
-    end = t.size
+    local, end = _local_demonstration(t, parts.leader, follower_poses, frame, follower_kind, follower_end,
+                                      max(n_basis, window + 1))
     if follower_kind == "discrete":
-        rest = rest_onset(t, local[:, :3]) if follower_end == "rest" else None
-        if rest is not None and rest[0] + 1 >= max(n_basis, window + 1):
-            k = rest[0]
-            local = _end_at_rest(local, k, rest[1], local[k:, 3:])
-            end = k + 1
         report["follower_end_s"] = round(float(t[end - 1]), 6)
     fol = _fit_follower(follower_kind, t[:end], local[:end], n_basis, follower_scaling, window, parts, report)
     model = CCDMP([Level(lead, observed=leader is not None, name="leader"),
                    Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)],
                   leader_frame=frame)
     model.demonstration = {"t": t, "leader": parts.leader, "follower": follower_poses}
-    report.update(reproduction_errors(model, t, parts.leader, follower_poses))
+    report.update(reproduction_errors(model, t, parts.leader, follower_poses, follower_samples=end))
     check_reproduction(report)
     return model, report
+
+
+def _local_demonstration(t, leader, follower, frame, follower_kind, follower_end, shortest):
+    """
+    Return the follower's poses in the leader's frame (n, 7), and where its motion ends (a sample count).
+
+    A discrete follower's motion ends where it comes to rest in that frame (``follower_end`` ``rest``,
+    when at least ``shortest`` samples remain), its end bent onto the rest (:func:`_end_at_rest`).
+    """
+    local = to_frame(frame.frames(t, leader), follower)
+    local[:, 3:] = quat.make_continuous(local[:, 3:])
+    end = t.size
+    if follower_kind == "discrete" and follower_end == "rest":
+        rest = rest_onset(t, local[:, :3])
+        if rest is not None and rest[0] + 1 >= shortest:
+            k = rest[0]
+            local = _end_at_rest(local, k, rest[1], local[k:, 3:])
+            end = k + 1
+    elif follower_kind == "discrete" and follower_end == "closest":
+        k = closest_approach(t, local[:, :3])
+        if k + 1 >= shortest:
+            end = k + 1
+    return local, end
+
+
+def closest_approach(t: NDArray[np.float64], positions: NDArray[np.float64]) -> int:
+    """
+    Return the sample where the follower comes closest to the leader (its local position nearest the origin).
+
+    The local positions (n, 3) are averaged over a centred window of ``REST_MIN_S / 3`` first, so that a
+    tracking jump does not make the moment: a receiver's hand takes the object where it comes closest.
+    """
+    dt = float(t[1] - t[0])
+    w = max(1, int(round(REST_MIN_S / (3.0 * dt))) | 1)
+    smooth = moving_average(positions, w) if w > 1 and positions.shape[0] > w else positions
+    return int(np.argmin(np.linalg.norm(smooth, axis=1)))
+
+
+#: Largest number of demonstrations one model is fitted to.
+MAX_DEMONSTRATIONS = 1000
+
+
+def learn_ccdmp_demonstrations(mode: str, demonstrations, n_basis: int = 30, leader_scaling: str = "rotation",
+                               follower_scaling: str = "approach", smoothing_s: float | None = None,
+                               leader_frame: LeaderFrame | None = None, follower_end: str = "rest"
+                               ) -> tuple[CCDMP, dict]:
+    """
+    Fit one :class:`~ccdmp_ros.core.ccdmp.CCDMP` to several demonstrations of the same task (Sec. III-E, extended).
+
+    Each demonstration is a ``(follower, leader)`` pair of :data:`PoseSamples`. One demonstration is
+    :func:`learn_ccdmp`. With several, they are aligned in time and in the leader's frame and averaged:
+
+    * in the leader's frame: each follower is expressed in its own leader's frame
+      (:class:`~ccdmp_ros.core.leader_frame.LeaderFrame`), where the task's shape is the same whoever
+      the partner was and wherever it stood;
+    * in time: each follower's local motion, from its start to where it comes to rest in that frame
+      (:func:`rest_onset`), is normalised to progress 0..1 and resampled onto one grid; the mean
+      follower duration is the primitive's. Each leader, normalised over its own clip, is moved to the
+      first leader's start pose (translation and rotation) and averaged the same way;
+    * the mean local path (positions averaged, orientations by their principal eigenvector, sample
+      by sample) is the follower primitive's demonstration; the mean leader path the leader's.
+
+    The follower's position spread across the demonstrations along the progress (RMS distance from the mean)
+    is kept in the report (``spread_m``: its mean, ``spread_max_m``, ``spread_end_m`` at the local goal),
+    which the model file keeps in its ``fit``. Only discrete followers are averaged (a periodic
+    pattern's cycles already average within one demonstration).
+
+    Returns
+    -------
+    model : CCDMP
+    report : dict
+        As :func:`learn_ccdmp` for one demonstration. For several: ``demonstrations`` (their count),
+        ``rmse_m`` and ``follower_orientation_rmse_deg`` of the follower primitive against the mean
+        local path it was fitted to, ``leader_rmse_m`` and ``leader_orientation_rmse_deg`` of the
+        leader primitive against the mean leader path, the spreads, and ``per_demonstration``: for
+        each demonstration, the model run with its leader from its start (``rmse_m``, ``end_error_m``:
+        the follower's distance from that demonstration's follower where its local motion ended, and
+        ``duration_s``, the local motion's).
+    """
+    if not isinstance(demonstrations, (list, tuple)) or not demonstrations:
+        raise CCDMPError("learning needs at least one demonstration")
+    if len(demonstrations) > MAX_DEMONSTRATIONS:
+        raise CCDMPError(f"{len(demonstrations)} demonstrations: at most {MAX_DEMONSTRATIONS} are fitted at once")
+    for i, d in enumerate(demonstrations):
+        if not isinstance(d, (list, tuple)) or len(d) != 2:
+            raise CCDMPError(f"demonstration {i + 1}: expected a (follower, leader) pair")
+    if len(demonstrations) == 1:
+        follower, leader = demonstrations[0]
+        return learn_ccdmp(mode, follower, leader, n_basis=n_basis, leader_scaling=leader_scaling,
+                           follower_scaling=follower_scaling, smoothing_s=smoothing_s, leader_frame=leader_frame,
+                           follower_end=follower_end)
+    if any(d[1] is None for d in demonstrations):
+        raise CCDMPError("several demonstrations: each needs its leader (a decomposition learns from one)")
+    _check_options(mode, n_basis, True)
+    leader_kind, follower_kind = mode.split("-")
+    if follower_kind != "discrete":
+        raise CCDMPError(f"several demonstrations of mode {mode}: only discrete followers are averaged; learn a "
+                         "periodic follower from one demonstration of several cycles")
+    if follower_end not in FOLLOWER_ENDS:
+        raise CCDMPError(f"follower end {follower_end!r} is not one of {', '.join(FOLLOWER_ENDS)}")
+    frame = leader_frame or LeaderFrame()
+    grids, locals_, leaders = [], [], []
+    for i, (follower, leader) in enumerate(demonstrations):
+        try:
+            t, fp, lp = _on_even_grid(follower, leader, n_basis)
+            window = smoothing_window(t.size, float(t[1] - t[0]), smoothing_s)
+        except CCDMPError as exc:
+            raise CCDMPError(f"demonstration {i + 1}: {exc}") from exc
+        local, end = _local_demonstration(t, lp, fp, frame, follower_kind, follower_end, max(n_basis, window + 1))
+        grids.append((t, fp, lp, end))
+        locals_.append((t[:end], local[:end]))
+        leaders.append((t, lp))
+    n = int(np.median([len(x[0]) for x in locals_]))
+    n_lead = int(np.median([len(x[0]) for x in leaders]))
+    progress = np.linspace(0.0, 1.0, n)
+    local_paths = np.stack([resample_poses(tl / tl[-1], pl, progress) for tl, pl in locals_])
+    mean_local = _mean_poses(local_paths)
+    spread = np.sqrt(np.mean(np.sum((local_paths[:, :, :3] - mean_local[None, :, :3]) ** 2, axis=2), axis=0))
+    t_fol = progress * float(np.mean([x[0][-1] for x in locals_]))
+    lead_progress = np.linspace(0.0, 1.0, n_lead)
+    first = leaders[0][1][0]
+    aligned = []
+    for tl, pl in leaders:
+        moved = resample_poses(tl / tl[-1], pl, lead_progress)
+        turn = quat.multiply(first[3:], quat.conjugate(pl[0, 3:]))  # this leader's start onto the first's
+        moved[:, :3] = first[:3] + quat.rotate(np.tile(turn, (n_lead, 1)), moved[:, :3] - pl[0, :3])
+        moved[:, 3:] = quat.make_continuous(quat.multiply(np.tile(turn, (n_lead, 1)), moved[:, 3:]))
+        aligned.append(moved)
+    mean_leader = _mean_poses(np.stack(aligned))
+    t_lead = lead_progress * float(np.mean([x[0][-1] for x in leaders]))
+    window_f = smoothing_window(n, float(t_fol[1] - t_fol[0]), smoothing_s)
+    window_l = smoothing_window(n_lead, float(t_lead[1] - t_lead[0]), smoothing_s)
+    report = {"mode": mode, "demonstrations": len(demonstrations), "samples": n,
+              "smoothing_s": round(window_f * float(t_fol[1] - t_fol[0]), 6),
+              "follower_end_s": round(float(t_fol[-1]), 6)}
+    lead = _fit_leader(leader_kind, t_lead, mean_leader, n_basis, leader_scaling, window_l, report)
+    fol = PosePrimitive.fit("discrete", t_fol, mean_local, n_basis, scaling=follower_scaling,
+                            smoothing_window=window_f)
+    model = CCDMP([Level(lead, observed=True, name="leader"), Level(fol, name="follower")], leader_frame=frame)
+    model.demonstration = {"t": grids[0][0], "leader": grids[0][2], "follower": grids[0][1]}
+    fol.start()
+    rep_local, _ = fol.rollout_progress(np.linspace(0.0, 1.0, n))
+    fol.start()
+    report["rmse_m"], report["follower_orientation_rmse_deg"] = pose_rmse(rep_local, mean_local)
+    lead.start()
+    rep_leader, _ = lead.rollout_progress(np.linspace(0.0, 1.0, n_lead))
+    lead.start()
+    report["leader_rmse_m"], report["leader_orientation_rmse_deg"] = pose_rmse(rep_leader, mean_leader)
+    report.update(spread_m=float(spread.mean()), spread_max_m=float(spread.max()), spread_end_m=float(spread[-1]))
+    per = []
+    for t, fp, lp, end in grids:
+        f, _, _ = model.rollout(t, leader_poses=lp, follower_start=fp[0])
+        per.append({"rmse_m": pose_rmse(f[:end], fp[:end])[0],
+                    "end_error_m": float(np.linalg.norm(f[end - 1, :3] - fp[end - 1, :3])),
+                    "duration_s": float(t[end - 1])})
+    report["per_demonstration"] = per
+    check_reproduction(report)
+    return model, report
+
+
+def _mean_poses(paths: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return the sample-by-sample mean of pose paths (k, n, 7): positions averaged, orientations by eigenvector."""
+    out = np.empty(paths.shape[1:])
+    out[:, :3] = paths[:, :, :3].mean(axis=0)
+    for j in range(paths.shape[1]):
+        out[j, 3:] = mean_quaternion(paths[:, j, 3:])
+    out[:, 3:] = quat.make_continuous(out[:, 3:])
+    return out
 
 
 def _check_options(mode: str, n_basis: int, has_leader: bool) -> None:
@@ -404,18 +570,20 @@ def pose_rmse(a: NDArray[np.float64], b: NDArray[np.float64]) -> tuple[float, fl
 
 
 def reproduction_errors(model: CCDMP, t: NDArray[np.float64], leader: NDArray[np.float64],
-                        follower: NDArray[np.float64]) -> dict[str, float]:
+                        follower: NDArray[np.float64], follower_samples: int | None = None) -> dict[str, float]:
     """
     Measured reproduction errors of a learned model on its demonstration (see :func:`learn_ccdmp`).
 
     The leader primitive rolled out on its own, the follower with the demonstrated leader where it is an observed agent
-    (as at run time), else with the primitive.
+    (as at run time), else with the primitive; the follower over its first ``follower_samples`` (default all): the
+    part of the clip its primitive learned (up to where its local motion ends).
     """
     lead0 = model.levels[0]
     out = {}
     observed = lead0.observed
     rep, rep_leader, _ = model.rollout(t, leader_poses=leader if observed else None)
-    out["rmse_m"], out["follower_orientation_rmse_deg"] = pose_rmse(rep, follower)
+    k = follower.shape[0] if follower_samples is None else int(follower_samples)
+    out["rmse_m"], out["follower_orientation_rmse_deg"] = pose_rmse(rep[:k], follower[:k])
     if observed:
         # the leader primitive itself, not the observed poses the rollout was given
         pp = lead0.primitive

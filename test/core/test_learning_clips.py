@@ -24,7 +24,9 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.learning import cut_demonstration, learn_ccdmp, rest_onset
+from ccdmp_ros.core.leader_frame import LeaderFrame
+from ccdmp_ros.core.learning import (closest_approach, cut_demonstration, learn_ccdmp, learn_ccdmp_demonstrations,
+                                     rest_onset)
 from ccdmp_ros.core.poses import to_frame
 from ccdmp_ros.experiments.demos import min_jerk, poses
 
@@ -106,3 +108,111 @@ def test_an_unknown_follower_end_is_refused():
     t, leader, follower = carried_handover()
     with pytest.raises(CCDMPError, match="follower end"):
         learn_ccdmp("discrete-discrete", (t, follower), (t, leader), follower_end="goal")
+
+
+def _partner_demo(rng, duration, goal_local, start=(0.9, 0.4, 1.0), yaw=0.0):
+    """Return a partner's hand moving 40 cm and a receiver meeting it at ``goal_local`` in its frame at the end."""
+    t = np.arange(0.0, duration + 1e-9, 1 / RATE)
+    s = min_jerk(t / duration)[:, None]
+    start = np.asarray(start, dtype=float)
+    direction = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    leader = poses(start - 0.4 * s * direction)
+    local_start = np.array([-0.7, -0.3, -0.1])
+    local = local_start + s * (goal_local - local_start)
+    return t, leader, poses(leader[:, :3] + local)
+
+
+def test_several_demonstrations_average_the_local_goal_and_keep_the_spread():
+    """
+    Five partners from different places at their own pace, each receiver meeting the hand 3 cm off the mean.
+
+    The model's local goal is the demonstrations' mean (within the noise of five), its duration their mean,
+    and the spread between them is reported: what a single demonstration cannot know.
+    """
+    rng = np.random.default_rng(11)
+    mean_goal = np.array([-0.08, 0.0, 0.02])
+    durations = [1.6, 1.8, 2.0, 2.2, 2.4]
+    goals = [mean_goal + rng.normal(0.0, 0.03, 3) for _ in durations]
+    demos = []
+    for d, g, k in zip(durations, goals, range(5)):
+        t, leader, follower = _partner_demo(rng, d, g, start=(0.9 - 0.1 * k, 0.4 + 0.05 * k, 1.0), yaw=0.2 * k)
+        demos.append(((t, follower), (t, leader)))
+    model, report = learn_ccdmp_demonstrations("discrete-discrete", demos, leader_frame=LeaderFrame("position"))
+    local_goal = model.levels[1].primitive.primitive.goal[:3]
+    assert np.linalg.norm(local_goal - np.mean(goals, axis=0)) < 2e-3
+    assert model.levels[1].duration == pytest.approx(np.mean(durations), abs=0.02)
+    rms = float(np.sqrt(np.mean(np.sum((np.array(goals) - np.mean(goals, axis=0)) ** 2, axis=1))))
+    assert report["spread_end_m"] == pytest.approx(rms, rel=0.05)
+    assert report["demonstrations"] == 5 and len(report["per_demonstration"]) == 5
+    # each demonstration run again with its partner: reported, and at most as far off as its goal and its pace make it
+    for p, g, d in zip(report["per_demonstration"], goals, durations):
+        assert p["duration_s"] == pytest.approx(d, abs=0.011)
+        assert np.linalg.norm(g - np.mean(goals, axis=0)) - 0.01 < p["end_error_m"] < 0.3, p
+    # with one demonstration the model ends on that one's goal
+    one, _ = learn_ccdmp_demonstrations("discrete-discrete", demos[:1], leader_frame=LeaderFrame("position"))
+    assert np.linalg.norm(one.levels[1].primitive.primitive.goal[:3] - goals[0]) < 2e-3
+
+
+def test_several_demonstrations_predict_new_partners_better_than_one():
+    """
+    Ten demonstrations against each one alone, every receiver's goal 4 cm (per axis) off the mean: twenty new partners.
+
+    The mean goal is the best guess: its median miss is about 1.54 sigma (64 mm), a single demonstration's sqrt(2)
+    times that (one random goal guessing another).
+    """
+    rng = np.random.default_rng(5)
+    mean_goal = np.array([-0.08, 0.0, 0.02])
+
+    def demo():
+        d = rng.uniform(1.6, 2.4)
+        t, leader, follower = _partner_demo(rng, d, mean_goal + rng.normal(0.0, 0.04, 3),
+                                            start=rng.uniform([0.6, 0.2, 0.9], [1.0, 0.6, 1.1]),
+                                            yaw=rng.uniform(-0.5, 0.5))
+        return ((t, follower), (t, leader))
+
+    train = [demo() for _ in range(10)]
+    new = [demo() for _ in range(20)]
+    frame = LeaderFrame("position")
+
+    def end_errors(model):
+        """Median distance from each new receiver's end, the partner held at its end pose 1.5 s longer."""
+        out = []
+        for (t, follower), (_, leader) in new:
+            tt = np.arange(0.0, t[-1] + 1.5, 1 / RATE)
+            held = np.vstack([leader, np.tile(leader[-1], (tt.size - t.size, 1))])
+            f, _, _ = model.rollout(tt, leader_poses=held, follower_start=follower[0])
+            out.append(np.linalg.norm(f[-1, :3] - follower[-1, :3]))
+        return np.median(out)
+
+    several, _ = learn_ccdmp_demonstrations("discrete-discrete", train, leader_frame=frame)
+    singles = [end_errors(learn_ccdmp_demonstrations("discrete-discrete", [d], leader_frame=frame)[0])
+               for d in train[:5]]
+    got = end_errors(several)
+    assert got < np.median(singles) / 1.2 and got < 1.54 * 0.04 * 1.25, (got, singles)
+
+
+def test_several_demonstrations_refuse_what_they_cannot_average():
+    rng = np.random.default_rng(0)
+    t, leader, follower = _partner_demo(rng, 2.0, np.array([-0.08, 0.0, 0.0]))
+    pair = ((t, follower), (t, leader))
+    for mode, demos, word in (("discrete-discrete", [], "at least one"),
+                              ("discrete-periodic", [pair, pair], "only discrete followers"),
+                              ("discrete-discrete", [pair, ((t, follower), None)], "each needs its leader"),
+                              ("discrete-discrete", [pair, (1, 2, 3)], "demonstration 2")):
+        with pytest.raises(CCDMPError) as err:
+            learn_ccdmp_demonstrations(mode, demos)
+        assert word in str(err.value) and "\n" not in str(err.value)
+
+
+def test_a_handover_can_end_where_the_hand_comes_closest():
+    """A tracked wrist takes the object 5 cm from it at 1.5 s and is carried 15 cm off: ``closest`` ends at 1.5 s."""
+    t = np.arange(0.0, 3.0 + 1e-9, 1 / RATE)
+    leader = poses(np.column_stack([0.8 - 0.3 * t, 0.1 * t, np.full(t.size, 1.0)]))
+    near = np.array([-0.05, 0.0, 0.0])
+    s = min_jerk(np.clip(t / 1.5, 0, 1))[:, None]
+    after = min_jerk(np.clip((t - 1.5) / 1.0, 0, 1))[:, None]
+    local = np.array([-0.9, -0.4, -0.2]) + s * (near - [-0.9, -0.4, -0.2]) + after * np.array([-0.15, 0.0, 0.0])
+    follower = poses(leader[:, :3] + local)
+    assert closest_approach(t, local) == pytest.approx(150, abs=2)
+    _, report = learn_ccdmp("discrete-discrete", (t, follower), (t, leader), follower_end="closest")
+    assert report["follower_end_s"] == pytest.approx(1.5, abs=0.02)
