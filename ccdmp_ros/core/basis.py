@@ -129,13 +129,38 @@ def von_mises_features(phi: ArrayLike, n_basis: int) -> NDArray[np.float64]:
 
 
 def ridge_weights(features: NDArray[np.float64], targets: NDArray[np.float64],
-                  regularization: float = 1e-9) -> NDArray[np.float64]:
+                  regularization: float = 1e-9, smoothness: float | ArrayLike = 0.0,
+                  scale: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
     """
-    Regularised least squares ``W = (Phi^T Phi + lambda I)^-1 Phi^T F``, all dimensions at once.
+    Regularised least squares for the weights, all dimensions at once.
 
-    ``lambda`` is relative to the mean diagonal of ``Phi^T Phi`` so that it does not depend on
-    the number of samples.
+    With ``scale = None`` and no ``smoothness``: ``W = (Phi^T Phi + lambda I)^-1 Phi^T F``.
+    In general the penalties act on ``V = diag(scale) W`` (``scale`` (n_basis,) > 0: what one unit
+    of each weight contributes, a discrete DMP's phase ``u`` at the kernel's centre, so that ``V``
+    is the force of each kernel and every kernel is penalised on the scale of the data)::
+
+        min_W |Phi W - F|^2 + m (lambda |V|^2 + mu |Delta V|^2),     V = diag(scale) W
+
+    ``Delta`` the second difference between neighbouring kernels (a P-spline penalty, Eilers and
+    Marx 1996: a linear trend in the forces is free, a kernel that alternates with its neighbours
+    is not), ``lambda = regularization``, ``mu = smoothness`` (a number, or one per second
+    difference, (n_basis - 2,)), and ``m`` the mean diagonal of ``Phi~^T Phi~`` with
+    ``Phi~ = Phi diag(scale)^-1`` (the Gram matrix of the forces),
+    so that neither depends on the number of samples.
     """
-    G = features.T @ features
-    lam = regularization * max(np.trace(G) / G.shape[0], 1e-300)
-    return np.linalg.solve(G + lam * np.eye(G.shape[0]), features.T @ targets)
+    n = features.shape[1]
+    s = np.ones(n) if scale is None else np.asarray(scale, dtype=float)
+    scaled = features / s[None, :]
+    G = scaled.T @ scaled
+    m = max(np.trace(G) / n, 1e-300)
+    A = G + (m * regularization) * np.eye(n)
+    mu = np.asarray(smoothness, dtype=float)
+    if n > 2 and np.any(mu > 0):
+        # Delta^T diag(mu) Delta, pentadiagonal: difference j is v_j - 2 v_(j+1) + v_(j+2)
+        mu = m * np.broadcast_to(mu, (n - 2,))
+        j = np.arange(n - 2)
+        c = (1.0, -2.0, 1.0)
+        for p in range(3):
+            for q in range(3):
+                np.add.at(A, (j + p, j + q), mu * (c[p] * c[q]))
+    return np.linalg.solve(A, scaled.T @ targets) / s[:, None]

@@ -78,14 +78,24 @@ from ccdmp_ros.core.primitive import check_vector, Primitive
 from ccdmp_ros.core.quaternion import rotation_between, rotation_plane
 
 __all__ = ["DiscreteDMP", "SCALING_MODES", "REST_TAIL", "LOOP_RATIO", "DEGENERATE", "MAX_SCALE", "APPROACH_FADE",
-           "approach_weight", "check_scaling", "block_scaling"]
+           "START_MIN_SAMPLES", "RIDGE", "SMOOTHNESS", "approach_weight", "check_scaling", "block_scaling"]
 
 SCALING_MODES = ("approach", "uniform", "rotation", "per-axis", "none")
-REST_TAIL = 0.1  # demonstration durations of rest at the goal appended to the fit
+REST_TAIL = 0.3  # demonstration durations of free response (F = 0) past the end appended to the fit
 LOOP_RATIO = 0.05  # start->goal distance below this share of the excursion: a loop, S = I
 DEGENERATE = 1e-9  # start->goal vectors shorter than this (or the block's floor) are no direction
 MAX_SCALE = 10.0  # largest size ratio |b| / |a|
 APPROACH_FADE = 0.3  # progress over which the "approach" scaling's rotation fades out
+#: The start's blend (see :meth:`DiscreteDMP.fit`) lasts one kernel spacing ``tau / (n_basis - 1)``,
+#: at least this many samples: over fewer, the samples do not constrain the force that makes it.
+START_MIN_SAMPLES = 4
+#: Ridge ``lambda`` of the fit, on the kernels' forces (relative to the mean diagonal of the Gram
+#: matrix): conditioning only (measured: no change of the reproduction up to 1e-3).
+RIDGE = 1e-6
+#: Smoothness ``c`` of the fit's P-spline penalty ``mu = c (T_d / h)^4`` on the second differences
+#: of the kernels' forces, ``T_d`` the demonstration's finest detail (its derivative window, s) and
+#: ``h`` the kernel spacing (s); see :meth:`DiscreteDMP.fit`.
+SMOOTHNESS = 0.005
 
 
 def approach_weight(s: ArrayLike) -> NDArray[np.float64]:
@@ -215,6 +225,23 @@ class DiscreteDMP(Primitive):
             self._excursions = [float(np.linalg.norm(z[:, rows], axis=1).max()) for rows, _ in self._blocks]
         return self._excursions
 
+    def forcing_reach(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """
+        Return how far the forcing term can push the primitive: ``max_s |f(u(s))| / K`` per dimension.
+
+        ``f(u) = sum_i Psi_i(u) w_i / sum_i Psi_i(u) * u`` (Eq. 2, unscaled: ``S = I``) over the
+        forcing table, which covers the phase from ``u = 1`` (``s = 0``) to the table's end past
+        ``s = 1`` every :func:`~ccdmp_ros.core.basis.gaussian_rows_per_spacing` rows per kernel
+        spacing; beyond it ``f = w_N u`` only decays, and between rows the steps interpolate
+        linearly, so this is the largest force the primitive is ever driven by. ``F / K`` is the
+        displacement from the goal a constant force ``F`` holds Eq. 1 at (m or rad). Returns the
+        reach (dim,) and the progress ``s`` (dim,) where each dimension's maximum is.
+        """
+        self._ensure_table()
+        rows = np.argmax(np.abs(self._table), axis=0)
+        reach = np.abs(self._table[rows, np.arange(self.dim)]) / self.K
+        return reach, rows / self._res
+
     # The forcing table covers s in [0, 1 + 6 sigma]; beyond, only the last kernel counts
     # (the next is below 1e-6 of it) and f = w_N u decays with the phase.
     def features(self, s: ArrayLike) -> NDArray[np.float64]:
@@ -319,21 +346,54 @@ class DiscreteDMP(Primitive):
     def fit(cls, t: ArrayLike, y: ArrayLike, dy: ArrayLike, ddy: ArrayLike, n_basis: int = 30,
             K: float = transformation.DEFAULT_K, alpha: float = DEFAULT_ALPHA, scaling: str = "rotation",
             scaled_rows: slice | None = None, other_scaling: str = "none",
-            floors: tuple[float, float] = (DEGENERATE, DEGENERATE), regularization: float = 1e-9,
-            rest_tail: float = REST_TAIL) -> DiscreteDMP:
+            floors: tuple[float, float] = (DEGENERATE, DEGENERATE), regularization: float = RIDGE,
+            rest_tail: float = REST_TAIL, smoothness: float = SMOOTHNESS,
+            detail_s: float | None = None) -> DiscreteDMP:
         """
         Learn from one evenly sampled demonstration ``y(t)`` with its time derivatives.
 
         The forcing targets invert Eq. 1 at every sample,
-        ``F = tau^2 ddy - K (g - y) + D tau dy``, and the weights solve the ridge problem of
-        :func:`ccdmp_ros.core.basis.ridge_weights` for all dimensions at once.
+        ``F = tau^2 ddy - K (g - y) + D tau dy``, and the weights solve the penalised least
+        squares of :func:`ccdmp_ros.core.basis.ridge_weights` for all dimensions at once, with the
+        penalties on the kernels' forces ``v_i = u(c_i) w_i`` (Eq. 2's phase at each centre: the
+        last weights are ``1 / u = 100`` times the force they exert, so a penalty on raw weights
+        would be on no common scale)::
 
-        A discrete DMP's demonstration ends at rest at its goal, and so must the reproduction after
-        the demonstration's end (``s > 1``), where the force ``w_N u`` of the last kernel still acts.
-        The fit therefore also asks for ``F = 0`` over ``rest_tail`` demonstration durations past
-        the end (the system held at its goal): without it, noise in the last samples' second
-        derivative (where the features are only ``u ~ 0.01``) can give the last weight a size that
-        pushes the follower centimetres off its goal after the end.
+            min_W |Phi W - F|^2 + m (lambda |v|^2 + sum_i mu_i (v_i - 2 v_(i+1) + v_(i+2))^2)
+
+        ``m`` the mean diagonal of the forces' Gram matrix, ``lambda = regularization``
+        (:data:`RIDGE`, conditioning only). ``mu = smoothness (T_d / h)^4`` (:data:`SMOOTHNESS`)
+        with ``T_d = detail_s`` the demonstration's finest detail (the derivative window; None: no
+        smoothness penalty) and ``h = tau / (n_basis - 1)`` the kernel spacing: kernels spaced
+        closer than the detail the derivatives resolve would fit the noise they let through (at
+        30 Hz with a 5-sample window and 2 mm of noise, 30 kernels over 2 s alternated in sign at
+        55 % of neighbouring differences, 60 at 61 %; with the penalty 20 % and 10 %, the
+        reproduction within 1 mm of the unpenalised one), while kernels coarser than the detail
+        are barely penalised (``(T_d / h)^4``: a fourth power, as the second difference's
+        response). A ridge on the forces instead biases them all towards 0, and ``F`` is mostly the
+        spring term ``K (y - g)``: a ridge that stopped the alternation cost centimetres.
+        The kernels under the start's blend are not penalised. Kernel widths: Gaussians in the
+        progress ``s``, half their spacing wide (:func:`~ccdmp_ros.core.basis.gaussian_band`).
+
+        **Ends that move.** A tracked clip starts and ends moving (a handover's hand at 1 m/s),
+        while the primitive starts at rest at ``y0``. The targets are therefore those of the
+        demonstration plus a blend ``e(t) = -v0 t (1 - t / T_b)^3`` over the first
+        ``T_b = max(h, START_MIN_SAMPLES dt)`` (at most ``tau / 2``; ``v0 = dy[0]``): they start
+        at rest and take on the demonstrated velocity within ``T_b`` (``e``, ``de/dt`` and
+        ``d^2e/dt^2`` are 0 from ``T_b`` on), so that the forcing term makes the primitive set off
+        as the demonstration does instead of lagging behind it by Eq. 1's homogeneous response
+        (``v0 t exp(-sqrt(K) t / tau)``: 7 cm behind for 1 m/s over 2 s). The blend costs at
+        most ``0.105 v0 T_b`` (at ``t = T_b / 4``). A clip that starts at rest has ``v0 = 0``.
+
+        After the end (``s > 1``) the force ``w_N u`` of the last kernel still acts. The fit also
+        asks for ``F = 0`` over ``rest_tail`` demonstration durations past the end: ``F = 0`` is
+        Eq. 1's own spring-damper response, whatever the velocity at the end, so it demands no
+        stop: a demonstration that ends moving at ``v1`` arrives at ``g`` at ``v1`` and runs past it
+        by at most ``|v1| tau / (e sqrt(K))`` (the critically damped free response), 63 mm for
+        1.1 m/s over 2 s (measured 67-72 mm: the force fades over a kernel width), and a
+        demonstration that ends at rest stays there. Without the tail, noise in the last samples'
+        second derivative (where the features are only ``u ~ 0.01``) gave the last weight a size
+        that pushed the primitive centimetres off its goal, and a moving end 0.2 m past it.
         """
         from ccdmp_ros.core.basis import ridge_weights
         from ccdmp_ros.core.trajectory import check_times, check_values
@@ -353,18 +413,30 @@ class DiscreteDMP(Primitive):
         s = (t - t[0]) / tau
         g = y[-1]
         D = 2.0 * math.sqrt(K)
-        F = tau * tau * ddy - K * (g - y) + D * tau * dy
+        h = tau / max(n_basis - 1, 1)  # kernel spacing (s)
+        # the targets start at rest and take on the demonstrated velocity within T_b
+        T_b = min(max(h, START_MIN_SAMPLES * tau / (t.size - 1)), 0.5 * tau)
+        x = np.minimum((t - t[0]) / T_b, 1.0)[:, None]
+        v0 = dy[0]
+        yb = y - v0 * T_b * x * (1.0 - x) ** 3
+        dyb = dy - v0 * (1.0 - x) ** 2 * (1.0 - 4.0 * x)
+        ddyb = ddy + v0 * (6.0 / T_b) * (1.0 - x) * (1.0 - 2.0 * x)
+        F = tau * tau * ddyb - K * (g - yb) + D * tau * dyb
         Phi = gaussian_features(s, n_basis, alpha)
         if rest_tail > 0:
-            # the rest samples, a quarter kernel spacing apart, each weighted for the demonstration
-            # samples it stands for (the tail constrains only the last few kernels)
+            # the free response's samples, a quarter kernel spacing apart, each weighted for the
+            # demonstration samples it stands for (the tail constrains only the last few kernels)
             ds = float(np.mean(np.diff(s)))
             step = max(ds, 0.25 / max(n_basis - 1, 1))
             s_tail = 1.0 + step * np.arange(1, int(np.ceil(rest_tail / step)) + 1)
             tail = gaussian_features(s_tail, n_basis, alpha) * math.sqrt(step / ds)
             Phi = np.vstack([Phi, tail])
             F = np.vstack([F, np.zeros((s_tail.size, F.shape[1]))])
-        W = ridge_weights(Phi, F, regularization)
+        centres = np.linspace(0.0, 1.0, n_basis)
+        mu = 0.0 if not detail_s else smoothness * (float(detail_s) / h) ** 4
+        # the second differences of the kernels under the start's blend are free
+        mu = np.where(centres[2:] * tau <= T_b + h, 0.0, mu)
+        W = ridge_weights(Phi, F, regularization, mu, scale=np.exp(-alpha * centres))
         model = cls(W, y[0], g, tau, K=K, alpha=alpha, scaling=scaling, scaled_rows=scaled_rows,
                     other_scaling=other_scaling, floors=floors)
         model._excursions = [float(np.linalg.norm((y - g)[:, rows], axis=1).max()) for rows, _ in model._blocks]

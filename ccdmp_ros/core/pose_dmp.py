@@ -348,6 +348,7 @@ class PosePrimitive:
         if kind == "discrete":
             kwargs.setdefault("other_scaling", "uniform")
             kwargs.setdefault("floors", POSE_FLOORS)
+            kwargs.setdefault("detail_s", (smoothing_window or 0) * dt)
             prim = DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, scaled_rows=POSITION, **kwargs)
         elif kind == "periodic":
             if frequency is None:

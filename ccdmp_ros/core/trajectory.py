@@ -93,9 +93,18 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
 
     With ``smoothing_window`` (odd number of samples) a cubic Savitzky-Golay filter smooths the
     noise and differentiates in one pass; without, second-order central differences are used.
-    With ``hold_ends`` the signal is extended by one window of rest at its first and last value
-    (a discrete demonstration starts and ends at rest), so that the ends are smoothed with
-    centred windows too instead of extrapolated polynomials, which amplify the noise there.
+    With ``hold_ends`` the signal is extended past each end by one window that continues the
+    end's motion: the least-squares straight line through the window's samples at that end
+    (:func:`_continued`), so that the ends are smoothed with centred windows too instead of
+    extrapolated cubics, which amplify the noise there. A demonstration at rest at an end is
+    extended by rest there (as a discrete demonstration was always assumed to be); one that is
+    cut out of a motion (a tracked clip that starts or ends moving) goes on at the velocity it
+    had, instead of being stopped within half a window, which put a deceleration into ``ddy``
+    that was never demonstrated (and that a discrete DMP's fit, where the features are only
+    ``u ~ 0.01`` at the end, turned into weights of 2e4). A straight line rather than the point
+    reflection about the end sample: a clip that sets off abruptly from near rest (real
+    handovers) keeps its acceleration instead of its odd mirror image (an end sample's noise is
+    not pinned either).
     With ``periodic`` the samples are one period of a periodic signal and wrap around.
     """
     if periodic:
@@ -107,12 +116,27 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
     if smoothing_window and smoothing_window >= 5 and n > smoothing_window:
         w = int(smoothing_window) | 1
         if hold_ends:
-            ext = np.concatenate([np.repeat(y[:1], w, axis=0), y, np.repeat(y[-1:], w, axis=0)])
-            return _savgol(ext, w, 1, dt, "interp")[w:w + n], _savgol(ext, w, 2, dt, "interp")[w:w + n]
+            m = min(w, n - 1)  # samples added past each end
+            ext = np.concatenate([_continued(y[:w], m), y, _continued(y[:-w - 1:-1], m)[::-1]])
+            return _savgol(ext, w, 1, dt, "interp")[m:m + n], _savgol(ext, w, 2, dt, "interp")[m:m + n]
         return _savgol(y, w, 1, dt, "interp"), _savgol(y, w, 2, dt, "interp")
     dy = np.gradient(y, dt, axis=0, edge_order=2)
     ddy = np.gradient(dy, dt, axis=0, edge_order=2)
     return dy, ddy
+
+
+def _continued(window: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+    """
+    Return the ``m`` samples before ``window`` (w, d) on its least-squares straight line.
+
+    The line ``a + b k`` through the window's samples ``k = 0 .. w - 1``, at ``k = -m .. -1``
+    (for the end of a signal, pass its last samples reversed and reverse the result).
+    """
+    w = window.shape[0]
+    k = np.arange(w, dtype=float) - (w - 1) / 2.0
+    mean = window.mean(axis=0)
+    b = (k @ (window - mean)) / float(k @ k)
+    return mean + (np.arange(-m, 0, dtype=float) - (w - 1) / 2.0)[:, None] * b
 
 
 def _savgol(y: NDArray[np.float64], w: int, deriv: int, dt: float, mode: str) -> NDArray[np.float64]:

@@ -96,6 +96,11 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     source = {"follower": follower if isinstance(follower, str) else "array",
               "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
               "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
+    from ccdmp_ros.io.model_file import runnable_model
+
+    # exactly the loader's checks before anything is written; an observed leader's implausible
+    # primitive is dropped with a note in the report, any other refusal says what to change
+    model = runnable_model(model, report)
     written = save_model(model, output, source=source, fit=report, new_name=new_name)
     out = {"model": os.path.abspath(written)}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)

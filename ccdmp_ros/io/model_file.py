@@ -62,9 +62,16 @@ the file                                        at most 4 MiB (checked before re
 ``K``                                           :data:`K_RANGE`: 1 to 1e5 (learned: 156.25)
 ``duration`` (tau, period, observed leader)     :data:`DURATION_RANGE_S`: 0.01 s to 1 day
 ``alpha``                                       :data:`ALPHA_RANGE`: 0.1 to 20 (default ln 100)
-``weights``                                     1 to :data:`MAX_BASIS` (5000) rows of 6 numbers,
-                                                each ``|w| / K`` at most :data:`MAX_REACH` (100 m
-                                                or rad: the forcing term's reach from the goal)
+``weights``                                     1 to :data:`MAX_BASIS` (5000) rows of 6 numbers;
+                                                discrete: each ``|w|`` at most :data:`MAX_WEIGHT`
+                                                (1e12, checked first: absurd), then the forcing
+                                                term's reach ``max_s |f(u(s))| / K`` at most
+                                                :data:`MAX_REACH` (100 m or rad), ``f`` of Eq. 2
+                                                (with the phase ``u``) over the forcing table
+                                                from ``u = 1`` to past the end (learned from
+                                                real handovers: at most 6); periodic (``f`` a
+                                                convex combination of the weights): each
+                                                ``|w| / K`` at most :data:`MAX_REACH`
 ``start``, ``goal``, ``anchor``                 positions within :data:`MAX_COORDINATE_M` (1e4 m),
                                                 rotation vectors within :data:`MAX_ROTATION_RAD`
                                                 (100 rad) per component
@@ -115,8 +122,8 @@ from ccdmp_ros.io.model_yaml import MAX_FILE_BYTES, read_document, read_document
 __all__ = ["FORMAT", "VERSION", "UNITS", "ModelInfo", "save_model", "load_model", "model_to_dict", "model_from_dict",
            "primitive_to_dict", "primitive_from_dict", "level_to_dict", "level_from_dict", "model_info",
            "MAX_FILE_BYTES", "MAX_LEVELS", "MAX_BASIS", "MAX_PROFILE_POINTS", "K_RANGE", "DURATION_RANGE_S",
-           "ALPHA_RANGE", "MAX_COORDINATE_M", "MAX_ROTATION_RAD", "MAX_REACH", "GAIN_RANGE", "PROGRESS_RANGE",
-           "UNIT_QUATERNION_TOLERANCE"]
+           "ALPHA_RANGE", "MAX_COORDINATE_M", "MAX_ROTATION_RAD", "MAX_REACH", "MAX_WEIGHT", "GAIN_RANGE",
+           "PROGRESS_RANGE", "UNIT_QUATERNION_TOLERANCE", "check_reach", "check_loadable", "runnable_model"]
 
 FORMAT = "ccdmp_ros/model"
 VERSION = 1
@@ -220,13 +227,76 @@ def save_model(model: CCDMP, path: str | os.PathLike, source: dict | None = None
     """
     doc = model_to_dict(model, source, fit, world_frame)
     text = yaml.safe_dump(doc, sort_keys=False, default_flow_style=None, width=120)
+    check_loadable(doc, text)
     return atomic_write(path, lambda f: f.write(text), what="model", sync=True, new_name=new_name)
+
+
+def check_loadable(doc: dict, text: str | None = None) -> None:
+    """
+    Refuse (CCDMPError) a model document that :func:`load_model` would refuse: never save what cannot run.
+
+    Exactly the loader's checks of every field (:func:`model_from_dict` on the document, whose
+    plain numbers YAML keeps exactly) and, given the file's ``text``, its size; the message is the
+    loader's, naming the field (``model.levels[0].primitive.weights: ...``), after "not saved".
+    """
+    if text is not None and len(text.encode("utf-8")) > MAX_FILE_BYTES:
+        raise CCDMPError(f"model not saved: {len(text.encode('utf-8'))} bytes is larger than a model file may be "
+                         f"({MAX_FILE_BYTES} bytes): use fewer basis functions")
+    try:
+        model_from_dict(doc, where="model")
+    except CCDMPError as exc:
+        raise CCDMPError(f"model not saved, the loader would refuse it: {exc}") from exc
+
+
+def runnable_model(model: CCDMP, report: dict) -> CCDMP:
+    """
+    Return ``model`` as the loader will build it from its file, after exactly the loader's checks.
+
+    An observed leader's primitive is kept for offline use and the partner clock only (a rollout
+    with the observed leader does not run it): when the loader would refuse a discrete one, it is
+    dropped (``primitive: null`` with the leader's ``duration``, as the schema allows) and
+    ``report["leader_primitive"]`` says why (``"dropped: ..."``) instead of the whole model being
+    refused. Any other refusal is a
+    :class:`CCDMPError` naming the level and the field and saying what to change: fewer basis
+    functions (``--basis``) or a longer derivative window (``--smoothing``), and where in the clip
+    the forcing term peaks.
+    """
+    doc = model_to_dict(model)
+    try:
+        return model_from_dict(doc, where="model")
+    except CCDMPError as exc:
+        first = model.levels[0]
+        if not (first.observed and first.kind == "discrete" and str(exc).startswith("model.levels[0].primitive")):
+            raise CCDMPError(f"the learned model would not load, not saved: {exc}; {_advice(model, str(exc))}") \
+                from exc
+        report["leader_primitive"] = (f"dropped: {exc} (the follower runs with the observed leader; the partner "
+                                      "clock, which estimates its progress with the primitive, is not available)")
+    doc["levels"][0]["primitive"] = None
+    doc["levels"][0]["duration"] = float(first.duration)
+    return model_from_dict(doc, where="model")
+
+
+def _advice(model: CCDMP, message: str) -> str:
+    """Return what to change when the learned ``model`` would be refused with ``message``."""
+    for i, lv in enumerate(model.levels):
+        if not message.startswith(f"model.levels[{i}].primitive.weights") or lv.primitive is None:
+            continue
+        p = lv.primitive.primitive
+        where = ""
+        if isinstance(p, DiscreteDMP):
+            reach, at = p.forcing_reach()
+            s = float(at[int(np.argmax(reach))])
+            name = lv.name or f"level {i}"
+            where = f"; the {name} primitive's force peaks {s * p.duration:.2f} s into the clip"
+        return (f"learn with fewer basis functions (--basis, now {p.n_basis}) or a longer derivative window "
+                f"(--smoothing){where}")
+    return "check the demonstration (its duration, its start and goal)"
 
 
 # --- loading ------------------------------------------------------------------------------------
 
 # What a model may hold, checked at load (the module docstring and the README list them). Generous
-# for any robot: a learned model has |weight| / K of 0.5-3 and durations of 0.5-12 s.
+# for any robot: a learned model has a reach of 0.5-6 (m or rad) and durations of 0.5-12 s.
 #: Levels of a model (leader first).
 MAX_LEVELS = 8
 #: Basis functions of a primitive (rows of ``weights``).
@@ -242,10 +312,14 @@ ALPHA_RANGE = (0.1, 20.0)
 #: Largest coordinate (m) of a start, goal or anchor position, and rotation-vector component (rad).
 MAX_COORDINATE_M = 1e4
 MAX_ROTATION_RAD = 100.0
-#: Largest reach (m for position rows, rad for orientation rows): ``|weight| / K`` (the forcing
-#: term's displacement from the goal), excursions, a periodic primitive's ``|start - anchor|`` and
-#: ``|start_velocity| * period / (2 pi)``.
+#: Largest reach (m for position rows, rad for orientation rows): a discrete primitive's
+#: ``max_s |f(u(s))| / K`` along its phase and a periodic one's ``|weight| / K`` (the forcing term's
+#: displacement from the goal or anchor), excursions, a periodic primitive's ``|start - anchor|``
+#: and ``|start_velocity| * period / (2 pi)``.
 MAX_REACH = 100.0
+#: Largest ``|weight|`` of a discrete primitive, checked row by row before anything is built: absurd
+#: beyond any model (a learned one has at most 1e5 with K = 156.25); the plausible bound is the reach.
+MAX_WEIGHT = 1e12
 #: Gains of the amplitude and tempo profiles, and their progress.
 GAIN_RANGE = (1e-3, 1e3)
 PROGRESS_RANGE = (0.0, 1.0)
@@ -330,19 +404,30 @@ class _Field:
             raise CCDMPError(f"{self.path}.{key}: {bad[0]:g} is outside the plausible range [{lo:g}, {hi:g}]")
         return [float(x) for x in v]
 
-    def weights(self, K: float) -> np.ndarray:
-        """Return the ``weights`` (n_basis, 6): at most MAX_BASIS rows, each within ``MAX_REACH * K``."""
+    def weights(self, K: float | None = None) -> np.ndarray:
+        """
+        Return the ``weights`` (n_basis, 6): 1 to MAX_BASIS rows of 6 finite numbers.
+
+        Each within ``MAX_REACH * K`` for a periodic primitive (``K`` given: its forcing term is a
+        convex combination of the weights, so that is the bound of its reach), else within
+        :data:`MAX_WEIGHT` (a discrete primitive's reach is checked on its forcing term,
+        :func:`check_reach`).
+        """
         v = self.get("weights")
         if not isinstance(v, list) or not 1 <= len(v) <= MAX_BASIS:
             raise CCDMPError(f"{self.path}.weights: expected a list of 1 to {MAX_BASIS} rows (one per basis "
                              f"function), got {_short(v) if not isinstance(v, list) else f'{len(v)} rows'}")
+        bound = MAX_WEIGHT if K is None else MAX_REACH * K
         for i, row in enumerate(v):
             if not isinstance(row, list) or len(row) != 6 or not _finite_numbers(row):
                 raise CCDMPError(f"{self.path}.weights[{i}]: expected 6 finite numbers, got {_short(row)}")
             big = max(abs(x) for x in row)
-            if big > MAX_REACH * K:
+            if big > bound and K is None:
+                raise CCDMPError(f"{self.path}.weights[{i}]: a weight of {big:g} is beyond any plausible forcing "
+                                 f"term (at most {MAX_WEIGHT:g})")
+            if big > bound:
                 raise CCDMPError(f"{self.path}.weights[{i}]: a forcing term of {big:g} with K = {K:g} pushes the "
-                                 f"primitive {big / K:g} m or rad from its goal (plausible: {MAX_REACH:g})")
+                                 f"primitive {big / K:g} m or rad from its anchor (plausible: {MAX_REACH:g})")
         return np.array(v, dtype=float)
 
 
@@ -354,10 +439,31 @@ def _discrete_from(f: _Field, W: np.ndarray, K: float, duration: float) -> Discr
         excursions = f.vector("excursions", 2, ((MAX_REACH, "m"), (MAX_REACH, "rad")))
         if np.any(excursions < 0):
             raise CCDMPError(f"{f.path}.excursions: must not be negative, got {excursions.tolist()}")
-    return DiscreteDMP(W, f.vector("start", 6, _COORDINATE_BOUNDS), f.vector("goal", 6, _COORDINATE_BOUNDS),
+    prim = DiscreteDMP(W, f.vector("start", 6, _COORDINATE_BOUNDS), f.vector("goal", 6, _COORDINATE_BOUNDS),
                        duration, K=K, alpha=f.number("alpha", ALPHA_RANGE, default=DEFAULT_ALPHA),
                        scaling=scaling, scaled_rows=POSITION, other_scaling=other, floors=POSE_FLOORS,
                        excursions=excursions)
+    check_reach(f.path, prim)
+    return prim
+
+
+def check_reach(path: str, prim: DiscreteDMP) -> None:
+    """
+    Refuse a discrete primitive whose forcing term pushes it more than :data:`MAX_REACH` from its goal.
+
+    The reach is ``max_s |f(u(s))| / K`` over the phase (:meth:`DiscreteDMP.forcing_reach`), not a
+    raw ``|w| / K``: the forcing term multiplies the weights by the phase ``u``, which is
+    ``exp(-alpha) = 0.01`` at the end, so a learned model's last weights are about 100 times the
+    force they exert (a 30-kernel fit of a real handover clip has weights of 2e4 with K = 156.25 and
+    a reach of 4 m). The refusal names ``path.weights`` and the dimension.
+    """
+    reach, at = prim.forcing_reach()
+    k = int(np.argmax(reach))
+    if reach[k] > MAX_REACH:
+        unit = "m" if k < 3 else "rad"
+        raise CCDMPError(f"{path}.weights: the forcing term reaches {reach[k]:.4g} {unit} from the goal "
+                         f"(max over the phase of |f(u)| / K, {'xyz'[k % 3]} {'position' if k < 3 else 'rotation'} "
+                         f"at progress {at[k]:.2f}, K = {prim.K:g}; plausible: {MAX_REACH:g})")
 
 
 def _periodic_from(f: _Field, W: np.ndarray, K: float, period: float) -> PeriodicDMP:
@@ -391,7 +497,7 @@ def primitive_from_dict(path: str, d: object) -> PosePrimitive:
     kind = f.string("kind", ("discrete", "periodic"))
     ref = _reference(f)
     K = f.number("K", K_RANGE)
-    W = f.weights(K)
+    W = f.weights(None if kind == "discrete" else K)
     duration = f.number("duration", DURATION_RANGE_S, unit=" s")
     prim = (_discrete_from if kind == "discrete" else _periodic_from)(f, W, K, duration)
     return PosePrimitive(prim, ref)
