@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The ``ccdmp`` command line: learn, rollout, demo, experiments, play, record, call, param, topic, bag.
+The ``ccdmp`` command line: learn, rollout, convert, demo, experiments, play, record, call, param, topic, bag.
 
 One module per verb (``ccdmp_ros/cli/<verb>.py``), each with ``add_arguments(parser)``, a job
 that takes keyword arguments (``learn.learn``, ``rollout.rollout``, ``demo.run``,
@@ -33,6 +33,7 @@ from ccdmp_ros.core.errors import CCDMPError
 VERBS = {
     "learn": "fit a CCDMP from one demonstration",
     "rollout": "generate the follower's trajectory from a model",
+    "convert": "import a motion-capture recording: clean it, write a pose CSV or a bag",
     "demo": "the end-to-end handover demo over localhost DDS",
     "experiments": "regenerate the paper's experiments: figures and results table",
     "play": "publish a bag's messages with their recorded timing",
@@ -62,6 +63,12 @@ class OneLineParser(argparse.ArgumentParser):
     def error(self, message):
         """Print the one-line error on stderr and exit with status 2 (argparse prints the usage too)."""
         self.exit(2, f"{self.prog}: error: {' '.join(message.split())} (see {self.prog} --help)\n")
+
+    def _parse_optional(self, arg_string):
+        """Take ``-,x,y,...`` (a ``--columns`` value without a time column) as a value, not as an option."""
+        if arg_string.startswith("-,"):
+            return None
+        return super()._parse_optional(arg_string)
 
 
 def build_parser():

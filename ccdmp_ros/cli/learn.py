@@ -21,6 +21,7 @@
 """
 import json
 
+from ccdmp_ros.cli.convert import add_import_arguments, import_options as import_options_of
 from ccdmp_ros.core.ccdmp import MODES
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 
@@ -51,11 +52,11 @@ def add_arguments(parser):
     parser.add_argument("--follower-scaling", choices=SCALING_MODES, default=FOLLOWER_SCALING,
                         help="spatial scaling of a discrete follower in the leader's frame (default approach: "
                              "sets off towards the goal, arrives from the demonstrated side)")
-    return parser
+    return add_import_arguments(parser)
 
 
 def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_scaling=LEADER_SCALING,
-          follower_scaling=FOLLOWER_SCALING) -> dict:
+          follower_scaling=FOLLOWER_SCALING, import_options=None) -> dict:
     """
     Fit a model from one demonstration and write it to ``output``.
 
@@ -74,6 +75,9 @@ def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_
         Savitzky-Golay window of the derivatives (s).
     leader_scaling, follower_scaling : str
         Spatial scalings, one of :data:`~ccdmp_ros.core.discrete_dmp.SCALING_MODES`.
+    import_options : ImportOptions, optional
+        Read both sources as motion-capture recordings (:mod:`ccdmp_ros.io.recordings`); the
+        result then has their import reports, ``follower_import`` and ``leader_import``.
 
     Returns
     -------
@@ -84,13 +88,13 @@ def learn(mode, follower, output, leader=None, basis=30, smoothing=None, leader_
     from ccdmp_ros.io.jobs import learn_to_file
 
     return learn_to_file(mode, follower, leader, n_basis=basis, output=str(output), leader_scaling=leader_scaling,
-                         follower_scaling=follower_scaling, smoothing_s=smoothing)
+                         follower_scaling=follower_scaling, smoothing_s=smoothing, import_options=import_options)
 
 
 def main(args) -> int:
     """Run :func:`learn` and print its JSON object; return 0 (the argparse adapter)."""
     result = learn(args.mode, args.follower, args.output, leader=args.leader, basis=args.basis,
                    smoothing=args.smoothing, leader_scaling=args.leader_scaling,
-                   follower_scaling=args.follower_scaling)
+                   follower_scaling=args.follower_scaling, import_options=import_options_of(args))
     print(json.dumps(result))
     return 0

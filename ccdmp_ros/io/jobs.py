@@ -33,6 +33,7 @@ A rollout that yields a non-finite pose anyway is refused by
 """
 from __future__ import annotations
 
+import json
 import math
 import os
 
@@ -46,7 +47,8 @@ from ccdmp_ros.core.trajectory import resample_poses
 from ccdmp_ros.io.files import check_not_an_input, check_parent_folder
 from ccdmp_ros.io.model_file import load_model, save_model
 from ccdmp_ros.io.pose_csv import write_pose_csv
-from ccdmp_ros.io.sources import parse_source, read_source, Source
+from ccdmp_ros.io.recordings import ImportOptions
+from ccdmp_ros.io.sources import parse_source, read_source, read_source_report, Source
 
 __all__ = ["LEARN_RESULT_KEYS", "MAX_ROLLOUT_SAMPLES", "MAX_ROLLOUT_STEPS", "MAX_RATIO", "MAX_COORDINATE_M",
            "learn_to_file", "rollout_to_file", "check_rollout_options", "check_model_options", "check_position",
@@ -69,7 +71,8 @@ LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg
 
 def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_basis: int = 30,
                   output: str = "model.yaml", leader_scaling: str = "rotation", follower_scaling: str = "approach",
-                  smoothing_s: float | None = None, new_name: bool = False) -> dict:
+                  smoothing_s: float | None = None, new_name: bool = False,
+                  import_options: ImportOptions | None = None) -> dict:
     """
     Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
@@ -79,11 +82,15 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     a folder of ``output`` that does not exist is refused before anything is read. ``new_name``:
     ``output`` is a name made up for a new file (the learner's), never written over a file another
     process gave that name meanwhile; ``model`` in the result says which name it got.
+    ``import_options`` (:class:`~ccdmp_ros.io.recordings.ImportOptions`) read both sources as
+    recordings; their import reports are then ``follower_import`` / ``leader_import`` in the result
+    and (as JSON text) in the model file's ``source``.
     """
     check_parent_folder(output)
     check_not_an_input(output, [("follower", _source_path(follower)), ("leader", _source_path(leader))])
-    f = _read_demonstration(follower, n_basis)
-    lead = None if leader is None else _read_demonstration(leader, n_basis)
+    f, f_import = _read_demonstration(follower, n_basis, import_options)
+    lead, l_import = (None, None) if leader is None else _read_demonstration(leader, n_basis, import_options)
+    imported = {k: v for k, v in (("follower_import", f_import), ("leader_import", l_import)) if v is not None}
     try:
         model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
                                     follower_scaling=follower_scaling, smoothing_s=smoothing_s)
@@ -96,6 +103,7 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     source = {"follower": follower if isinstance(follower, str) else "array",
               "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
               "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
+    source.update((k, json.dumps(v)) for k, v in imported.items())
     from ccdmp_ros.io.model_file import runnable_model
 
     # exactly the loader's checks before anything is written; an observed leader's implausible
@@ -104,6 +112,7 @@ def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_b
     written = save_model(model, output, source=source, fit=report, new_name=new_name)
     out = {"model": os.path.abspath(written)}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
+    out.update(imported)
     return out
 
 
@@ -119,14 +128,22 @@ def _source_name(source: Source) -> str:
     return source if isinstance(source, str) else "(poses in memory)"
 
 
-def _read_demonstration(source: Source, n_basis: int) -> tuple:
-    """Read a source for learning, refused (naming it) when it has fewer samples than basis functions."""
-    t, poses = read_source(source)
+def _read_demonstration(source: Source, n_basis: int, options: ImportOptions | None = None) -> tuple:
+    """
+    Read a source for learning, refused (naming it) when it has fewer samples than basis functions.
+
+    Returns ``((t, poses), report)``: the import report with ``options`` (read as a recording), else None.
+    """
+    if options is None:
+        t, poses = read_source(source)
+        report = None
+    else:
+        t, poses, report = read_source_report(source, options)
     n = len(t)
     if isinstance(n_basis, int) and n < n_basis:
         raise CCDMPError(f"{_source_name(source)}: demonstration has {n} samples, fewer than the {n_basis} "
                          "basis functions (record a longer one or use fewer basis functions)")
-    return t, poses
+    return (t, poses), report
 
 
 def rollout_to_file(model_path: str, output: str, leader: Source | None = None, dt: float = 0.01,

@@ -18,6 +18,11 @@ Sources of pose trajectories: what ``--leader`` / ``--follower`` and the learner
 A source is a pose CSV path (:mod:`ccdmp_ros.io.pose_csv`), a ``BAG:TOPIC`` string (a rosbag2
 folder or ``.db3``/``.mcap`` file, a colon, a ``geometry_msgs/msg/PoseStamped`` topic;
 :mod:`ccdmp_ros.io.bags`), or a ``(t, poses)`` tuple already in memory.
+
+:class:`~ccdmp_ros.io.recordings.ImportOptions` (``--columns``, ``--rate``, ``--units``, the cleaning
+of motion-capture recordings) apply to CSV files; bag topics and poses in memory have the package's
+fields, times and units, so only the cleaning (dropouts, repeated frames, tracking jumps, gaps)
+applies to them. Without options every source is read as it always was.
 """
 from __future__ import annotations
 
@@ -29,8 +34,9 @@ from numpy.typing import ArrayLike
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.io.bags import BAG_FILE_SUFFIXES, read_pose_topic
 from ccdmp_ros.io.pose_csv import read_pose_csv
+from ccdmp_ros.io.recordings import clean_samples, ImportOptions, read_recording, Recording, strict_report
 
-__all__ = ["Source", "parse_source", "read_source", "valid_topic_name"]
+__all__ = ["Source", "parse_source", "read_source", "read_source_report", "valid_topic_name"]
 
 #: A pose CSV path or ``BAG:TOPIC``, or ``(t (n,), poses (n, 7))`` in memory.
 Source = Union[str, tuple[ArrayLike, ArrayLike]]
@@ -95,19 +101,57 @@ def parse_source(spec: str) -> tuple[str, str] | tuple[str, str, str]:
     raise CCDMPError(f"source {spec!r} is neither a pose CSV file (.csv) nor BAG:/TOPIC")
 
 
-def read_source(source: Source) -> tuple[ArrayLike, ArrayLike]:
+def read_source(source: Source, options: ImportOptions | None = None) -> tuple[ArrayLike, ArrayLike]:
     """
     Return the poses of a source: ``t`` (n,) and ``poses`` (n, 7).
 
-    A ``(t, poses)`` tuple is returned as it is (the learner checks it); a CSV file is read with
-    :func:`ccdmp_ros.io.pose_csv.read_pose_csv` (unit quaternions), a bag topic with
-    :func:`ccdmp_ros.io.bags.read_pose_topic`.
+    Without ``options`` a ``(t, poses)`` tuple is returned as it is (the learner checks it); a CSV
+    file is read with :func:`ccdmp_ros.io.pose_csv.read_pose_csv` (unit quaternions), a bag topic
+    with :func:`ccdmp_ros.io.bags.read_pose_topic`. With ``options`` see :func:`read_source_report`.
     Raises :class:`CCDMPError` naming the file and the problem.
     """
+    if options is None:
+        if isinstance(source, tuple):
+            return source
+        parsed = parse_source(source)
+        if parsed[0] == "csv":
+            return read_pose_csv(parsed[1])
+        t, poses, _frame = read_pose_topic(parsed[1], parsed[2])
+        return t, poses
+    t, poses, _report = read_source_report(source, options)
+    return t, poses
+
+
+def read_source_report(source: Source, options: ImportOptions | None = None) -> Recording:
+    """
+    Return the poses of a source and the import report (:mod:`ccdmp_ros.io.recordings`).
+
+    A CSV file is read with :func:`ccdmp_ros.io.recordings.read_recording` and ``options``; a bag
+    topic (the report adds its ``frame_id``) and poses in memory are cleaned when
+    ``options.clean``, their columns, rate and units being the package's. Without cleaning the
+    report's counts are None. Raises :class:`CCDMPError` naming the source and the problem.
+    """
+    options = options or ImportOptions()
     if isinstance(source, tuple):
-        return source
+        if len(source) != 2:
+            raise CCDMPError(f"poses in memory: expected a tuple (t, poses), got {len(source)} items")
+        if not options.clean:
+            return Recording(*source, strict_report(_length(source[0])))
+        return clean_samples(*source, options, where="poses in memory", noun="sample")
     parsed = parse_source(source)
     if parsed[0] == "csv":
-        return read_pose_csv(parsed[1])
-    t, poses, _frame = read_pose_topic(parsed[1], parsed[2])
-    return t, poses
+        return read_recording(parsed[1], options)
+    t, poses, frame = read_pose_topic(parsed[1], parsed[2])
+    if options.clean:
+        rec = clean_samples(t, poses, options, where=f"bag {parsed[1]!r}: topic {parsed[2]!r}", noun="message")
+    else:
+        rec = Recording(t, poses, strict_report(len(t)))
+    rec.report["frame_id"] = frame
+    return rec
+
+
+def _length(t: ArrayLike) -> int | None:
+    try:
+        return len(t)
+    except TypeError:
+        return None

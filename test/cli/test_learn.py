@@ -20,9 +20,11 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from ccdmp_ros.cli import main
-from helpers.data import read_out
+from helpers.cli import refused_in_process
+from helpers.data import read_out, write_csv
 from helpers.nodes import REPO
 
 
@@ -106,3 +108,95 @@ def test_cli_bad_csvs_exit_2_with_one_line(files, tmp_path, capsys):
             for w in expect[name]:
                 assert w.lower() in err.lower(), (name, err)
         assert not (tmp_path / "m.yaml").exists()
+
+
+# --------------------------------------------------------------------------- importing recordings
+
+KTH_ARGS = ("--columns", "-,x,y,z,q0,q1,q2,q3", "--rate", "120")
+
+
+def test_cli_learn_the_kth_handover_from_its_optitrack_export(tmp_path, capsys):
+    """
+    The baton (leader) and the taker's hand (follower) as OptiTrack wrote them, learned end to end.
+
+    Another engineer is tuning the fit: a refusal is accepted only as the fit-quality one, never as
+    an import problem.
+    """
+    import yaml
+
+    from ccdmp_ros.data import kth_handover_path
+
+    out = tmp_path / "kth.yaml"
+    rc = main(["learn", "--mode", "discrete-discrete", "--leader", str(kth_handover_path("baton_pose_saved.csv")),
+               "--follower", str(kth_handover_path("taker_RHand_pose_saved.csv")), *KTH_ARGS, "-o", str(out)])
+    cap = capsys.readouterr()
+    if rc == 2:
+        assert "reproduces the demonstration only within" in cap.err, cap.err
+        return
+    assert rc == 0, cap.err
+    res = json.loads(cap.out.strip().splitlines()[-1])
+    assert res["samples"] == 801 and res["rmse_m"] < 0.05
+    for role in ("follower_import", "leader_import"):
+        assert res[role]["repeated"] == 76 and res[role]["rows"] == 801 and res[role]["position_only"] is False
+    kept = json.loads(yaml.safe_load(out.read_text())["source"]["follower_import"])  # the model keeps it
+    assert kept == res["follower_import"]
+
+
+def _mocap_export(path, t, poses, rate_hz):
+    """Write poses as a mocap exporter: ``Frame,X,Y,Z,Rx,Ry,Rz,Rw`` in mm, no time, with re-sent and lost frames."""
+    rows = np.column_stack([np.arange(len(t)), poses[:, :3] * 1000.0, poses[:, 3:]])
+    rows[1::9, 1:] = rows[0:-1:9, 1:][:len(rows[1::9])]  # every ninth frame re-sent
+    rows[100:104, 1:] = np.nan  # an occlusion of 33 ms
+    rows[150, 1:4] = 0.0  # a lost frame written as zeros
+    lines = ["Frame,X,Y,Z,Rx,Ry,Rz,Rw"] + [",".join(repr(float(v)) for v in r) for r in rows]
+    path.write_text("\n".join(lines) + "\n")
+    lost = np.isnan(rows[:, 1:]).any(axis=1) | np.all(rows[:, 1:4] == 0.0, axis=1)
+    resent = np.r_[False, np.all(rows[1:, 1:] == rows[:-1, 1:], axis=1)]
+    missing = (lost | resent).astype(int)
+    return str(path), {"dropouts": int(lost.sum()), "repeated": int(resent.sum()),
+                       "gaps_filled": int(np.sum(np.diff(missing) == 1))}
+
+
+def test_cli_learn_a_mocap_style_export_learns_the_model_of_the_clean_recording(files, tmp_path, capsys):
+    """The handover as a tracker writes it (mm, no time, re-sent and lost frames) learns what the clean one does."""
+    from helpers.data import handover
+
+    t, lead, fol, _ = handover(T=3.0, fs=120)
+    leader, _ = _mocap_export(tmp_path / "lead.csv", t, lead, 120)
+    follower, faults = _mocap_export(tmp_path / "fol.csv", t, fol, 120)
+    opts = ["--columns", "-,X,Y,Z,Rx,Ry,Rz,Rw", "--rate", "120", "--units", "mm"]
+    rc = main(["learn", "--mode", "discrete-discrete", "--leader", leader, "--follower", follower, *opts,
+               "-o", str(tmp_path / "mocap.yaml")])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    res = json.loads(cap.out.strip().splitlines()[-1])
+    rep = res["follower_import"]
+    assert {k: rep[k] for k in faults} == faults and faults["dropouts"] == 5 and faults["repeated"] > 30
+    assert rep["longest_gap_s"] == pytest.approx(5 / 120)
+    clean = write_csv(tmp_path / "fol_clean.csv", t, fol)
+    rc = main(["learn", "--mode", "discrete-discrete", "--leader", write_csv(tmp_path / "lead_clean.csv", t, lead),
+               "--follower", clean, "-o", str(tmp_path / "clean.yaml")])
+    ref = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert rc == 0 and res["samples"] == ref["samples"] == t.size
+    assert abs(res["rmse_m"] - ref["rmse_m"]) < 1e-3 and res["rmse_m"] < 3e-3
+    assert "follower_import" not in ref  # without import options the JSON is what it was
+
+
+def test_cli_learn_import_refusals_and_position_only(files, tmp_path, capsys):
+    # --rate with a file that has its times: two clocks, refused
+    line = refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"],
+                                       "--follower", files["follower_csv"], "--rate", "100", "-o",
+                                       str(tmp_path / "m.yaml")], "learn", "--rate", "two clocks")
+    assert "Traceback" not in line
+    refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", "--follower", files["follower_csv"],
+                                "--max-gap", "0", "-o", str(tmp_path / "m.yaml")], "learn", "--max-gap")
+    assert not (tmp_path / "m.yaml").exists()
+    # a position-only follower: the flag travels into the JSON
+    rc = main(["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+               files["follower_csv"], "--columns", "t,x,y,z,-,-,-,-", "-o", str(tmp_path / "p.yaml")])
+    cap = capsys.readouterr()
+    if rc == 0:
+        res = json.loads(cap.out.strip().splitlines()[-1])
+        assert res["follower_import"]["position_only"] is True and res["leader_import"]["position_only"] is True
+    else:  # the learner may refuse the placeholder orientation (its fit-quality gate), never the import
+        assert "reproduces the demonstration only within" in cap.err, cap.err

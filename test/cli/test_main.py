@@ -33,7 +33,8 @@ def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
     """
     from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, VERBS
 
-    assert list(VERBS) == ["learn", "rollout", "demo", "experiments", "play", "record", "call", "param", "topic", "bag"]
+    assert list(VERBS) == ["learn", "rollout", "convert", "demo", "experiments", "play", "record", "call", "param",
+                           "topic", "bag"]
     for module, job in ((learn, learn.learn), (rollout, rollout.rollout), (demo, demo.run),
                         (experiments, experiments.run)):
         assert callable(module.add_arguments) and callable(job)
