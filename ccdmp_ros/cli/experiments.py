@@ -20,7 +20,10 @@ adapter, whose status is 1 when an experiment failed (it is written up, but the 
 success).
 """
 import json
+import os
 import time
+
+from ccdmp_ros.core.errors import CCDMPError
 
 DEFAULT_OUT = "docs/experiments"
 
@@ -32,6 +35,9 @@ def add_arguments(parser):
                              "it, docs/experiments.md; created if missing, but the folder it goes into must exist)")
     parser.add_argument("--only", nargs="+", metavar="NAME",
                         help="run only these experiments (the others' rows are kept)")
+    parser.add_argument("--data", metavar="DIR",
+                        help="the dynamic handover dataset's data/whole_motions folder for real_handovers (not "
+                             "installed: no licence is stated); without it that experiment uses the KTH recording only")
     return parser
 
 
@@ -39,9 +45,11 @@ def _failed(row) -> bool:
     return row["headline"].startswith("**failed**")
 
 
-def run(out=DEFAULT_OUT, only=None) -> dict:
+def run(out=DEFAULT_OUT, only=None, data=None) -> dict:
     """
     Run the experiments (all, or the names in ``only``) into ``out`` and write the results.
+
+    ``data`` is the dynamic handover dataset's folder for ``real_handovers`` (refused when it is not a folder).
 
     Returns
     -------
@@ -56,7 +64,9 @@ def run(out=DEFAULT_OUT, only=None) -> dict:
     if str(out) != DEFAULT_OUT:  # the default is the source tree's folder
         check_parent_folder(out, f"--out {out}")
     t0 = time.monotonic()
-    rows = run_all(out, only=only)
+    if data is not None and not os.path.isdir(data):
+        raise CCDMPError(f"--data {data}: not a folder (give the dynamic handover dataset's data/whole_motions)")
+    rows = run_all(out, only=only, data=data)
     return {"out": str(out), "ran": list(only) if only else [r["name"] for r in rows],
             "experiments": [r["name"] for r in rows],
             "claims_held": sum(c["holds"] for r in rows for c in r["claims"]),
@@ -67,6 +77,6 @@ def run(out=DEFAULT_OUT, only=None) -> dict:
 
 def main(args) -> int:
     """Run :func:`run` and print its JSON object; return 1 if an experiment failed (the argparse adapter)."""
-    result = run(out=args.out, only=args.only)
+    result = run(out=args.out, only=args.only, data=args.data)
     print(json.dumps(result))
     return 1 if result["failed"] else 0

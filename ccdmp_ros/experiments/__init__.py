@@ -28,7 +28,8 @@ import time
 from ccdmp_ros.core.errors import CCDMPError
 
 #: Experiment names in the order of the issue; each is a module of this package.
-EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposition", "balls", "partner_clock", "nodes")
+EXPERIMENTS = ("handover", "docking", "goal3d", "wiping", "surface", "decomposition", "balls", "partner_clock", "nodes",
+               "real_handovers")
 
 
 def module(name):
@@ -47,7 +48,7 @@ def _previous(out):
         return {}
 
 
-def run_all(out_dir, only=None):
+def run_all(out_dir, only=None, data=None):
     """
     Run the experiments (all, or those named in ``only``) and write the results.
 
@@ -58,6 +59,8 @@ def run_all(out_dir, only=None):
         (``docs/experiments`` -> ``docs/experiments.md``).
     only : sequence of str, optional
         Names from :data:`EXPERIMENTS`; the rows of the others are kept from an earlier run.
+    data : str or os.PathLike, optional
+        A recorded dataset's folder for the experiments that take one (``TAKES_DATA``: real_handovers).
 
     Returns
     -------
@@ -77,7 +80,7 @@ def run_all(out_dir, only=None):
     for m in modules:
         start = time.monotonic()
         try:
-            r = m.run(out)
+            r = m.run(out, data=data) if getattr(m, "TAKES_DATA", False) else m.run(out)
         except CCDMPError as exc:  # the core refused this experiment's data: a result, the others still run
             from ccdmp_ros.experiments import report
 
