@@ -148,22 +148,28 @@ def _output(output: str, topic: str | None, default_topic: str, valid_topic_name
             error) -> tuple[str, str, str | None]:
     """Return ``("csv", path, None)`` or ``("bag", folder, topic)`` of ``-o``, refused unless one of them."""
     output = str(output)
-    head, sep, tail = output.rpartition(":")
-    if sep and head and tail.startswith("/"):
-        kind, path, topic_given = "bag", head, tail
-    elif output.lower().endswith(".csv"):
-        kind, path, topic_given = "csv", output, None
-    elif output and not os.path.splitext(output.rstrip("/"))[1]:
-        kind, path, topic_given = "bag", output.rstrip("/") or output, None
-    else:
-        raise error(f"-o {output}: give a pose CSV file (*.csv), or BAG:/TOPIC or BAG (a new bag folder, a name "
-                    "without a suffix)")
-    if topic is not None and kind == "csv" or topic is not None and topic_given is not None:
+    kind, path, topic_given = _output_kind(output, error)
+    if topic is not None and (kind == "csv" or topic_given is not None):
         raise error(f"--topic names the topic of an OUTPUT bag given without one; -o is {output}")
+    if kind == "csv":
+        return kind, path, None
     topic = topic_given or topic or default_topic
-    if kind == "bag" and not valid_topic_name(topic):
+    if not valid_topic_name(topic):
         raise error(f"-o {output}: {topic!r} is not a valid ROS topic name")
     return kind, path, topic
+
+
+def _output_kind(output: str, error) -> tuple[str, str, str | None]:
+    """Return ``(kind, path, topic or None)`` of ``-o``: ``BAG:/TOPIC``, ``*.csv``, or a bag named without a suffix."""
+    head, sep, tail = output.rpartition(":")
+    if sep and head and tail.startswith("/"):
+        return "bag", head, tail
+    if output.lower().endswith(".csv"):
+        return "csv", output, None
+    if output.rstrip("/") and not os.path.splitext(output.rstrip("/"))[1]:
+        return "bag", output.rstrip("/"), None
+    raise error(f"-o {output}: give a pose CSV file (*.csv), or BAG:/TOPIC or BAG (a new bag folder, a name "
+                "without a suffix)")
 
 
 def main(args: argparse.Namespace) -> int:
