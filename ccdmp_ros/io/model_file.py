@@ -423,8 +423,8 @@ class _Field:
                 raise CCDMPError(f"{self.path}.weights[{i}]: expected 6 finite numbers, got {_short(row)}")
             big = max(abs(x) for x in row)
             if big > bound and K is None:
-                raise CCDMPError(f"{self.path}.weights[{i}]: a weight of {big:g} is beyond any plausible forcing "
-                                 f"term (at most {MAX_WEIGHT:g})")
+                raise CCDMPError(f"{self.path}.weights[{i}]: a weight of {max(row, key=abs):g} is beyond any "
+                                 f"plausible forcing term (at most {MAX_WEIGHT:g} in magnitude)")
             if big > bound:
                 raise CCDMPError(f"{self.path}.weights[{i}]: a forcing term of {big:g} with K = {K:g} pushes the "
                                  f"primitive {big / K:g} m or rad from its anchor (plausible: {MAX_REACH:g})")

@@ -115,3 +115,21 @@ def test_von_mises_kernels_are_normalised_periodic_and_centred_on_their_phases()
     h = 2.5 * n_basis
     assert at_centres[0, 1] / at_centres[0, 0] == pytest.approx(math.exp(h * (math.cos(2 * math.pi / n_basis) - 1)))
     assert at_centres[0, 1] == pytest.approx(at_centres[0, -1], rel=1e-12), "symmetric about its centre"
+
+
+def test_the_penalties_act_on_the_kernels_forces_as_the_dense_formula():
+    """``ridge_weights`` with ``scale`` and a P-spline ``smoothness`` (per difference) solves the stated problem."""
+    rng = np.random.default_rng(1)
+    phi, targets = rng.random((60, 9)), rng.random((60, 2))
+    scale, mu = np.linspace(1.0, 0.01, 9), rng.random(7)
+    got = ridge_weights(phi, targets, 1e-3, mu, scale=scale)
+    S_inv = np.diag(1.0 / scale)
+    G = (phi @ S_inv).T @ (phi @ S_inv)
+    m = np.trace(G) / 9
+    delta = np.diff(np.eye(9), n=2, axis=0)
+    A = G + m * 1e-3 * np.eye(9) + m * delta.T @ np.diag(mu) @ delta
+    np.testing.assert_allclose(got, S_inv @ np.linalg.solve(A, (phi @ S_inv).T @ targets), rtol=1e-10)
+    # a linear trend in the forces is not penalised: a force linear in the kernels' centres is fitted as without
+    lin = phi @ np.outer(np.linspace(-1.0, 2.0, 9) / scale, [1.0, -0.5])
+    np.testing.assert_allclose(ridge_weights(phi, lin, 1e-12, 10.0, scale=scale) * scale[:, None],
+                               np.outer(np.linspace(-1.0, 2.0, 9), [1.0, -0.5]), atol=1e-6)

@@ -24,6 +24,7 @@ import pytest
 
 from ccdmp_ros.core.discrete_dmp import DiscreteDMP
 from ccdmp_ros.core.trajectory import derivatives
+from helpers.clips import moving_reach
 
 
 HYP = settings(max_examples=25, deadline=None)
@@ -291,3 +292,69 @@ def test_set_goal_before_first_reset():
     d.reset(0.0)
     Y, _ = d.rollout(np.linspace(0.0, 1.5 * T_DEMO, 601))
     assert np.linalg.norm(Y[-1] - goal) < 1e-3
+
+
+# --- clips cut out of a motion: they start and end moving ------------------------------------------
+
+def _moving_fit(n_basis, seed):
+    """Fit a 2 s, 30 Hz clip of a reach that moves at 1 m/s at both ends, 2 mm of noise, as the learner does."""
+    t, clean = moving_reach()
+    _, y = moving_reach(noise_m=0.002, rng=np.random.default_rng(seed))
+    dt = float(t[1] - t[0])
+    dy, ddy = derivatives(y, dt, 5, hold_ends=True)
+    return t, clean, DiscreteDMP.fit(t, y, dy, ddy, n_basis=n_basis, detail_s=5 * dt)
+
+
+@pytest.mark.parametrize("n_basis, bound_mm", [(10, 8.0), (30, 4.5), (60, 4.5)])
+def test_a_clip_that_starts_moving_is_reproduced_from_rest_after_a_short_blend(n_basis, bound_mm):
+    """
+    Started at rest, the forcing term takes on the demonstrated 1 m/s within one kernel spacing (at least 4 samples).
+
+    Measured RMSE against the noise-free clip: 6.4-6.9 mm (10 kernels), 2.9-3.4 (30), 3.2-3.9 (60); the fit
+    with rest held at the ends lagged behind by Eq. 1's response from rest: 14-16 mm. Two samples after the
+    blend the velocity is within 6 % of the demonstrated one.
+    """
+    for seed in range(3):
+        t, clean, p = _moving_fit(n_basis, seed)
+        p.start_from()
+        y, v = p.rollout_progress(np.linspace(0.0, 1.0, t.size))
+        rmse = np.sqrt(np.mean(np.sum((y - clean) ** 2, axis=1)))
+        assert rmse < bound_mm * 1e-3, (n_basis, seed, rmse)
+        dt = float(t[1] - t[0])
+        j = int(np.ceil(max(p.duration / (n_basis - 1), 4 * dt) / dt)) + 2
+        v_demo = np.gradient(clean, dt, axis=0)[j]
+        assert np.linalg.norm(v[j] - v_demo) < 0.1 * np.linalg.norm(v_demo), (n_basis, seed, v[j], v_demo)
+
+
+@pytest.mark.parametrize("n_basis", [10, 30, 60])
+def test_a_clip_that_ends_moving_runs_past_its_goal_by_its_free_response_and_settles(n_basis):
+    """
+    After the end the primitive is Eq. 1's spring-damper: arriving at 1.1 m/s it runs past by ``|v1| tau / (e sqrt K)``.
+
+    That bound is 63 mm for 2 s; measured 1.03-1.15 times it (the force fades over a kernel width after the
+    end). The rest tail asks for F = 0 (the free response), not for a stop: the old fit, whose derivatives held
+    rest past the end, stopped within half a derivative window (0.35-0.46 of the bound) at the cost of the
+    last samples' reproduction (10-30 mm off).
+    """
+    for seed in range(3):
+        t, clean, p = _moving_fit(n_basis, seed)
+        p.start_from()
+        y, _ = p.rollout_progress(np.linspace(0.0, 3.0, 3 * (t.size - 1) + 1))
+        v1 = np.gradient(clean, float(t[1] - t[0]), axis=0)[-1]
+        free = np.linalg.norm(v1) * p.duration / (np.e * np.sqrt(p.K))
+        past = float(np.max((y[t.size:] - p.goal) @ (v1 / np.linalg.norm(v1))))
+        assert 0.5 * free < past < 1.25 * free, (n_basis, seed, past, free)
+        assert np.linalg.norm(y[-1] - p.goal) < 2e-3  # settled two durations after the end
+
+
+def test_the_forcing_reach_is_the_largest_force_along_the_phase_over_K():
+    """``forcing_reach`` is max_s |f(u(s))| / K over the table the steps read, and beyond it f only decays."""
+    t, _, p = _moving_fit(30, 0)
+    reach, at = p.forcing_reach()
+    p.start_from()
+    s = np.linspace(0.0, 3.0, 60001)
+    F = p.forcing(s)  # unscaled: the demonstrated start and goal
+    np.testing.assert_allclose(reach, np.abs(F).max(axis=0) / p.K, rtol=1e-3)
+    assert np.all(np.abs(np.abs(p.forcing(at))[np.arange(p.dim), np.arange(p.dim)] / p.K - reach) < 1e-9)
+    # the raw last weights are about 1 / u(1) = 100 times the force they exert
+    assert np.abs(p.weights).max() / p.K > 10 * reach.max()

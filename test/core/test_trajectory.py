@@ -118,3 +118,23 @@ def test_resampling_is_exact_for_a_cubic_path_and_a_constant_turn_and_holds_the_
     assert np.abs(got[:, :3] - cubic_path(held)).max() < 1e-12, "a not-a-knot spline reproduces a cubic"
     assert np.allclose(2.0 * np.arctan2(got[:, 5], got[:, 6]), 0.8 * held, rtol=0.0, atol=1e-12)
     assert np.allclose(np.linalg.norm(got[:, 3:], axis=1), 1.0, rtol=0.0, atol=1e-15)
+
+
+@pytest.mark.parametrize("window", [5, 11, DIRECT_WINDOW + 46])
+def test_held_ends_continue_a_moving_end_at_its_velocity_and_a_resting_end_at_rest(window):
+    """
+    ``hold_ends`` extends each end along its straight-line fit: no invented stop at a clip's moving ends.
+
+    A motion at constant velocity is differentiated exactly up to its ends (holding rest there put a
+    deceleration of v / (half a window) into the second derivative); a signal at rest at its ends has zero
+    derivatives there, as before.
+    """
+    dt = 0.01
+    t = np.arange(1001) * dt
+    y = np.column_stack([0.3 + 1.0 * t, -0.5 * t, np.ones_like(t)])
+    dy, ddy = derivatives(y, dt, smoothing_window=window, hold_ends=True)
+    assert np.abs(dy - [1.0, -0.5, 0.0]).max() < 1e-9 and np.abs(ddy).max() < 1e-6
+    s = np.clip((t - 4.0) / 2.0, 0.0, 1.0)  # longer at rest than the longest window
+    rest = np.column_stack([10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5, 0 * t, 0 * t])  # at rest at both ends
+    dy, ddy = derivatives(rest, dt, smoothing_window=window, hold_ends=True)
+    assert np.abs(dy[[0, -1]]).max() < 1e-12 and np.abs(ddy[[0, -1]]).max() < 1e-9

@@ -254,3 +254,77 @@ def test_the_limits_are_documented():
         assert name in text, name
     readme = open(os.path.join(REPO, "README.md"), encoding="utf-8").read()
     assert "4 MiB" in readme and "aliases" in readme
+
+
+# --- the reach of a discrete forcing term, and saving only what loads -------------------------------
+
+def test_last_weights_of_a_hundred_K_that_push_a_metre_load(docs, tmp_path):
+    """
+    The forcing term multiplies the weights by the phase u, 0.01 at the end: its reach is what is bounded, not |w| / K.
+
+    Real handover clips learn last weights of 2e4 with K = 156.25 (|w| / K = 128, refused by a raw bound) that
+    push the primitive at most 4-6 m.
+    """
+    doc = copy.deepcopy(docs["hand"])
+    _prim(doc)["weights"][-1][:3] = [3e4, -3e4, 2e4]
+    model = load_model(str(write(tmp_path, doc)))
+    reach, _ = model.levels[1].primitive.primitive.forcing_reach()
+    assert 3e4 / 156.25 > model_file.MAX_REACH > reach.max() > 1.0
+
+
+def test_a_forcing_term_that_reaches_too_far_is_refused_naming_the_field_and_the_reach(docs, tmp_path):
+    doc = copy.deepcopy(docs["hand"])
+    _prim(doc)["weights"][0][1] = 5e4  # u = 1 at the first kernel: 5e4 / K = 320 m
+    message = refusal(write(tmp_path, doc))
+    assert "levels[1].primitive.weights: the forcing term reaches" in message, message
+    assert " m from the goal" in message and "y position" in message and "plausible: 100" in message, message
+    doc = copy.deepcopy(docs["hand"])
+    _prim(doc)["weights"][3][4] = -1e13  # absurd: refused row by row before anything is built
+    assert "levels[1].primitive.weights[3]: a weight of -1e+13 is beyond any plausible" in refusal(write(tmp_path, doc))
+
+
+def _spoiled(model, level, row=0, factor=1e5):
+    """Return the model with one weight row of ``level`` multiplied by ``factor`` (its forcing term then reaches km)."""
+    p = model.levels[level].primitive.primitive
+    p.weights[row] *= factor
+    p._rebuild_table()
+    return model
+
+
+def test_save_model_refuses_what_the_loader_would_refuse_and_writes_nothing(docs, tmp_path):
+    model = _spoiled(model_file.model_from_dict(copy.deepcopy(docs["hand"])), 1)
+    path = tmp_path / "spoiled.yaml"
+    with pytest.raises(CCDMPError) as e:
+        model_file.save_model(model, str(path))
+    assert "model not saved" in str(e.value) and "levels[1].primitive.weights" in str(e.value), str(e.value)
+    assert not path.exists() and not list(tmp_path.iterdir())
+
+
+def test_an_observed_leaders_implausible_primitive_is_dropped_with_a_note_not_the_model(tmp_path):
+    """The follower runs with the observed leader; its leader primitive (offline use, the partner clock) is dropped."""
+    t, leader, follower = handover_demo()
+    model, report = learn_ccdmp("discrete-discrete", (t, follower), leader=(t, leader), n_basis=15)
+    y_before, _, _ = model.rollout(t, leader_poses=leader)
+    kept = model_file.runnable_model(model, report)
+    assert kept.levels[0].primitive is not None and "leader_primitive" not in report
+    dropped = model_file.runnable_model(_spoiled(model, 0), report)
+    assert dropped.levels[0].primitive is None and dropped.levels[0].observed
+    assert dropped.levels[0].duration == pytest.approx(model.levels[0].duration)
+    note = report["leader_primitive"]
+    assert note.startswith("dropped: model.levels[0].primitive.weights: the forcing term reaches"), note
+    path = tmp_path / "m.yaml"
+    model_file.save_model(dropped, str(path), fit=report)
+    loaded = load_model(str(path))
+    assert loaded.info.fit["leader_primitive"] == note
+    y_after, _, _ = loaded.rollout(t, leader_poses=leader)
+    np.testing.assert_allclose(y_after, y_before, atol=1e-9)
+
+
+def test_a_follower_that_would_not_load_is_refused_saying_what_to_change(tmp_path):
+    t, leader, follower = handover_demo()
+    model, report = learn_ccdmp("discrete-discrete", (t, follower), leader=(t, leader), n_basis=15)
+    with pytest.raises(CCDMPError) as e:
+        model_file.runnable_model(_spoiled(model, 1, row=14), report)
+    message = str(e.value)
+    assert "\n" not in message and "not saved" in message and "levels[1].primitive.weights" in message, message
+    assert "--basis, now 15" in message and "--smoothing" in message and "s into the clip" in message, message
