@@ -69,7 +69,9 @@ the file                                        at most 4 MiB (checked before re
                                                 :data:`MAX_REACH` (100 m or rad), ``f`` of Eq. 2
                                                 (with the phase ``u``) over the forcing table
                                                 from ``u = 1`` to past the end (learned from
-                                                real handovers: at most 6); periodic (``f`` a
+                                                real handovers: at most 8 with 30 kernels, 15
+                                                with 60, with last weights up to 540 K);
+                                                periodic (``f`` a
                                                 convex combination of the weights): each
                                                 ``|w| / K`` at most :data:`MAX_REACH`
 ``start``, ``goal``, ``anchor``                 positions within :data:`MAX_COORDINATE_M` (1e4 m),
@@ -318,7 +320,7 @@ MAX_ROTATION_RAD = 100.0
 #: and ``|start_velocity| * period / (2 pi)``.
 MAX_REACH = 100.0
 #: Largest ``|weight|`` of a discrete primitive, checked row by row before anything is built: absurd
-#: beyond any model (a learned one has at most 1e5 with K = 156.25); the plausible bound is the reach.
+#: beyond any model (real handovers learn at most 8.4e4 with K = 156.25); the plausible bound is the reach.
 MAX_WEIGHT = 1e12
 #: Gains of the amplitude and tempo profiles, and their progress.
 GAIN_RANGE = (1e-3, 1e3)
@@ -454,8 +456,8 @@ def check_reach(path: str, prim: DiscreteDMP) -> None:
     The reach is ``max_s |f(u(s))| / K`` over the phase (:meth:`DiscreteDMP.forcing_reach`), not a
     raw ``|w| / K``: the forcing term multiplies the weights by the phase ``u``, which is
     ``exp(-alpha) = 0.01`` at the end, so a learned model's last weights are about 100 times the
-    force they exert (a 30-kernel fit of a real handover clip has weights of 2e4 with K = 156.25 and
-    a reach of 4 m). The refusal names ``path.weights`` and the dimension.
+    force they exert (30-kernel fits of real handover clips have weights of up to 5e4 with
+    K = 156.25 and a reach of at most 8 m). The refusal names ``path.weights`` and the dimension.
     """
     reach, at = prim.forcing_reach()
     k = int(np.argmax(reach))
