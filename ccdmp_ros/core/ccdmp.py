@@ -92,13 +92,17 @@ class Level:
     ``demo_duration`` (s) is the demonstrated leader's duration when there is no primitive (the
     leader's clock dimension still runs, for the phase output and the amplitude profile);
     ``amplitude_profile`` (an :class:`AmplitudeProfile`) varies a periodic follower's amplitude
-    over the leader's progress, ``tempo_profile`` (a :class:`TempoProfile`) its tempo.
+    over the leader's progress, ``tempo_profile`` (a :class:`TempoProfile`) its tempo;
+    ``position_only``: learned from positions only (see :attr:`position_only`).
     """
 
     def __init__(self, primitive: PosePrimitive | None, observed: bool = False, demo_duration: float | None = None,
                  amplitude_profile: AmplitudeProfile | None = None, name: str | None = None,
-                 tempo_profile: TempoProfile | None = None) -> None:
+                 tempo_profile: TempoProfile | None = None, position_only: bool = False) -> None:
         self.primitive = primitive
+        #: Learned from positions only (a skeleton keypoint, a single marker): the orientation is not the
+        #: demonstration's. A position-only follower keeps the orientation it starts with, in the world.
+        self.position_only = bool(position_only)
         self.observed = bool(observed)
         if primitive is None and not observed:
             raise CCDMPError("a level without a primitive must be an observed leader")
@@ -153,6 +157,9 @@ class CCDMP:
         # the frame the first follower runs in, made from the leader's pose (its own pose by default)
         self._frame_pose = self._level_pose[0]
         self._frame_twist = self._level_twist[0]
+        # a position-only follower's orientation: the one it started with, held in the world
+        self._position_only = levels[-1].position_only
+        self._held_orientation = (0.0, 0.0, 0.0, 1.0)
         self._phase = np.zeros(5)
         self.clock_source = "time"
         self.estimator = None  # the partner's phase or progress estimator (clock_source "partner")
@@ -424,10 +431,20 @@ class CCDMP:
             else:
                 prim.start()
             self._compose(i, tuple(prim.pose.tolist()), tuple(prim.twist.tolist()))
+        if self._position_only:
+            # the start's orientation (composed: the follower start given, or the demonstrated one)
+            self._held_orientation = self._level_pose[-1][3:]
+            self._hold_orientation()
         self._poses[:] = self._level_pose
         self._twists[:] = self._level_twist
         self._started = True
         return self.pose, self.twist
+
+    def _hold_orientation(self) -> None:
+        """Give a position-only follower the orientation it started with (no angular velocity)."""
+        p, tw = self._level_pose[-1], self._level_twist[-1]
+        self._level_pose[-1] = p[:3] + self._held_orientation
+        self._level_twist[-1] = tw[:3] + (0.0, 0.0, 0.0)
 
     def _update_frame(self, t: float) -> None:
         """Make the first follower's frame from the leader's pose and twist at ``t`` (:attr:`leader_frame`)."""
@@ -526,6 +543,8 @@ class CCDMP:
                 lv.primitive.primitive.set_gain(lv.amplitude_profile(prog[0]))
             p, tw = lv.primitive.advance_floats(prog[i], factors[i])
             self._compose(i, p, tw)
+        if self._position_only:
+            self._hold_orientation()
         self._poses[-1] = self._level_pose[-1]
         self._twists[-1] = self._level_twist[-1]
         return self.pose, self.twist
@@ -658,4 +677,6 @@ class CCDMP:
             in_world.append(poses.compose(frame if i == 1 else in_world[-1], local))
         self.reset(t[0], follower_start=follower_start,
                    leader_pose=None if leader_poses is None else leader_poses[0])
+        if self._position_only:
+            in_world[-1][:, 3:] = self._held_orientation
         return in_world[-1], in_world[0], in_world

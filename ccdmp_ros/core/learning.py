@@ -41,7 +41,8 @@ from ccdmp_ros.core.trajectory import check_poses, resample_poses
 
 __all__ = ["learn_ccdmp", "learn_ccdmp_demonstrations", "MAX_DEMONSTRATIONS", "fit_periodic_poses", "smoothing_window",
            "reproduction_errors", "check_reproduction",
-           "pose_rmse", "rest_onset", "closest_approach", "cut_demonstration", "PoseSamples", "MAX_DEFAULT_SMOOTHING_S",
+           "pose_rmse", "jitter_limit", "rest_onset", "closest_approach", "cut_demonstration", "PoseSamples",
+           "MAX_DEFAULT_SMOOTHING_S",
            "MAX_RMSE_M",
            "MAX_RMSE_DEG", "FOLLOWER_ENDS", "REST_RADIUS_M", "REST_MIN_S", "REST_MIN_SHARE", "REST_OUTLIERS"]
 
@@ -66,6 +67,12 @@ REST_OUTLIERS = 0.1
 #: A reproduction worse than this is a wrong model, refused rather than saved.
 MAX_RMSE_M = 0.05
 MAX_RMSE_DEG = 10.0
+#: A follower's reproduction may be off by this many times its demonstration's own jitter (:func:`jitter_limit`) ...
+JITTER_FACTOR = 3.0
+#: ... measured against a moving average over this long (s): below a hand's voluntary motion, above tracking noise;
+JITTER_WINDOW_S = 0.2
+#: ... and never more than this (m): no tracker jitters more; a larger "jitter" is motion the primitive misses.
+MAX_JITTER_LIMIT_M = 0.15
 
 
 def smoothing_window(n: int, dt: float | None = None, smoothing_s: float | None = None) -> int:
@@ -155,19 +162,23 @@ def cut_demonstration(samples: PoseSamples, start_s: float | None = None, end_s:
     if start_s is None and end_s is None:
         return samples
     t = np.asarray(samples[0], dtype=float)
-    for name, v in (("start", start_s), ("end", end_s)):
-        if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                              or v < 0):
-            raise CCDMPError(f"{what}: cut {name} must be a number of seconds >= 0 from the clip's start, got {v!r}")
+    lo, hi = _cut_time(what, "start", start_s, 0.0), _cut_time(what, "end", end_s, math.inf)
     rel = t - t[0] if t.size else t
-    lo = 0.0 if start_s is None else float(start_s)
-    hi = math.inf if end_s is None else float(end_s)
     keep = (rel >= lo - 1e-9) & (rel <= hi + 1e-9)
     if int(keep.sum()) < 2:
         span = float(rel[-1]) if t.size else 0.0
         raise CCDMPError(f"{what}: the cut from {lo:g} s to {hi:g} s keeps {int(keep.sum())} samples of a "
                          f"{span:.3g} s clip (give times inside it)")
     return t[keep], np.asarray(samples[1])[keep]
+
+
+def _cut_time(what: str, name: str, v, default: float) -> float:
+    """Return a cut's time (s from the clip's start), ``default`` for None; refused unless a number >= 0."""
+    if v is None:
+        return default
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+        raise CCDMPError(f"{what}: cut {name} must be a number of seconds >= 0 from the clip's start, got {v!r}")
+    return float(v)
 
 
 def _frequency_of(t: NDArray[np.float64], poses: NDArray[np.float64]) -> float:
@@ -211,7 +222,7 @@ def fit_periodic_poses(t: NDArray[np.float64], poses: NDArray[np.float64], n_bas
 def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = None, n_basis: int = 30,
                 samples: int | None = None, leader_scaling: str = "rotation", follower_scaling: str = "approach",
                 smoothing_s: float | None = None, leader_frame: LeaderFrame | None = None,
-                follower_end: str = "rest") -> tuple[CCDMP, dict]:
+                follower_end: str = "rest", position_only: bool = False) -> tuple[CCDMP, dict]:
     """
     Fit a :class:`~ccdmp_ros.core.ccdmp.CCDMP` of ``mode`` from one demonstration.
 
@@ -244,6 +255,10 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
         holds the object and is carried on with it learns the handover's timing, not the carrying
         away; ``closest``, where it comes closest to the leader (:func:`closest_approach`: a handover
         whose tracked hand never rests on the object, a body tracker's wrist); ``clip``, the clip's end.
+    position_only : bool
+        The follower was tracked without an orientation (a skeleton keypoint, a single marker; its
+        quaternions are placeholders): no orientation is learned, and the model's follower keeps the
+        orientation it starts with (``Level.position_only``).
 
     Returns
     -------
@@ -258,7 +273,9 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
         ``frequency_drift_pct`` (the per-cycle frequencies' range over their mean) for a
         decomposition, whose follower level carries the measured amplitude and tempo profiles
         (its clock follows the demonstration's tempo, :mod:`ccdmp_ros.core.canonical_clock`);
-        ``follower_end_s``, where a discrete follower's local motion ends (s after the start).
+        ``follower_end_s``, where a discrete follower's local motion ends (s after the start);
+        ``jitter_m`` and ``rmse_limit_m``, the follower's own jitter and the limit it allows
+        (:func:`jitter_limit`); ``position_only`` when so.
 
     Raises
     ------
@@ -279,15 +296,23 @@ def learn_ccdmp(mode: str, follower: PoseSamples, leader: PoseSamples | None = N
     frame = leader_frame or LeaderFrame()
     local, end = _local_demonstration(t, parts.leader, follower_poses, frame, follower_kind, follower_end,
                                       max(n_basis, window + 1))
+    if position_only:
+        local[:, 3:] = (0.0, 0.0, 0.0, 1.0)  # no orientation to learn
+        report["position_only"] = True
     if follower_kind == "discrete":
         report["follower_end_s"] = round(float(t[end - 1]), 6)
+    if follower_kind == "discrete":
+        # a periodic pattern is motion, not jitter: its limit stays MAX_RMSE_M
+        jitter, limit = jitter_limit(t[:end], local[:end, :3])
+        report.update(jitter_m=round(jitter, 6), rmse_limit_m=round(limit, 6))
     fol = _fit_follower(follower_kind, t[:end], local[:end], n_basis, follower_scaling, window, parts, report)
     model = CCDMP([Level(lead, observed=leader is not None, name="leader"),
-                   Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo)],
+                   Level(fol, amplitude_profile=parts.amplitude, name="follower", tempo_profile=parts.tempo,
+                         position_only=position_only)],
                   leader_frame=frame)
     model.demonstration = {"t": t, "leader": parts.leader, "follower": follower_poses}
     report.update(reproduction_errors(model, t, parts.leader, follower_poses, follower_samples=end))
-    check_reproduction(report)
+    check_reproduction(report, _refusal_hint(leader is not None, frame))
     return model, report
 
 
@@ -333,8 +358,8 @@ MAX_DEMONSTRATIONS = 1000
 
 def learn_ccdmp_demonstrations(mode: str, demonstrations, n_basis: int = 30, leader_scaling: str = "rotation",
                                follower_scaling: str = "approach", smoothing_s: float | None = None,
-                               leader_frame: LeaderFrame | None = None, follower_end: str = "rest"
-                               ) -> tuple[CCDMP, dict]:
+                               leader_frame: LeaderFrame | None = None, follower_end: str = "rest",
+                               position_only: bool = False) -> tuple[CCDMP, dict]:
     """
     Fit one :class:`~ccdmp_ros.core.ccdmp.CCDMP` to several demonstrations of the same task (Sec. III-E, extended).
 
@@ -367,7 +392,49 @@ def learn_ccdmp_demonstrations(mode: str, demonstrations, n_basis: int = 30, lea
         each demonstration, the model run with its leader from its start (``rmse_m``, ``end_error_m``:
         the follower's distance from that demonstration's follower where its local motion ended, and
         ``duration_s``, the local motion's).
+
     """
+    _check_demonstrations(demonstrations)
+    if len(demonstrations) == 1:
+        follower, leader = demonstrations[0]
+        return learn_ccdmp(mode, follower, leader, n_basis=n_basis, leader_scaling=leader_scaling,
+                           follower_scaling=follower_scaling, smoothing_s=smoothing_s, leader_frame=leader_frame,
+                           follower_end=follower_end, position_only=position_only)
+    leader_kind = _check_several(mode, n_basis, demonstrations, follower_end)
+    frame = leader_frame or LeaderFrame()
+    grids = [_one_of_several(i, d, n_basis, smoothing_s, frame, follower_end, position_only)
+             for i, d in enumerate(demonstrations)]
+    locals_ = [(t[:end], local[:end]) for t, _, _, end, local in grids]
+    t_fol, mean_local, local_paths = _time_normalised_mean(locals_)
+    spread = np.sqrt(np.mean(np.sum((local_paths[:, :, :3] - mean_local[None, :, :3]) ** 2, axis=2), axis=0))
+    t_lead, mean_leader = _aligned_leader_mean([(t, lp) for t, _, lp, _, _ in grids])
+    window_f = smoothing_window(t_fol.size, float(t_fol[1] - t_fol[0]), smoothing_s)
+    window_l = smoothing_window(t_lead.size, float(t_lead[1] - t_lead[0]), smoothing_s)
+    report = {"mode": mode, "demonstrations": len(demonstrations), "samples": int(t_fol.size),
+              "smoothing_s": round(window_f * float(t_fol[1] - t_fol[0]), 6),
+              "follower_end_s": round(float(t_fol[-1]), 6)}
+    lead = _fit_leader(leader_kind, t_lead, mean_leader, n_basis, leader_scaling, window_l, report)
+    fol = PosePrimitive.fit("discrete", t_fol, mean_local, n_basis, scaling=follower_scaling,
+                            smoothing_window=window_f)
+    model = CCDMP([Level(lead, observed=True, name="leader"), Level(fol, name="follower", position_only=position_only)],
+                  leader_frame=frame)
+    model.demonstration = {"t": grids[0][0], "leader": grids[0][2], "follower": grids[0][1]}
+    report["rmse_m"], report["follower_orientation_rmse_deg"] = pose_rmse(_own_rollout(fol, t_fol.size), mean_local)
+    report["leader_rmse_m"], report["leader_orientation_rmse_deg"] = pose_rmse(_own_rollout(lead, t_lead.size),
+                                                                               mean_leader)
+    report.update(spread_m=float(spread.mean()), spread_max_m=float(spread.max()), spread_end_m=float(spread[-1]))
+    report["per_demonstration"] = [_rerun(model, t, fp, lp, end) for t, fp, lp, end, _ in grids]
+    if position_only:
+        report["position_only"] = True
+    jitter = [jitter_limit(x[0], x[1][:, :3]) for x in locals_]
+    report.update(jitter_m=round(float(np.median([j for j, _ in jitter])), 6),
+                  rmse_limit_m=round(float(np.median([lim for _, lim in jitter])), 6))
+    check_reproduction(report, _refusal_hint(True, frame))
+    return model, report
+
+
+def _check_demonstrations(demonstrations) -> None:
+    """Refuse anything but a list of 1 to :data:`MAX_DEMONSTRATIONS` ``(follower, leader)`` pairs."""
     if not isinstance(demonstrations, (list, tuple)) or not demonstrations:
         raise CCDMPError("learning needs at least one demonstration")
     if len(demonstrations) > MAX_DEMONSTRATIONS:
@@ -375,11 +442,10 @@ def learn_ccdmp_demonstrations(mode: str, demonstrations, n_basis: int = 30, lea
     for i, d in enumerate(demonstrations):
         if not isinstance(d, (list, tuple)) or len(d) != 2:
             raise CCDMPError(f"demonstration {i + 1}: expected a (follower, leader) pair")
-    if len(demonstrations) == 1:
-        follower, leader = demonstrations[0]
-        return learn_ccdmp(mode, follower, leader, n_basis=n_basis, leader_scaling=leader_scaling,
-                           follower_scaling=follower_scaling, smoothing_s=smoothing_s, leader_frame=leader_frame,
-                           follower_end=follower_end)
+
+
+def _check_several(mode: str, n_basis: int, demonstrations, follower_end: str) -> str:
+    """Refuse several demonstrations that cannot be averaged; return the leader's kind."""
     if any(d[1] is None for d in demonstrations):
         raise CCDMPError("several demonstrations: each needs its leader (a decomposition learns from one)")
     _check_options(mode, n_basis, True)
@@ -389,64 +455,63 @@ def learn_ccdmp_demonstrations(mode: str, demonstrations, n_basis: int = 30, lea
                          "periodic follower from one demonstration of several cycles")
     if follower_end not in FOLLOWER_ENDS:
         raise CCDMPError(f"follower end {follower_end!r} is not one of {', '.join(FOLLOWER_ENDS)}")
-    frame = leader_frame or LeaderFrame()
-    grids, locals_, leaders = [], [], []
-    for i, (follower, leader) in enumerate(demonstrations):
-        try:
-            t, fp, lp = _on_even_grid(follower, leader, n_basis)
-            window = smoothing_window(t.size, float(t[1] - t[0]), smoothing_s)
-        except CCDMPError as exc:
-            raise CCDMPError(f"demonstration {i + 1}: {exc}") from exc
-        local, end = _local_demonstration(t, lp, fp, frame, follower_kind, follower_end, max(n_basis, window + 1))
-        grids.append((t, fp, lp, end))
-        locals_.append((t[:end], local[:end]))
-        leaders.append((t, lp))
-    n = int(np.median([len(x[0]) for x in locals_]))
-    n_lead = int(np.median([len(x[0]) for x in leaders]))
+    return leader_kind
+
+
+def _one_of_several(i, demonstration, n_basis, smoothing_s, frame, follower_end, position_only):
+    """Return one demonstration on its grid: ``(t, follower, leader, end, local)`` (:func:`_local_demonstration`)."""
+    follower, leader = demonstration
+    try:
+        t, fp, lp = _on_even_grid(follower, leader, n_basis)
+        window = smoothing_window(t.size, float(t[1] - t[0]), smoothing_s)
+    except CCDMPError as exc:
+        raise CCDMPError(f"demonstration {i + 1}: {exc}") from exc
+    local, end = _local_demonstration(t, lp, fp, frame, "discrete", follower_end, max(n_basis, window + 1))
+    if position_only:
+        local[:, 3:] = (0.0, 0.0, 0.0, 1.0)
+    return t, fp, lp, end, local
+
+
+def _time_normalised_mean(paths) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """
+    Return the mean of pose paths [(t, poses)] over their normalised time: its times, poses and the resampled paths.
+
+    Each path is resampled onto the median number of samples over its own duration; the mean lasts their mean duration.
+    """
+    n = int(np.median([len(tp) for tp, _ in paths]))
     progress = np.linspace(0.0, 1.0, n)
-    local_paths = np.stack([resample_poses(tl / tl[-1], pl, progress) for tl, pl in locals_])
-    mean_local = _mean_poses(local_paths)
-    spread = np.sqrt(np.mean(np.sum((local_paths[:, :, :3] - mean_local[None, :, :3]) ** 2, axis=2), axis=0))
-    t_fol = progress * float(np.mean([x[0][-1] for x in locals_]))
-    lead_progress = np.linspace(0.0, 1.0, n_lead)
+    resampled = np.stack([resample_poses(tp / tp[-1], pp, progress) for tp, pp in paths])
+    return progress * float(np.mean([tp[-1] for tp, _ in paths])), _mean_poses(resampled), resampled
+
+
+def _aligned_leader_mean(leaders) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Return the leaders' mean path over normalised time, each first moved and turned onto the first one's start."""
     first = leaders[0][1][0]
-    aligned = []
+    moved = []
     for tl, pl in leaders:
-        moved = resample_poses(tl / tl[-1], pl, lead_progress)
-        turn = quat.multiply(first[3:], quat.conjugate(pl[0, 3:]))  # this leader's start onto the first's
-        moved[:, :3] = first[:3] + quat.rotate(np.tile(turn, (n_lead, 1)), moved[:, :3] - pl[0, :3])
-        moved[:, 3:] = quat.make_continuous(quat.multiply(np.tile(turn, (n_lead, 1)), moved[:, 3:]))
-        aligned.append(moved)
-    mean_leader = _mean_poses(np.stack(aligned))
-    t_lead = lead_progress * float(np.mean([x[0][-1] for x in leaders]))
-    window_f = smoothing_window(n, float(t_fol[1] - t_fol[0]), smoothing_s)
-    window_l = smoothing_window(n_lead, float(t_lead[1] - t_lead[0]), smoothing_s)
-    report = {"mode": mode, "demonstrations": len(demonstrations), "samples": n,
-              "smoothing_s": round(window_f * float(t_fol[1] - t_fol[0]), 6),
-              "follower_end_s": round(float(t_fol[-1]), 6)}
-    lead = _fit_leader(leader_kind, t_lead, mean_leader, n_basis, leader_scaling, window_l, report)
-    fol = PosePrimitive.fit("discrete", t_fol, mean_local, n_basis, scaling=follower_scaling,
-                            smoothing_window=window_f)
-    model = CCDMP([Level(lead, observed=True, name="leader"), Level(fol, name="follower")], leader_frame=frame)
-    model.demonstration = {"t": grids[0][0], "leader": grids[0][2], "follower": grids[0][1]}
-    fol.start()
-    rep_local, _ = fol.rollout_progress(np.linspace(0.0, 1.0, n))
-    fol.start()
-    report["rmse_m"], report["follower_orientation_rmse_deg"] = pose_rmse(rep_local, mean_local)
-    lead.start()
-    rep_leader, _ = lead.rollout_progress(np.linspace(0.0, 1.0, n_lead))
-    lead.start()
-    report["leader_rmse_m"], report["leader_orientation_rmse_deg"] = pose_rmse(rep_leader, mean_leader)
-    report.update(spread_m=float(spread.mean()), spread_max_m=float(spread.max()), spread_end_m=float(spread[-1]))
-    per = []
-    for t, fp, lp, end in grids:
-        f, _, _ = model.rollout(t, leader_poses=lp, follower_start=fp[0])
-        per.append({"rmse_m": pose_rmse(f[:end], fp[:end])[0],
-                    "end_error_m": float(np.linalg.norm(f[end - 1, :3] - fp[end - 1, :3])),
-                    "duration_s": float(t[end - 1])})
-    report["per_demonstration"] = per
-    check_reproduction(report)
-    return model, report
+        turn = np.tile(quat.multiply(first[3:], quat.conjugate(pl[0, 3:])), (len(pl), 1))
+        m = pl.copy()
+        m[:, :3] = first[:3] + quat.rotate(turn, pl[:, :3] - pl[0, :3])
+        m[:, 3:] = quat.make_continuous(quat.multiply(turn, pl[:, 3:]))
+        moved.append((tl, m))
+    t, mean, _ = _time_normalised_mean(moved)
+    return t, mean
+
+
+def _own_rollout(primitive: PosePrimitive, n: int) -> NDArray[np.float64]:
+    """Return a primitive's own rollout over its demonstrated progress on ``n`` samples (left at its start)."""
+    primitive.start()
+    out, _ = primitive.rollout_progress(np.linspace(0.0, 1.0, n))
+    primitive.start()
+    return out
+
+
+def _rerun(model: CCDMP, t, follower, leader, end) -> dict:
+    """Return one demonstration's errors when the model runs with its leader from its start."""
+    f, _, _ = model.rollout(t, leader_poses=leader, follower_start=follower[0])
+    return {"rmse_m": pose_rmse(f[:end], follower[:end])[0],
+            "end_error_m": float(np.linalg.norm(f[end - 1, :3] - follower[end - 1, :3])),
+            "duration_s": float(t[end - 1])}
 
 
 def _mean_poses(paths: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -457,6 +522,14 @@ def _mean_poses(paths: NDArray[np.float64]) -> NDArray[np.float64]:
         out[j, 3:] = mean_quaternion(paths[:, j, 3:])
     out[:, 3:] = quat.make_continuous(out[:, 3:])
     return out
+
+
+def _refusal_hint(observed_leader: bool, frame: LeaderFrame) -> str:
+    """Say what to change when a follower is not reproduced: the leader's frame, or the clip and the basis."""
+    if observed_leader and frame.attachment != "position" and frame.orientation_cutoff_hz is None:
+        return ("a tracked leader's orientation noise swings the follower's path at its lever arm: try "
+                "--leader-frame position or heading, or --leader-cutoff 1, or cut the clip (--start, --end)")
+    return "try more basis functions (--basis), a longer --smoothing, or cut the clip (--start, --end)"
 
 
 def _check_options(mode: str, n_basis: int, has_leader: bool) -> None:
@@ -594,11 +667,35 @@ def reproduction_errors(model: CCDMP, t: NDArray[np.float64], leader: NDArray[np
     return out
 
 
-def check_reproduction(report: dict) -> None:
-    """Refuse a model whose primitives do not reproduce the demonstration."""
+def check_reproduction(report: dict, hint: str = "") -> None:
+    """
+    Refuse a model whose primitives do not reproduce the demonstration.
+
+    The position limit is :data:`MAX_RMSE_M`, or the follower's ``rmse_limit_m`` when its own jitter
+    makes that larger (:func:`jitter_limit`); ``hint`` (what to change) ends a follower's refusal.
+    """
     for who, p_key, q_key in (("leader", "leader_rmse_m", "leader_orientation_rmse_deg"),
                               ("follower", "rmse_m", "follower_orientation_rmse_deg")):
-        if report[p_key] > MAX_RMSE_M or report[q_key] > MAX_RMSE_DEG:
+        limit = report.get("rmse_limit_m", MAX_RMSE_M) if who == "follower" else MAX_RMSE_M
+        if report[p_key] > limit or report[q_key] > MAX_RMSE_DEG:
+            tail = f"; {hint}" if hint and who == "follower" else ""
             raise CCDMPError(f"the fitted {who} primitive reproduces the demonstration only within "
                              f"{report[p_key] * 1000:.0f} mm and {report[q_key]:.1f} degrees RMSE "
-                             f"(limits {MAX_RMSE_M * 1000:.0f} mm, {MAX_RMSE_DEG:g} degrees): not saved")
+                             f"(limits {limit * 1000:.0f} mm, {MAX_RMSE_DEG:g} degrees): not saved{tail}")
+
+
+def jitter_limit(t: NDArray[np.float64], positions: NDArray[np.float64]) -> tuple[float, float]:
+    """
+    Return a demonstration's jitter (m) and the reproduction limit it allows (m).
+
+    The jitter is the RMS distance of the positions (n, 3) from their centred moving average over
+    :data:`JITTER_WINDOW_S`: tracking noise and tremor, which a primitive smooths and must not be
+    refused for (a body tracker's wrist: 20-50 mm). The limit is
+    ``max(MAX_RMSE_M, min(JITTER_FACTOR * jitter, MAX_JITTER_LIMIT_M))``.
+    """
+    dt = float(t[1] - t[0])
+    w = max(3, int(round(JITTER_WINDOW_S / dt)) | 1)
+    if positions.shape[0] <= w:
+        return 0.0, MAX_RMSE_M
+    jitter = float(np.sqrt(np.mean(np.sum((positions - moving_average(positions, w)) ** 2, axis=1))))
+    return jitter, max(MAX_RMSE_M, min(JITTER_FACTOR * jitter, MAX_JITTER_LIMIT_M))

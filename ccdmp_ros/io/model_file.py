@@ -44,6 +44,7 @@ Schema ``ccdmp_ros/model`` version 1::
           start_velocity: [6 numbers]  # periodic only
           reference_orientation: [qx, qy, qz, qw]
           weights: [[6 numbers] * n_basis]
+        position_only: true            # optional: learned from positions only (the orientation is held)
         amplitude_profile: {progress: [...], gain: [...]}   # optional, periodic followers
         tempo_profile: {progress: [...], gain: [...]}       # optional, periodic followers
 
@@ -198,6 +199,8 @@ def level_to_dict(lv: Level) -> dict:
              "primitive": None if lv.primitive is None else primitive_to_dict(lv.primitive)}
     if lv.primitive is None:
         entry["duration"] = float(lv.duration)
+    if lv.position_only:
+        entry["position_only"] = True
     for key in ("amplitude_profile", "tempo_profile"):
         prof = getattr(lv, key)
         if prof is not None:
@@ -531,9 +534,12 @@ def level_from_dict(path: str, entry: object) -> Level:
     pd = lf.get("primitive", required=False)
     prim = None if pd is None else primitive_from_dict(f"{path}.primitive", pd)
     duration = lf.number("duration", DURATION_RANGE_S, unit=" s") if prim is None else None
+    position_only = lf.get("position_only", required=False)
+    if position_only is not None and not isinstance(position_only, bool):
+        raise CCDMPError(f"{path}.position_only: expected true or false, got {_short(position_only)}")
     return Level(prim, observed=bool(observed), demo_duration=duration, name=name or None,
                  amplitude_profile=_profile(lf, "amplitude_profile", AmplitudeProfile),
-                 tempo_profile=_profile(lf, "tempo_profile", TempoProfile))
+                 tempo_profile=_profile(lf, "tempo_profile", TempoProfile), position_only=bool(position_only))
 
 
 def _check_format(top: _Field) -> None:

@@ -140,18 +140,18 @@ def test_learning_with_a_position_attachment_ignores_the_leaders_orientation_noi
     """
     A leader tracked with 8-degree orientation noise: learned on its position, the reproduction stays within 5 mm.
 
-    Learned on its full pose, the noise swings the follower's local path at the lever arm and the fit is refused (as
-    with a real giver's hand: 82 mm RMSE against 4 mm without the leader's orientation).
+    Learned on its full pose, the noise swings the follower's local path at the lever arm by about 5 cm (as with a
+    real giver's hand: 82 mm RMSE against 4 mm without the leader's orientation): a model that jitters with it.
     """
     rng = np.random.default_rng(7)
     t, leader, follower = handover_demo()
     noisy = leader.copy()
     for k in range(t.size):
         noisy[k, 3:] = quat.multiply(quat.exp(rng.normal(0.0, math.radians(8.0) / 2, 3)), leader[k, 3:])
-    with pytest.raises(CCDMPError, match="reproduces the demonstration only within"):
-        learn_ccdmp("discrete-discrete", (t, follower), (t, noisy))
+    _, pose_report = learn_ccdmp("discrete-discrete", (t, follower), (t, noisy))
     _, pos_report = learn_ccdmp("discrete-discrete", (t, follower), (t, noisy), leader_frame=LeaderFrame("position"))
     assert pos_report["rmse_m"] < 0.005, pos_report["rmse_m"]
+    assert pose_report["jitter_m"] > 0.03 and pose_report["rmse_m"] > 10 * pos_report["rmse_m"], pose_report
 
 
 def test_the_model_file_keeps_the_choice_and_refuses_a_wrong_one():

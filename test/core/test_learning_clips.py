@@ -216,3 +216,50 @@ def test_a_handover_can_end_where_the_hand_comes_closest():
     assert closest_approach(t, local) == pytest.approx(150, abs=2)
     _, report = learn_ccdmp("discrete-discrete", (t, follower), (t, leader), follower_end="closest")
     assert report["follower_end_s"] == pytest.approx(1.5, abs=0.02)
+
+
+def test_a_follower_is_not_refused_for_its_own_tracking_jitter():
+    """
+    A body tracker's wrist (25 mm of noise per axis at 30 Hz): the fit smooths the noise, learn keeps it.
+
+    The limit is three times the demonstration's own jitter (at most 150 mm); a clean demonstration keeps 50 mm.
+    """
+    t = np.arange(0.0, 3.0 + 1e-9, 1 / 30)
+    leader = poses(np.column_stack([0.8 - 0.3 * t, 0.1 * t, np.full(t.size, 1.0)]))
+    s = min_jerk(t / 3.0)[:, None]
+    local = np.array([-1.5, -0.4, -0.2]) + s * np.array([1.42, 0.4, 0.2])
+    clean = poses(leader[:, :3] + local)
+    noisy = clean.copy()
+    noisy[:, :3] += np.random.default_rng(2).normal(0.0, 0.025, (t.size, 3))
+    model, report = learn_ccdmp("discrete-discrete", (t, noisy), (t, leader), position_only=True)
+    assert 0.025 < report["jitter_m"] < 0.05 and report["rmse_limit_m"] > report["rmse_m"] > 0.02
+    # what it learned is the motion under the noise
+    f, _, _ = model.rollout(t, leader_poses=leader, follower_start=noisy[0])
+    assert np.sqrt(np.mean(np.sum((f[:, :3] - clean[:, :3]) ** 2, axis=1))) < 0.035
+    _, clean_report = learn_ccdmp("discrete-discrete", (t, clean), (t, leader))
+    assert clean_report["rmse_limit_m"] == pytest.approx(0.05)
+
+
+def test_a_position_only_follower_keeps_the_orientation_it_starts_with():
+    """A skeleton keypoint has no orientation: none is learned, and the follower keeps its start orientation."""
+    from ccdmp_ros.io.model_file import model_from_dict, model_to_dict
+
+    t, leader, follower = carried_handover()
+    turning = leader.copy()
+    turning[:, 3:] = np.array([[0.0, 0.0, np.sin(a / 2), np.cos(a / 2)] for a in np.linspace(0, 1.0, t.size)])
+    model, report = learn_ccdmp("discrete-discrete", (t, follower), (t, turning), position_only=True)
+    assert report["position_only"] and model.levels[1].position_only
+    start = follower[0].copy()
+    start[3:] = [0.0, 0.0, np.sin(0.35), np.cos(0.35)]  # the robot's hand, turned 40 degrees
+    f, _, _ = model.rollout(t, leader_poses=turning, follower_start=start)
+    assert np.abs(f[:, 3:] - start[3:]).max() < 1e-12
+    model.reset(t[0], follower_start=start, leader_pose=turning[0])
+    for k in range(0, t.size, 10):
+        pose, twist = model.step(float(t[k]), turning[k])
+        assert np.abs(pose[3:] - start[3:]).max() < 1e-12 and np.all(twist[3:] == 0.0)
+    back = model_from_dict(model_to_dict(model))
+    assert back.levels[1].position_only and not back.levels[0].position_only
+    doc = model_to_dict(model)
+    doc["levels"][1]["position_only"] = "yes"
+    with pytest.raises(CCDMPError, match="position_only"):
+        model_from_dict(doc)
