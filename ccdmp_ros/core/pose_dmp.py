@@ -332,9 +332,11 @@ class PosePrimitive:
         """
         Learn from an evenly sampled pose trajectory (n, 7).
 
-        ``kind`` is ``"discrete"`` (a movement from rest to rest) or ``"periodic"``: then the
-        samples are exactly one period at ``frequency`` Hz (see
-        :func:`ccdmp_ros.core.decomposition.average_period`).
+        ``kind`` is ``"discrete"`` (a movement to a goal; a clip may start and end moving: its
+        derivatives continue its ends, :func:`~ccdmp_ros.core.trajectory.derivatives`, and the
+        fit's smoothness penalty acts on the detail of the ``smoothing_window``,
+        :meth:`DiscreteDMP.fit`) or ``"periodic"``: then the samples are exactly one period at
+        ``frequency`` Hz (see :func:`ccdmp_ros.core.decomposition.average_period`).
         """
         from ccdmp_ros.core.trajectory import derivatives
 
