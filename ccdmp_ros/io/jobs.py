@@ -42,7 +42,6 @@ from numpy.typing import ArrayLike, NDArray
 
 from ccdmp_ros.core.ccdmp import CCDMP
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.trajectory import resample_poses
 from ccdmp_ros.io.files import check_not_an_input, check_parent_folder
 from ccdmp_ros.io.model_file import load_model, save_model
@@ -64,56 +63,147 @@ MAX_RATIO = 1000.0
 MAX_COORDINATE_M = 1e3
 
 #: Keys of the learn report copied into the JSON object of ``ccdmp learn`` when present.
-LEARN_RESULT_KEYS = ("mode", "samples", "rmse_m", "follower_orientation_rmse_deg", "leader_rmse_m",
-                     "leader_orientation_rmse_deg", "frequency_hz", "leader_frequency_hz",
-                     "frequency_drift_pct", "smoothing_s")
+LEARN_RESULT_KEYS = ("mode", "demonstrations", "samples", "rmse_m", "follower_orientation_rmse_deg",
+                     "leader_rmse_m", "leader_orientation_rmse_deg", "frequency_hz", "leader_frequency_hz",
+                     "frequency_drift_pct", "smoothing_s", "follower_end_s", "jitter_m", "rmse_limit_m",
+                     "position_only", "spread_m", "spread_max_m", "spread_end_m", "per_demonstration",
+                     "leader_primitive", "leader_frame")
 
 
-def learn_to_file(mode: str, follower: Source, leader: Source | None = None, n_basis: int = 30,
+def learn_to_file(mode: str, follower: Source | list, leader: Source | list | None = None, n_basis: int = 30,
                   output: str = "model.yaml", leader_scaling: str = "rotation", follower_scaling: str = "approach",
                   smoothing_s: float | None = None, new_name: bool = False,
-                  import_options: ImportOptions | None = None) -> dict:
+                  import_options: ImportOptions | None = None, leader_frame: str | None = None,
+                  leader_cutoff_hz: float | None = None, follower_end: str = "rest", start_s: float | None = None,
+                  end_s: float | None = None) -> dict:
     """
     Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
-    The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp`; ``follower`` and
-    ``leader`` are sources (:mod:`ccdmp_ros.io.sources`). The file is written (atomically, with the
-    user's file mode) only after the fit succeeded, so a failure never replaces an existing model;
+    The options are those of :func:`ccdmp_ros.core.learning.learn_ccdmp_demonstrations`; ``follower``
+    and ``leader`` are sources (:mod:`ccdmp_ros.io.sources`), or lists of them: the i-th of each form
+    one demonstration. The file is written (atomically, with the user's file mode) only after the fit
+    succeeded and the model passed the loader's checks, so a failure never replaces an existing model;
     a folder of ``output`` that does not exist is refused before anything is read. ``new_name``:
     ``output`` is a name made up for a new file (the learner's), never written over a file another
     process gave that name meanwhile; ``model`` in the result says which name it got.
-    ``import_options`` (:class:`~ccdmp_ros.io.recordings.ImportOptions`) read both sources as
+    ``import_options`` (:class:`~ccdmp_ros.io.recordings.ImportOptions`) read the sources as
     recordings; their import reports are then ``follower_import`` / ``leader_import`` in the result
-    and (as JSON text) in the model file's ``source``.
+    (lists for several demonstrations) and, as JSON text, in the model file's ``source``. A
+    position-only follower (no quaternion columns) learns no orientation; a position-only leader
+    makes the leader frame ``position`` (``leader_frame`` None; another frame is refused: it needs
+    the leader's orientation). ``start_s`` / ``end_s`` cut every demonstration to that time span (s
+    after the later of its two streams' first samples).
     """
-    check_parent_folder(output)
-    check_not_an_input(output, [("follower", _source_path(follower)), ("leader", _source_path(leader))])
-    f, f_import = _read_demonstration(follower, n_basis, import_options)
-    lead, l_import = (None, None) if leader is None else _read_demonstration(leader, n_basis, import_options)
-    imported = {k: v for k, v in (("follower_import", f_import), ("leader_import", l_import)) if v is not None}
-    try:
-        model, report = learn_ccdmp(mode, f, lead, n_basis=n_basis, leader_scaling=leader_scaling,
-                                    follower_scaling=follower_scaling, smoothing_s=smoothing_s)
-    except CCDMPError as exc:
-        if "fewer than the" not in str(exc):
-            raise
-        # the core does not know the sources: name them (the time both cover was too short)
-        names = _source_name(follower) + ("" if leader is None else f" and leader {_source_name(leader)}")
-        raise CCDMPError(f"follower {names}: {exc}") from exc
-    source = {"follower": follower if isinstance(follower, str) else "array",
-              "leader": "" if leader is None else (leader if isinstance(leader, str) else "array"),
-              "n_basis": n_basis, "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
-    source.update((k, json.dumps(v)) for k, v in imported.items())
+    from ccdmp_ros.core.leader_frame import LeaderFrame
+    from ccdmp_ros.core.learning import learn_ccdmp_demonstrations
     from ccdmp_ros.io.model_file import runnable_model
 
+    followers, leaders = _demonstration_sources(follower, leader)
+    check_parent_folder(output)
+    check_not_an_input(output, [(w, _source_path(x)) for w, xs in (("follower", followers), ("leader", leaders))
+                                for x in xs])
+    demos, f_imports, l_imports = [], [], []
+    for f_src, l_src in zip(followers, leaders if leaders else [None] * len(followers)):
+        f, f_import = _read_demonstration(f_src, n_basis, import_options)
+        lead, l_import = (None, None) if l_src is None else _read_demonstration(l_src, n_basis, import_options)
+        demos.append(_cut_pair(f, lead, start_s, end_s, _source_name(f_src)))
+        f_imports.append(f_import)
+        l_imports.append(l_import)
+    follower_only, leader_only = _position_only(f_imports, "follower"), _position_only(l_imports, "leader")
+    attachment = _attachment(leader_frame, leader_only)
+    try:
+        model, report = learn_ccdmp_demonstrations(
+            mode, demos, n_basis=n_basis, leader_scaling=leader_scaling, follower_scaling=follower_scaling,
+            smoothing_s=smoothing_s, leader_frame=LeaderFrame(attachment, leader_cutoff_hz),
+            follower_end=follower_end, position_only=follower_only)
+    except CCDMPError as exc:
+        if "fewer than the" not in str(exc) or len(demos) > 1:
+            raise
+        # the core does not know the sources: name them (the time both cover was too short)
+        names = _source_name(followers[0]) + ("" if not leaders else f" and leader {_source_name(leaders[0])}")
+        raise CCDMPError(f"follower {names}: {exc}") from exc
+    imported = _imports(f_imports, l_imports)
+    source = {"follower": _names(followers), "leader": _names(leaders), "n_basis": n_basis,
+              "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
+    if follower_end != "rest":  # the fit's follower_end_s says where it ended either way
+        source["follower_end"] = follower_end
+    if start_s is not None or end_s is not None:
+        source["cut_s"] = json.dumps([start_s, end_s])
+    source.update((k, json.dumps(v)) for k, v in imported.items())
     # exactly the loader's checks before anything is written; an observed leader's implausible
     # primitive is dropped with a note in the report, any other refusal says what to change
     model = runnable_model(model, report)
     written = save_model(model, output, source=source, fit=report, new_name=new_name)
-    out = {"model": os.path.abspath(written)}
+    out = {"model": os.path.abspath(written), "leader_frame": model.leader_frame.to_dict()}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
     out.update(imported)
     return out
+
+
+def _demonstration_sources(follower, leader) -> tuple[list, list]:
+    """Return the followers and leaders as lists of sources, one of each per demonstration (no leaders: [])."""
+    followers = list(follower) if isinstance(follower, list) else [follower]
+    leaders = [] if leader is None else (list(leader) if isinstance(leader, list) else [leader])
+    if not followers:
+        raise CCDMPError("no follower demonstration: give --follower")
+    if leaders and len(leaders) != len(followers):
+        raise CCDMPError(f"{len(followers)} --follower but {len(leaders)} --leader: give one --leader per "
+                         "--follower, in the same order (the i-th of each form one demonstration)")
+    if not leaders and len(followers) > 1:
+        raise CCDMPError("several demonstrations need their leaders: give one --leader per --follower")
+    return followers, leaders
+
+
+def _cut_pair(follower, leader, start_s, end_s, name):
+    """Return ``(follower, leader)`` cut to ``[start_s, end_s]`` s after the later of their first samples."""
+    from ccdmp_ros.core.learning import cut_demonstration
+
+    if start_s is None and end_s is None:
+        return follower, leader
+    t0 = float(follower[0][0]) if leader is None else max(float(follower[0][0]), float(leader[0][0]))
+
+    def cut(samples, what):
+        shift = t0 - float(samples[0][0])
+        lo = None if start_s is None else start_s + shift
+        hi = None if end_s is None else end_s + shift
+        return cut_demonstration(samples, lo, hi, what=what)
+
+    return cut(follower, f"follower {name}"), None if leader is None else cut(leader, f"leader of {name}")
+
+
+def _position_only(reports, who: str) -> bool:
+    """Whether the import reports say the ``who`` streams were tracked without orientation (all or none)."""
+    flags = [bool(r and r.get("position_only")) for r in reports if r is not None]
+    if any(flags) and not all(flags):
+        raise CCDMPError(f"some {who} demonstrations have orientations and some do not: learn them as one kind")
+    return bool(flags) and all(flags)
+
+
+def _attachment(leader_frame: str | None, leader_position_only: bool) -> str:
+    """Return the leader frame's attachment: as asked; ``position`` for a position-only leader."""
+    if not leader_position_only:
+        return leader_frame or "pose"
+    if leader_frame not in (None, "position"):
+        raise CCDMPError(f"--leader-frame {leader_frame} needs the leader's orientation, but the leader was "
+                         "tracked without one (no quaternion columns): use --leader-frame position")
+    return "position"
+
+
+def _imports(f_imports: list, l_imports: list) -> dict:
+    """Return the import reports for the result: one per stream for one demonstration, lists for several."""
+    out = {}
+    for key, reports in (("follower_import", f_imports), ("leader_import", l_imports)):
+        if any(r is not None for r in reports):
+            out[key] = reports[0] if len(reports) == 1 else reports
+    return out
+
+
+def _names(sources: list) -> str:
+    """Return the model file's record of the sources: a path or ``array``; JSON text for several."""
+    names = [s if isinstance(s, str) else "array" for s in sources]
+    if not names:
+        return ""
+    return names[0] if len(names) == 1 else json.dumps(names)
 
 
 def _source_path(source: Source | None) -> str | None:

@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.cli import main
+from ccdmp_ros.io.model_file import load_model
 from helpers.cli import refused_in_process
 from helpers.data import read_out, write_csv
 from helpers.nodes import REPO
@@ -195,8 +196,71 @@ def test_cli_learn_import_refusals_and_position_only(files, tmp_path, capsys):
     rc = main(["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
                files["follower_csv"], "--columns", "t,x,y,z,-,-,-,-", "-o", str(tmp_path / "p.yaml")])
     cap = capsys.readouterr()
-    if rc == 0:
-        res = json.loads(cap.out.strip().splitlines()[-1])
-        assert res["follower_import"]["position_only"] is True and res["leader_import"]["position_only"] is True
-    else:  # the learner may refuse the placeholder orientation (its fit-quality gate), never the import
-        assert "reproduces the demonstration only within" in cap.err, cap.err
+    assert rc == 0, cap.err
+    res = json.loads(cap.out.strip().splitlines()[-1])
+    assert res["follower_import"]["position_only"] is True and res["leader_import"]["position_only"] is True
+    # no orientation learned from either: the follower holds its own, and hangs on the leader's position only
+    assert res["position_only"] is True and res["leader_frame"]["attachment"] == "position"
+    model = load_model(res["model"])
+    assert model.levels[1].position_only and model.leader_frame.attachment == "position"
+    refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"],
+                                "--follower", files["follower_csv"], "--columns", "t,x,y,z,-,-,-,-",
+                                "--leader-frame", "heading", "-o", str(tmp_path / "h.yaml")],
+                       "learn", "--leader-frame heading", "without one")
+
+
+def _several(files, tmp_path, k, rng):
+    """Write ``k`` demonstrations of the handover, each partner moved and each receiver 2 cm off; return the args."""
+    args = []
+    for i in range(k):
+        shift = np.r_[rng.uniform(-0.2, 0.2, 3), 0, 0, 0, 0]
+        goal_off = np.r_[rng.normal(0.0, 0.02, 3), 0, 0, 0, 0]
+        lead = files["lead"] + shift
+        s = np.linspace(0.0, 1.0, files["t"].size)[:, None] ** 2
+        fol = files["fol"] + shift + s * goal_off
+        args += ["--leader", write_csv(tmp_path / f"l{i}.csv", files["t"], lead),
+                 "--follower", write_csv(tmp_path / f"f{i}.csv", files["t"], fol)]
+    return args
+
+
+def test_cli_learn_several_demonstrations(files, tmp_path, capsys):
+    """Three --leader/--follower pairs: one model, the spread between them and each one's errors in the JSON."""
+    args = _several(files, tmp_path, 3, np.random.default_rng(1))
+    rc = main(["learn", "--mode", "discrete-discrete", *args, "-o", str(tmp_path / "m.yaml")])
+    cap = capsys.readouterr()
+    assert rc == 0, cap.err
+    res = json.loads(cap.out.strip().splitlines()[-1])
+    assert res["demonstrations"] == 3 and len(res["per_demonstration"]) == 3
+    assert 0.0 < res["spread_end_m"] < 0.06 and res["rmse_m"] < 0.01
+    assert all(p["rmse_m"] < 0.05 for p in res["per_demonstration"])
+    model = load_model(res["model"])
+    f, _, _ = model.rollout(files["t"], leader_poses=files["lead"], follower_start=files["fol"][0])
+    assert np.linalg.norm(f[-1, :3] - files["fol"][-1, :3]) < 0.04  # the mean of three goals 2 cm apart
+    refused_in_process(capsys, ["learn", "--mode", "discrete-discrete", *args[:4], "--follower", args[5],
+                                "-o", str(tmp_path / "n.yaml")],
+                       "learn", "2 --follower but 1 --leader", "one --leader per")
+    assert not (tmp_path / "n.yaml").exists()
+
+
+def test_cli_learn_leader_frame_follower_end_and_cut(files, tmp_path, capsys):
+    """The choices land in the model and the JSON; a cut keeps the span asked for; bad values exit 2 in one line."""
+    out = str(tmp_path / "m.yaml")
+    base = ["learn", "--mode", "discrete-discrete", "--leader", files["leader_csv"], "--follower",
+            files["follower_csv"], "-o", out]
+    assert main([*base, "--leader-frame", "heading", "--leader-cutoff", "2", "--follower-end", "clip"]) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert res["leader_frame"] == {"attachment": "heading", "orientation_cutoff_hz": 2.0}
+    assert res["follower_end_s"] == pytest.approx(files["t"][-1] - files["t"][0])
+    assert load_model(out).leader_frame.orientation_cutoff_hz == 2.0
+    assert main([*base, "--start", "0.5", "--end", "2.5"]) == 0
+    res = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    dt = float(files["t"][1] - files["t"][0])
+    assert res["samples"] == pytest.approx(2.0 / dt + 1, abs=1)
+    for extra, words in ((["--leader-cutoff", "0"], ("cut-off",)), (["--start", "-1"], ("start",)),
+                         (["--start", "2.9", "--end", "1"], ("keeps",)), (["--follower-end", "goal"], ("invalid",))):
+        if extra[0] == "--follower-end":
+            with pytest.raises(SystemExit):
+                main([*base, *extra])
+            assert "invalid choice" in capsys.readouterr().err
+            continue
+        refused_in_process(capsys, [*base, *extra], "learn", *words)
