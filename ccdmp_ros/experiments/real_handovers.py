@@ -87,6 +87,8 @@ VARIANTS = {
 }
 #: The choices for a handed object, the variant the claims judge.
 HANDED_OBJECT = "CCDMP position, closest, partner clock"
+#: Goal speed limits (m/s) whose cost on real receivers is measured: the node's default and the handover config's.
+SPEED_LIMITS = (2.0, 4.0)
 #: How much better than the bar "clearly below it" is.
 CLEARLY = 0.9
 
@@ -199,18 +201,19 @@ def scores(t, leader, truth, predicted):
     return err, rmse
 
 
-def learn(pairs, variant):
+def learn(pairs, variant, position_only=False):
     """Return the CCDMP of ``variant`` learned from ``pairs`` [(t, leader, follower)], or None if refused."""
     attachment, end, _ = VARIANTS[variant]
     try:
         model, _ = learn_ccdmp_demonstrations("discrete-discrete", [((t, f), (t, ld)) for t, ld, f in pairs],
-                                              leader_frame=LeaderFrame(attachment), follower_end=end)
+                                              leader_frame=LeaderFrame(attachment), follower_end=end,
+                                              position_only=position_only)
     except CCDMPError:
         return None
     return model
 
 
-def runnable_at_defaults(t, leader, follower, folder):
+def runnable_at_defaults(t, leader, follower, folder, position_only=False):
     """
     Return ``(saved, loaded_and_ran)`` for ``ccdmp learn``'s job at its defaults on one demonstration.
 
@@ -221,7 +224,7 @@ def runnable_at_defaults(t, leader, follower, folder):
 
     out = Path(folder) / "model.yaml"
     try:
-        learn_to_file("discrete-discrete", (t, follower), (t, leader), output=str(out))
+        learn_to_file("discrete-discrete", (t, follower), (t, leader), output=str(out), position_only=position_only)
     except CCDMPError:
         return False, False
     try:
@@ -271,15 +274,30 @@ def dynamic_results(data):
             motions.append(dynamic_motion(p))
         except CCDMPError as exc:
             unreadable.append(str(exc).splitlines()[0])
-    saved = ran = 0
-    with tempfile.TemporaryDirectory() as tmp:
-        for t, leader, follower in motions:
-            s, r = runnable_at_defaults(t, leader, follower, tmp)
-            saved += s
-            ran += r
+    saved, ran = _learnability(motions)
     pool, held_out = motions[: len(motions) // 2], motions[len(motions) // 2:]
     peaks = [float(np.percentile(np.linalg.norm(np.diff(f[:, :3], axis=0), axis=1) * DYNAMIC_RATE_HZ, 99))
              for _, _, f in motions]
+    results = _variant_results(pool, held_out) + _baseline_results(pool, held_out)
+    return {"motions": len(motions), "unreadable": unreadable, "learned_at_defaults": saved,
+            "runnable_at_defaults": ran, "held_out": len(held_out), "results": results,
+            "limits": limit_cost(pool, held_out),
+            "hand_p99_speed_m_s": float(np.median(peaks)), "hand_p99_speed_max_m_s": float(np.max(peaks))}
+
+
+def _learnability(motions):
+    """Return how many of ``motions`` learn at the defaults into a saved model, and how many of those load and run."""
+    saved = ran = 0
+    with tempfile.TemporaryDirectory() as tmp:
+        for t, leader, follower in motions:
+            s, r = runnable_at_defaults(t, leader, follower, tmp, position_only=True)
+            saved += s
+            ran += r
+    return saved, ran
+
+
+def _variant_results(pool, held_out):
+    """Return every CCDMP variant's summary per demonstration count on the held-out partners."""
     rng = np.random.default_rng(SEED + 1)
     results = []
     for variant, (_, _, clock) in VARIANTS.items():
@@ -287,7 +305,7 @@ def dynamic_results(data):
             errs, rmses, refused = [], [], 0
             for _ in range(DRAWS[n]):
                 pick = rng.choice(len(pool), size=min(n, len(pool)), replace=False)
-                model = learn([pool[i] for i in pick], variant)
+                model = learn([pool[i] for i in pick], variant, position_only=True)
                 if model is None:
                     refused += 1
                     continue
@@ -296,6 +314,11 @@ def dynamic_results(data):
                     errs.append(e)
                     rmses.append(r)
             results.append(_summary(f"CCDMP {variant}", n, errs, rmses, refused=refused))
+    return results
+
+
+def _baseline_results(pool, held_out):
+    """Return the baselines' summaries: each learned from one of the first demonstrations, on the held-out partners."""
     base = {}
     for k in range(DRAWS[1]):
         demo = pool[k % len(pool)]
@@ -305,11 +328,40 @@ def dynamic_results(data):
                 base.setdefault(name, ([], []))
                 base[name][0].append(e)
                 base[name][1].append(r)
-    for name, (errs, rmses) in base.items():
-        results.append(_summary(name, 1, errs, rmses))
-    return {"motions": len(motions), "unreadable": unreadable, "learned_at_defaults": saved,
-            "runnable_at_defaults": ran, "held_out": len(held_out), "results": results,
-            "hand_p99_speed_m_s": float(np.median(peaks)), "hand_p99_speed_max_m_s": float(np.max(peaks))}
+    return [_summary(name, 1, errs, rmses) for name, (errs, rmses) in base.items()]
+
+
+def limit_cost(pool, held_out, rate_hz=100.0):
+    """
+    Return what the node's speed limit costs real receivers: the goal's lag behind the CCDMP, per limit.
+
+    One model (:data:`HANDED_OBJECT`, five demonstrations) runs on every held-out partner resampled to
+    ``rate_hz`` (the node's rate); its poses go through the node's :class:`~ccdmp_ros.core.limits.GoalLimiter`
+    at each of :data:`SPEED_LIMITS` (with the defaults' 8 rad/s and 250 m/s^2). Returned per limit: the
+    95th percentile and the largest distance of the goal from the CCDMP's pose, and the share of ticks limited.
+    """
+    from ccdmp_ros.core.limits import GoalLimiter
+
+    model = learn(pool[:5], HANDED_OBJECT, position_only=True)
+    _, _, clock = VARIANTS[HANDED_OBJECT]
+    lags = {v: [] for v in SPEED_LIMITS}
+    limited = dict.fromkeys(SPEED_LIMITS, 0)
+    ticks = 0
+    for t, leader, follower in held_out:
+        tt = np.arange(0.0, t[-1], 1.0 / rate_hz)
+        lead = resample_poses(t, leader, tt)
+        path = predict(model, clock, tt, lead, follower[0])
+        twist = np.zeros((tt.size, 6))
+        twist[:, :3] = np.gradient(path[:, :3], tt, axis=0)
+        ticks += tt.size
+        for v in SPEED_LIMITS:
+            lim = GoalLimiter(v, 8.0, 250.0)
+            for k in range(tt.size):
+                goal, _ = lim.step(path[k], twist[k], 1.0 / rate_hz)
+                lags[v].append(float(np.linalg.norm(goal[:3] - path[k, :3])))
+                limited[v] += lim.limited
+    return {str(v): {"p95_lag_m": float(np.percentile(lags[v], 95)), "max_lag_m": float(np.max(lags[v])),
+                     "limited_share": limited[v] / max(ticks, 1)} for v in SPEED_LIMITS}
 
 
 def _summary(method, n, errs, rmses, refused=0):
@@ -341,43 +393,57 @@ def _dyn(r, method, n):
 
 def claims(r):
     """Return the requirements of issue 16 judged on the results."""
+    out = _kth_claims(r)
+    if r["dynamic"] is not None:
+        out += _dynamic_claims(r)
+    return out
+
+
+def _kth_claims(r):
     k = r["kth"]
-    out = [claim("KTH: the recording, read as exported, learns at the defaults into a model that loads and runs",
-                 k["runnable_at_defaults"], saved=k["saved"])]
     ccdmp = np.nanmedian([x["error_m"] for x in _kth(r, "CCDMP defaults")])
     partner = np.nanmedian([x["error_m"] for x in _kth(r, "CCDMP defaults, partner clock")])
     replay = np.nanmedian([x["error_m"] for x in _kth(r, "replay")])
     eq10 = np.nanmedian([x["error_m"] for x in _kth(r, "Eq. 10 DMP")])
-    out.append(claim("KTH: at the defaults the CCDMP meets the moved, turned and re-timed partners closer than "
-                     "replaying the demonstration and than the Eq. 10 DMP (median error at the handover moment)",
-                     ccdmp < replay and ccdmp < eq10, ccdmp_m=ccdmp, replay_m=replay, eq10_m=eq10))
-    out.append(claim("KTH: the partner clock is no worse there than the time clock (median error at the handover "
-                     "moment, within 2 %)", partner <= 1.02 * ccdmp, partner_m=partner, time_m=ccdmp))
+    return [
+        claim("KTH: the recording, read as exported, learns at the defaults into a model that loads and runs",
+              k["runnable_at_defaults"], saved=k["saved"]),
+        claim("KTH: at the defaults the CCDMP meets the moved, turned and re-timed partners closer than "
+              "replaying the demonstration and than the Eq. 10 DMP (median error at the handover moment)",
+              ccdmp < replay and ccdmp < eq10, ccdmp_m=ccdmp, replay_m=replay, eq10_m=eq10),
+        claim("KTH: the partner clock is no worse there than the time clock (median error at the handover "
+              "moment, within 2 %)", partner <= 1.02 * ccdmp, partner_m=partner, time_m=ccdmp),
+    ]
+
+
+def _dynamic_claims(r):
     d = r["dynamic"]
-    if d is None:
-        return out
-    share = d["runnable_at_defaults"] / max(d["motions"], 1)
-    out.append(claim("dynamic set: at least 95 % of the sample's demonstrations learn at the defaults into models that "
-                     "load and run, and no saved model is refused by the loader",
-                     share >= 0.95 and d["learned_at_defaults"] == d["runnable_at_defaults"],
-                     share=share, saved=d["learned_at_defaults"], runnable=d["runnable_at_defaults"]))
+    # over the whole sample: a recording the import refuses (one line, naming the row) is not runnable either
+    share = d["runnable_at_defaults"] / max(d["motions"] + len(d["unreadable"]), 1)
     bar = _dyn(r, "min-jerk told where and when", 1)["median_error_m"]
     one = _dyn(r, HANDED_OBJECT, 1)["median_error_m"]
     several = {n: _dyn(r, HANDED_OBJECT, n)["median_error_m"] for n in DEMO_COUNTS[1:]}
-    out.append(claim(f"dynamic set: learned from one demonstration ({HANDED_OBJECT[6:]}), the CCDMP's median error "
-                     "at the handover moment is at most about the minimum-jerk line told where and when (within "
-                     "10 %)", one <= 1.1 * bar, ccdmp_m=one, bar_m=bar))
-    out.append(claim(f"dynamic set: learned from {' and '.join(str(n) for n in several)} demonstrations, clearly below "
-                     f"it (at most {CLEARLY:.0%} of it)", all(v <= CLEARLY * bar for v in several.values()),
-                     ccdmp_m=several, bar_m=bar))
-    worse = []
-    for n in DEMO_COUNTS:
-        a = _dyn(r, "CCDMP position, closest, partner clock", n)
-        b = _dyn(r, "CCDMP position, closest", n)
-        worse.append(a["median_error_m"] > b["median_error_m"] * 1.02 or a["p90_error_m"] > b["p90_error_m"] * 1.02)
-    out.append(claim("dynamic set: the partner clock is no worse than the time clock (median and p90, within 2 %)",
-                     not any(worse), worse_at=[n for n, w in zip(DEMO_COUNTS, worse) if w]))
-    return out
+    worse = [n for n in DEMO_COUNTS
+             if _worse(_dyn(r, "CCDMP position, closest, partner clock", n), _dyn(r, "CCDMP position, closest", n))]
+    return [
+        claim("dynamic set: at least 95 % of the sample's demonstrations learn at the defaults into models that "
+              "load and run, and no saved model is refused by the loader",
+              share >= 0.95 and d["learned_at_defaults"] == d["runnable_at_defaults"],
+              share=share, saved=d["learned_at_defaults"], runnable=d["runnable_at_defaults"]),
+        claim(f"dynamic set: learned from one demonstration ({HANDED_OBJECT[6:]}), the CCDMP's median error at the "
+              "handover moment is at most about the minimum-jerk line told where and when (within 10 %)",
+              one <= 1.1 * bar, ccdmp_m=one, bar_m=bar),
+        claim(f"dynamic set: learned from {' and '.join(str(n) for n in several)} demonstrations, clearly below it "
+              f"(at most {CLEARLY:.0%} of it)", all(v <= CLEARLY * bar for v in several.values()),
+              ccdmp_m=several, bar_m=bar),
+        claim("dynamic set: the partner clock is no worse than the time clock (median and p90, within 2 %)",
+              not worse, worse_at=worse),
+    ]
+
+
+def _worse(a, b):
+    """Whether summary ``a`` is worse than ``b`` by more than 2 % in its median or p90 error."""
+    return a["median_error_m"] > b["median_error_m"] * 1.02 or a["p90_error_m"] > b["p90_error_m"] * 1.02
 
 
 def plot(r, path):
@@ -446,7 +512,8 @@ def headline(r):
     if d is None:
         return text + "; dynamic set not given"
     best = {n: _dyn(r, HANDED_OBJECT, n)["median_error_m"] for n in DEMO_COUNTS}
-    return (text + f"; dynamic set: {d['runnable_at_defaults']}/{d['motions']} runnable at the defaults, CCDMP "
+    return (text + f"; dynamic set: {d['runnable_at_defaults']}/{d['motions'] + len(d['unreadable'])} runnable at the "
+            "defaults, CCDMP "
             + " / ".join(f"{mm(best[n], 0)}" for n in DEMO_COUNTS)
             + f" mm from {' / '.join(str(n) for n in DEMO_COUNTS)} demonstrations ({HANDED_OBJECT[6:]}) against "
             f"{mm(_dyn(r, 'min-jerk told where and when', 1)['median_error_m'], 0)} mm (min-jerk told where and "

@@ -75,7 +75,7 @@ def learn_to_file(mode: str, follower: Source | list, leader: Source | list | No
                   smoothing_s: float | None = None, new_name: bool = False,
                   import_options: ImportOptions | None = None, leader_frame: str | None = None,
                   leader_cutoff_hz: float | None = None, follower_end: str = "rest", start_s: float | None = None,
-                  end_s: float | None = None) -> dict:
+                  end_s: float | None = None, position_only: bool | None = None) -> dict:
     """
     Fit a model and write it to ``output``; returns the JSON object of ``ccdmp learn``.
 
@@ -91,8 +91,9 @@ def learn_to_file(mode: str, follower: Source | list, leader: Source | list | No
     (lists for several demonstrations) and, as JSON text, in the model file's ``source``. A
     position-only follower (no quaternion columns) learns no orientation; a position-only leader
     makes the leader frame ``position`` (``leader_frame`` None; another frame is refused: it needs
-    the leader's orientation). ``start_s`` / ``end_s`` cut every demonstration to that time span (s
-    after the later of its two streams' first samples).
+    the leader's orientation). ``position_only`` says so of the followers given as poses in memory
+    (None: from their import reports). ``start_s`` / ``end_s`` cut every demonstration to that time
+    span (s after the later of its two streams' first samples).
     """
     from ccdmp_ros.core.leader_frame import LeaderFrame
     from ccdmp_ros.core.learning import learn_ccdmp_demonstrations
@@ -102,14 +103,9 @@ def learn_to_file(mode: str, follower: Source | list, leader: Source | list | No
     check_parent_folder(output)
     check_not_an_input(output, [(w, _source_path(x)) for w, xs in (("follower", followers), ("leader", leaders))
                                 for x in xs])
-    demos, f_imports, l_imports = [], [], []
-    for f_src, l_src in zip(followers, leaders if leaders else [None] * len(followers)):
-        f, f_import = _read_demonstration(f_src, n_basis, import_options)
-        lead, l_import = (None, None) if l_src is None else _read_demonstration(l_src, n_basis, import_options)
-        demos.append(_cut_pair(f, lead, start_s, end_s, _source_name(f_src)))
-        f_imports.append(f_import)
-        l_imports.append(l_import)
+    demos, f_imports, l_imports = _read_demonstrations(followers, leaders, n_basis, import_options, start_s, end_s)
     follower_only, leader_only = _position_only(f_imports, "follower"), _position_only(l_imports, "leader")
+    follower_only = follower_only if position_only is None else bool(position_only)
     attachment = _attachment(leader_frame, leader_only)
     try:
         model, report = learn_ccdmp_demonstrations(
@@ -125,11 +121,7 @@ def learn_to_file(mode: str, follower: Source | list, leader: Source | list | No
     imported = _imports(f_imports, l_imports)
     source = {"follower": _names(followers), "leader": _names(leaders), "n_basis": n_basis,
               "leader_scaling": leader_scaling, "follower_scaling": follower_scaling}
-    if follower_end != "rest":  # the fit's follower_end_s says where it ended either way
-        source["follower_end"] = follower_end
-    if start_s is not None or end_s is not None:
-        source["cut_s"] = json.dumps([start_s, end_s])
-    source.update((k, json.dumps(v)) for k, v in imported.items())
+    source.update(_choices_record(follower_end, start_s, end_s, imported))
     # exactly the loader's checks before anything is written; an observed leader's implausible
     # primitive is dropped with a note in the report, any other refusal says what to change
     model = runnable_model(model, report)
@@ -137,6 +129,29 @@ def learn_to_file(mode: str, follower: Source | list, leader: Source | list | No
     out = {"model": os.path.abspath(written), "leader_frame": model.leader_frame.to_dict()}
     out.update((k, report[k]) for k in LEARN_RESULT_KEYS if k in report)
     out.update(imported)
+    return out
+
+
+def _read_demonstrations(followers, leaders, n_basis, import_options, start_s, end_s):
+    """Return the demonstrations [(follower, leader)] read and cut, and the followers' and leaders' import reports."""
+    demos, f_imports, l_imports = [], [], []
+    for f_src, l_src in zip(followers, leaders if leaders else [None] * len(followers)):
+        f, f_import = _read_demonstration(f_src, n_basis, import_options)
+        lead, l_import = (None, None) if l_src is None else _read_demonstration(l_src, n_basis, import_options)
+        demos.append(_cut_pair(f, lead, start_s, end_s, _source_name(f_src)))
+        f_imports.append(f_import)
+        l_imports.append(l_import)
+    return demos, f_imports, l_imports
+
+
+def _choices_record(follower_end, start_s, end_s, imported) -> dict:
+    """Return the model file's ``source`` entries for the choices that are not the defaults, and the imports."""
+    out = {}
+    if follower_end != "rest":  # the fit's follower_end_s says where it ended either way
+        out["follower_end"] = follower_end
+    if start_s is not None or end_s is not None:
+        out["cut_s"] = json.dumps([start_s, end_s])
+    out.update((k, json.dumps(v)) for k, v in imported.items())
     return out
 
 
