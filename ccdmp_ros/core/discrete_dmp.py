@@ -380,8 +380,12 @@ class DiscreteDMP(Primitive):
         demonstration plus a blend ``e(t) = -v0 t (1 - t / T_b)^3`` over the first
         ``T_b = max(h, START_MIN_SAMPLES dt)`` (at most ``tau / 2``; ``v0 = dy[0]``): they start
         at rest and take on the demonstrated velocity within ``T_b`` (``e``, ``de/dt`` and
-        ``d^2e/dt^2`` are 0 from ``T_b`` on), so that the forcing term makes the primitive set off
-        as the demonstration does instead of lagging behind it by Eq. 1's homogeneous response
+        ``d^2e/dt^2`` are 0 from ``T_b`` on; a dimension that is at rest at the start by
+        :func:`~ccdmp_ros.core.trajectory.moving_start`, the derivatives' test, has none: tracking
+        noise in ``dy[0]`` asked for an impulse the kernels fit only roughly, 1-2 mm off on a path
+        scaled 3 times), so that the
+        forcing term makes the primitive set off as the demonstration does instead of lagging
+        behind it by Eq. 1's homogeneous response
         (``v0 t exp(-sqrt(K) t / tau)``: 7 cm behind for 1 m/s over 2 s). The blend costs at
         most ``0.105 v0 T_b`` (at ``t = T_b / 4``). A clip that starts at rest has ``v0 = 0``.
 
@@ -396,7 +400,7 @@ class DiscreteDMP(Primitive):
         that pushed the primitive centimetres off its goal, and a moving end 0.2 m past it.
         """
         from ccdmp_ros.core.basis import ridge_weights
-        from ccdmp_ros.core.trajectory import check_times, check_values
+        from ccdmp_ros.core.trajectory import check_times, check_values, moving_start
 
         t = check_times(t, "demonstration times")
         y = check_values(y, t.size, "demonstration positions")
@@ -417,7 +421,9 @@ class DiscreteDMP(Primitive):
         # the targets start at rest and take on the demonstrated velocity within T_b
         T_b = min(max(h, START_MIN_SAMPLES * tau / (t.size - 1)), 0.5 * tau)
         x = np.minimum((t - t[0]) / T_b, 1.0)[:, None]
-        v0 = dy[0]
+        # noise at a start at rest is no motion: only the dimensions the derivatives continued
+        v0 = np.where(moving_start(y, tau / (t.size - 1), round(detail_s * (t.size - 1) / tau) if detail_s else None),
+                      dy[0], 0.0)
         yb = y - v0 * T_b * x * (1.0 - x) ** 3
         dyb = dy - v0 * (1.0 - x) ** 2 * (1.0 - 4.0 * x)
         ddyb = ddy + v0 * (6.0 / T_b) * (1.0 - x) * (1.0 - 2.0 * x)

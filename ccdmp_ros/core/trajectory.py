@@ -24,8 +24,13 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.poses import normalize_poses
 
-__all__ = ["check_times", "check_values", "check_poses", "resample_poses", "derivatives", "DIRECT_WINDOW"]
+__all__ = ["check_times", "check_values", "check_poses", "resample_poses", "derivatives", "DIRECT_WINDOW",
+           "REST_SPEED", "moving_start"]
 
+#: Speed (m/s for positions, rad/s for rotation vectors) under which a demonstration's end is at rest
+#: (:func:`derivatives` with ``hold_ends``): 5 cm/s is a tracker's noise over a derivative window, not
+#: motion (a clip cut out of a handover moves at about 1 m/s at its ends).
+REST_SPEED = 0.05
 #: Longest Savitzky-Golay window (samples) convolved directly; longer ones by FFT. Direct convolution
 #: costs n * window, and the default window grows with the sampling rate (0.1 s): 1e6 samples over
 #: 10 s are a 10001-sample window, 1e10 operations; by FFT it is n log n.
@@ -94,17 +99,18 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
     With ``smoothing_window`` (odd number of samples) a cubic Savitzky-Golay filter smooths the
     noise and differentiates in one pass; without, second-order central differences are used.
     With ``hold_ends`` the signal is extended past each end by one window that continues the
-    end's motion: the least-squares straight line through the window's samples at that end
-    (:func:`_continued`), so that the ends are smoothed with centred windows too instead of
-    extrapolated cubics, which amplify the noise there. A demonstration at rest at an end is
-    extended by rest there (as a discrete demonstration was always assumed to be); one that is
-    cut out of a motion (a tracked clip that starts or ends moving) goes on at the velocity it
-    had, instead of being stopped within half a window, which put a deceleration into ``ddy``
-    that was never demonstrated (and that a discrete DMP's fit, where the features are only
-    ``u ~ 0.01`` at the end, turned into weights of 2e4). A straight line rather than the point
-    reflection about the end sample: a clip that sets off abruptly from near rest (real
-    handovers) keeps its acceleration instead of its odd mirror image (an end sample's noise is
-    not pinned either).
+    end's motion (:func:`_continued`), so that the ends are smoothed with centred windows too
+    instead of extrapolated cubics, which amplify the noise there: per column, the least-squares
+    straight line through the window's samples at that end, or rest at the end's sample where that
+    line's speed is under :data:`REST_SPEED` (a demonstration at rest at an end, as a discrete
+    demonstration was always assumed to be). A clip cut out of a motion (a tracked handover that
+    starts or ends moving) thus goes on at the velocity it had instead of being stopped within
+    half a window, which put a deceleration into ``ddy`` that was never demonstrated (and that a
+    discrete DMP's fit, where the features are only ``u ~ 0.01`` at the end, turned into weights
+    of 2e4). A straight line rather than the point reflection about the end sample: a clip that
+    sets off abruptly from near rest (real handovers) keeps its acceleration instead of its odd
+    mirror image. Rest below the threshold: noise continued as a velocity made a primitive that
+    starts at rest blend into a motion that was not there (0.1-0.4 mm per cm/s).
     With ``periodic`` the samples are one period of a periodic signal and wrap around.
     """
     if periodic:
@@ -117,7 +123,7 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
         w = int(smoothing_window) | 1
         if hold_ends:
             m = min(w, n - 1)  # samples added past each end
-            ext = np.concatenate([_continued(y[:w], m), y, _continued(y[:-w - 1:-1], m)[::-1]])
+            ext = np.concatenate([_continued(y[:w], m, dt), y, _continued(y[:-w - 1:-1], m, dt)[::-1]])
             return _savgol(ext, w, 1, dt, "interp")[m:m + n], _savgol(ext, w, 2, dt, "interp")[m:m + n]
         return _savgol(y, w, 1, dt, "interp"), _savgol(y, w, 2, dt, "interp")
     dy = np.gradient(y, dt, axis=0, edge_order=2)
@@ -125,18 +131,35 @@ def derivatives(y: NDArray[np.float64], dt: float, smoothing_window: int | None 
     return dy, ddy
 
 
-def _continued(window: NDArray[np.float64], m: int) -> NDArray[np.float64]:
+def _continued(window: NDArray[np.float64], m: int, dt: float) -> NDArray[np.float64]:
     """
-    Return the ``m`` samples before ``window`` (w, d) on its least-squares straight line.
+    Return the ``m`` samples before ``window`` (w, d) (its first samples at the end) continuing its motion.
 
-    The line ``a + b k`` through the window's samples ``k = 0 .. w - 1``, at ``k = -m .. -1``
-    (for the end of a signal, pass its last samples reversed and reverse the result).
+    Per column, the least-squares line ``a + b k`` through the window's samples ``k = 0 .. w - 1``,
+    at ``k = -m .. -1``; a column whose slope is under :data:`REST_SPEED` (``|b| / dt``) is at rest
+    there and is held at its first sample instead, as a discrete demonstration's ends always were
+    (tracking noise is no motion to continue). For the end of a signal, pass its last samples
+    reversed and reverse the result.
     """
     w = window.shape[0]
     k = np.arange(w, dtype=float) - (w - 1) / 2.0
     mean = window.mean(axis=0)
     b = (k @ (window - mean)) / float(k @ k)
-    return mean + (np.arange(-m, 0, dtype=float) - (w - 1) / 2.0)[:, None] * b
+    line = mean + (np.arange(-m, 0, dtype=float) - (w - 1) / 2.0)[:, None] * b
+    return np.where(np.abs(b) < REST_SPEED * dt, window[0], line)
+
+
+def moving_start(y: NDArray[np.float64], dt: float, smoothing_window: int | None = None) -> NDArray[np.bool_]:
+    """
+    Return which columns of ``y`` (n, d) move at the first sample, as :func:`derivatives` with ``hold_ends`` decides.
+
+    A column moves when the least-squares line through its first ``smoothing_window`` samples (at
+    least 5) is at least :data:`REST_SPEED` fast.
+    """
+    w = min(max(5, int(smoothing_window or 5) | 1), y.shape[0])
+    k = np.arange(w, dtype=float) - (w - 1) / 2.0
+    b = (k @ (y[:w] - y[:w].mean(axis=0))) / float(k @ k)
+    return np.abs(b) >= REST_SPEED * dt
 
 
 def _savgol(y: NDArray[np.float64], w: int, deriv: int, dt: float, mode: str) -> NDArray[np.float64]:

@@ -26,7 +26,7 @@ import pytest
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.trajectory import (check_poses, check_times, check_values, derivatives, DIRECT_WINDOW,
-                                       resample_poses)
+                                       moving_start, resample_poses, REST_SPEED)
 
 
 def cubic_path(x):
@@ -134,6 +134,9 @@ def test_held_ends_continue_a_moving_end_at_its_velocity_and_a_resting_end_at_re
     y = np.column_stack([0.3 + 1.0 * t, -0.5 * t, np.ones_like(t)])
     dy, ddy = derivatives(y, dt, smoothing_window=window, hold_ends=True)
     assert np.abs(dy - [1.0, -0.5, 0.0]).max() < 1e-9 and np.abs(ddy).max() < 1e-6
+    assert moving_start(y, dt, window).tolist() == [True, True, False]
+    slow = y * [REST_SPEED / 2.0, 0.0, 1.0]  # 2.5 cm/s: noise-level, held at rest
+    assert not moving_start(slow, dt, window).any()
     s = np.clip((t - 4.0) / 2.0, 0.0, 1.0)  # longer at rest than the longest window
     rest = np.column_stack([10 * s ** 3 - 15 * s ** 4 + 6 * s ** 5, 0 * t, 0 * t])  # at rest at both ends
     dy, ddy = derivatives(rest, dt, smoothing_window=window, hold_ends=True)
