@@ -70,7 +70,7 @@ the file                                        at most 4 MiB (checked before re
                                                 :data:`MAX_REACH` (100 m or rad), ``f`` of Eq. 2
                                                 (with the phase ``u``) over the forcing table
                                                 from ``u = 1`` to past the end (learned from
-                                                real handovers: at most 8 with 30 kernels, 15
+                                                real handovers: at most 11 with 30 kernels, 15
                                                 with 60, with last weights up to 540 K);
                                                 periodic (``f`` a
                                                 convex combination of the weights): each
@@ -460,7 +460,7 @@ def check_reach(path: str, prim: DiscreteDMP) -> None:
     raw ``|w| / K``: the forcing term multiplies the weights by the phase ``u``, which is
     ``exp(-alpha) = 0.01`` at the end, so a learned model's last weights are about 100 times the
     force they exert (30-kernel fits of real handover clips have weights of up to 5e4 with
-    K = 156.25 and a reach of at most 8 m). The refusal names ``path.weights`` and the dimension.
+    K = 156.25 and a reach of at most 11 m). The refusal names ``path.weights`` and the dimension.
     """
     reach, at = prim.forcing_reach()
     k = int(np.argmax(reach))
