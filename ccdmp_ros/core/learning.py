@@ -44,7 +44,8 @@ __all__ = ["learn_ccdmp", "learn_ccdmp_demonstrations", "MAX_DEMONSTRATIONS", "f
            "pose_rmse", "jitter_limit", "rest_onset", "closest_approach", "cut_demonstration", "PoseSamples",
            "MAX_DEFAULT_SMOOTHING_S",
            "MAX_RMSE_M",
-           "MAX_RMSE_DEG", "FOLLOWER_ENDS", "REST_RADIUS_M", "REST_MIN_S", "REST_MIN_SHARE", "REST_OUTLIERS"]
+           "MAX_RMSE_DEG", "FOLLOWER_ENDS", "REST_RADIUS_M", "REST_MIN_S", "REST_MIN_SHARE", "REST_OUTLIERS",
+           "REST_SPEED_M_S", "REST_MAX_RADIUS_M"]
 
 #: A demonstration: sample times (n,) in seconds and global poses (n, 7) ``x y z qx qy qz qw``.
 PoseSamples = tuple[ArrayLike, ArrayLike]
@@ -64,6 +65,11 @@ REST_MIN_S = 0.3
 REST_MIN_SHARE = 0.1
 #: Share of the rest's samples that may lie outside the radius (tracking jumps, a tremor).
 REST_OUTLIERS = 0.1
+#: A clip whose follower still moves faster than this at its end (m/s, the slope of its last
+#: :data:`REST_MIN_S`) does not end at rest: a noisy hold drifts by a few cm/s, a moving end by 1 m/s ...
+REST_SPEED_M_S = 0.15
+#: ... and a rest is never wider than this (m).
+REST_MAX_RADIUS_M = 0.1
 #: A reproduction worse than this is a wrong model, refused rather than saved.
 MAX_RMSE_M = 0.05
 MAX_RMSE_DEG = 10.0
@@ -110,6 +116,8 @@ def rest_onset(t: NDArray[np.float64], positions: NDArray[np.float64]) -> tuple[
     starts at the first sample within ``r`` of ``p_e`` from which on at most :data:`REST_OUTLIERS` of
     the samples lie outside ``r``, and counts only if it lasts :data:`REST_MIN_S` and
     :data:`REST_MIN_SHARE` of the clip (a shorter hold is the slow end of the approach, not a rest).
+    A clip still moving at its end (the least-squares speed of its last :data:`REST_MIN_S` above
+    :data:`REST_SPEED_M_S`) has no rest; ``r`` is at most :data:`REST_MAX_RADIUS_M`.
     """
     n = t.size
     dt = float(t[1] - t[0])
@@ -118,9 +126,13 @@ def rest_onset(t: NDArray[np.float64], positions: NDArray[np.float64]) -> tuple[
         return None
     w = max(1, int(round(REST_MIN_S / (3.0 * dt))) | 1)
     smooth = moving_average(positions, w) if w > 1 else positions
+    tail_t = t[-m:] - t[-m:].mean()
+    slope = (tail_t @ (smooth[-m:] - smooth[-m:].mean(axis=0))) / float(tail_t @ tail_t)
+    if float(np.linalg.norm(slope)) > REST_SPEED_M_S:
+        return None  # the clip ends moving: no rest to find
     end = np.median(smooth[-m:], axis=0)
     d = np.linalg.norm(smooth - end, axis=1)
-    r = max(REST_RADIUS_M, 3.0 * float(np.median(d[-m:])))
+    r = min(max(REST_RADIUS_M, 3.0 * float(np.median(d[-m:]))), REST_MAX_RADIUS_M)
     outside = d > r
     # share of the samples from k to the end that are outside the radius
     tail_out = np.cumsum(outside[::-1])[::-1] / np.arange(n, 0, -1)

@@ -85,8 +85,9 @@ VARIANTS = {
     "position, closest, partner clock": ("position", "closest", "partner"),
     "heading, closest": ("heading", "closest", "time"),
 }
-#: The choices for a handed object, the variant the claims judge.
-HANDED_OBJECT = "CCDMP position, closest, partner clock"
+#: The choices for a handed object, the variant the claims judge (and its method name in the results).
+HANDED_VARIANT = "position, closest, partner clock"
+HANDED_OBJECT = f"CCDMP {HANDED_VARIANT}"
 #: Goal speed limits (m/s) whose cost on real receivers is measured: the node's default and the handover config's.
 SPEED_LIMITS = (2.0, 4.0)
 #: How much better than the bar "clearly below it" is.
@@ -342,8 +343,9 @@ def limit_cost(pool, held_out, rate_hz=100.0):
     """
     from ccdmp_ros.core.limits import GoalLimiter
 
-    model = learn(pool[:5], HANDED_OBJECT, position_only=True)
-    _, _, clock = VARIANTS[HANDED_OBJECT]
+    variant = HANDED_VARIANT
+    model = learn(pool[:5], variant, position_only=True)
+    _, _, clock = VARIANTS[variant]
     lags = {v: [] for v in SPEED_LIMITS}
     limited = dict.fromkeys(SPEED_LIMITS, 0)
     ticks = 0
@@ -430,7 +432,7 @@ def _dynamic_claims(r):
               "load and run, and no saved model is refused by the loader",
               share >= 0.95 and d["learned_at_defaults"] == d["runnable_at_defaults"],
               share=share, saved=d["learned_at_defaults"], runnable=d["runnable_at_defaults"]),
-        claim(f"dynamic set: learned from one demonstration ({HANDED_OBJECT[6:]}), the CCDMP's median error at the "
+        claim(f"dynamic set: learned from one demonstration ({HANDED_VARIANT}), the CCDMP's median error at the "
               "handover moment is at most about the minimum-jerk line told where and when (within 10 %)",
               one <= 1.1 * bar, ccdmp_m=one, bar_m=bar),
         claim(f"dynamic set: learned from {' and '.join(str(n) for n in several)} demonstrations, clearly below it "
@@ -515,7 +517,7 @@ def headline(r):
     return (text + f"; dynamic set: {d['runnable_at_defaults']}/{d['motions'] + len(d['unreadable'])} runnable at the "
             "defaults, CCDMP "
             + " / ".join(f"{mm(best[n], 0)}" for n in DEMO_COUNTS)
-            + f" mm from {' / '.join(str(n) for n in DEMO_COUNTS)} demonstrations ({HANDED_OBJECT[6:]}) against "
+            + f" mm from {' / '.join(str(n) for n in DEMO_COUNTS)} demonstrations ({HANDED_VARIANT}) against "
             f"{mm(_dyn(r, 'min-jerk told where and when', 1)['median_error_m'], 0)} mm (min-jerk told where and "
             f"when), {num(d['hand_p99_speed_m_s'], 1)} m/s median p99 hand speed")
 

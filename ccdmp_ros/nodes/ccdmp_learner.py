@@ -46,6 +46,21 @@ leader_scaling : string, default ``rotation``
 follower_scaling : string, default ``approach``
     Spatial scaling of a discrete leader and follower (``approach``, ``uniform``, ``rotation``,
     ``per-axis``, ``none``; see :mod:`ccdmp_ros.core.discrete_dmp`).
+bag_paths : string array, default empty
+    Several demonstrations: the bags learned together, one demonstration each (then ``bag_path``
+    is not used); ``collect_recordings`` true makes every ``record_stop`` append its bag. Set it to
+    ``[]`` to learn from ``bag_path`` alone again.
+collect_recordings : bool, default false
+leader_frame : string, default ``pose``
+    How the follower hangs on the leader (``pose``, ``heading``, ``position``;
+    :mod:`ccdmp_ros.core.leader_frame`).
+leader_cutoff_hz : double, default 0.0
+    Low-pass cut-off of the leader's orientation (0: none).
+follower_end : string, default ``rest``
+    Where the follower's local motion ends (``rest``, ``closest``, ``clip``).
+follower_position_only : bool, default false
+    The follower's stream carries no orientation (a skeleton keypoint published with an identity
+    quaternion): none is learned, the robot keeps its own.
 
 Services (std_srvs/srv/Trigger)
 -------------------------------
@@ -97,10 +112,12 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
+from ccdmp_ros.core.leader_frame import ATTACHMENTS, MAX_CUTOFF_HZ
+from ccdmp_ros.core.learning import FOLLOWER_ENDS
 from ccdmp_ros.io.files import check_inside, ensure_folder, folder_problem
 from ccdmp_ros.ros.executor import node_main
 from ccdmp_ros.ros.parameters import (check_int_range, check_non_empty, check_non_negative, check_one_of, check_topic,
-                                      DescribedParameters, ParamSpec)
+                                      DescribedParameters, ParamSpec, StringListSpec)
 from ccdmp_ros.ros.qos import recording_qos
 
 NODE_NAME = "ccdmp_learner"
@@ -113,6 +130,16 @@ def _model_dir_problem(folder: str) -> str | None:
     """Check of ``model_dir``: a writable folder, or one that can be created (nothing is created here)."""
     problem = folder_problem(folder)
     return None if problem is None else f"must be a writable folder: {problem}"
+
+
+def _check_bag_paths(v) -> str | None:
+    """Check of ``bag_paths``: distinct, non-empty paths (their existence is checked at ``learn``)."""
+    paths = list(v or [])
+    if any(not str(p).strip() for p in paths):
+        return "must not contain an empty path"
+    if len(set(paths)) != len(paths):
+        return "names a bag twice: each bag is one demonstration"
+    return None
 
 
 PARAMS = (
@@ -138,6 +165,18 @@ PARAMS = (
               check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
     ParamSpec("follower_scaling", "approach", "Spatial scaling of a discrete follower in the leader's frame.",
               check_one_of(*SCALING_MODES), constraints=", ".join(SCALING_MODES)),
+    StringListSpec("bag_paths", [], "Bags learned together, one demonstration each (empty: bag_path alone).",
+                   _check_bag_paths, constraints="list of bag folders, .db3 or .mcap files; empty: bag_path"),
+    ParamSpec("collect_recordings", False, "record_stop also appends its bag to bag_paths (several demonstrations).",
+              constraints="true or false"),
+    ParamSpec("leader_frame", "pose", "How the follower hangs on the leader: pose, heading or position.",
+              check_one_of(*ATTACHMENTS), constraints=", ".join(ATTACHMENTS)),
+    ParamSpec("leader_cutoff_hz", 0.0, "Low-pass of the leader's orientation in Hz (0: none).",
+              check_non_negative(MAX_CUTOFF_HZ), constraints=f"0 <= leader_cutoff_hz <= {MAX_CUTOFF_HZ:g}"),
+    ParamSpec("follower_end", "rest", "Where the follower's local motion ends: rest, closest or clip.",
+              check_one_of(*FOLLOWER_ENDS), constraints=", ".join(FOLLOWER_ENDS)),
+    ParamSpec("follower_position_only", False, "The follower was tracked without orientation: none is learned.",
+              constraints="true or false"),
 )
 
 
@@ -286,16 +325,18 @@ class LearnerNode(Node):
         problem = self._learn_problem()
         if problem is not None:
             return False, problem
-        bag, mode = p["bag_path"], p["mode"]
-        leader_topic, follower_topic = self.topics()
+        follower, leader = self._sources()
         try:
             # a made-up name is claimed when written: two learners sharing model_dir never take the same one
-            result = jobs.learn_to_file(mode, follower=f"{bag}:{follower_topic}",
-                                        leader=f"{bag}:{leader_topic}" if leader_topic else None,
+            result = jobs.learn_to_file(p["mode"], follower=follower, leader=leader,
                                         n_basis=p["n_basis"], output=self._output_path(),
                                         leader_scaling=p["leader_scaling"],
                                         follower_scaling=p["follower_scaling"],
-                                        smoothing_s=p["smoothing_s"] or None, new_name=not p["output_path"])
+                                        smoothing_s=p["smoothing_s"] or None, new_name=not p["output_path"],
+                                        leader_frame=p["leader_frame"],
+                                        leader_cutoff_hz=p["leader_cutoff_hz"] or None,
+                                        follower_end=p["follower_end"],
+                                        position_only=p["follower_position_only"] or None)
         except CCDMPError as exc:
             return False, first_line(exc)
         except OSError as exc:  # a file system refusal the checks did not foresee: the reason, no traceback
@@ -310,15 +351,31 @@ class LearnerNode(Node):
         p = self.params
         if self._recording is not None:
             return "a recording is in progress: call /ccdmp_learner/record_stop first"
-        bag = p["bag_path"]
-        if not bag:
+        bags = self._bags()
+        if not bags:
             return "bag_path is empty: record a demonstration or set bag_path"
-        if not os.path.exists(bag):
-            return f"bag {bag!r} does not exist"
+        for bag in bags:
+            if not os.path.exists(bag):
+                return f"bag {bag!r} does not exist"
         if not p["leader_topic"] and p["mode"] != "discrete-periodic":
             return (f"leader_topic is empty, which only mode discrete-periodic supports "
                     f"(decomposition), not {p['mode']}")
         return None
+
+    def _sources(self) -> tuple:
+        """Return the follower and leader sources (``BAG:TOPIC``; lists for several bags, no leader: None)."""
+        bags = self._bags()
+        leader_topic, follower_topic = self.topics()
+        followers = [f"{b}:{follower_topic}" for b in bags]
+        leaders = [f"{b}:{leader_topic}" for b in bags] if leader_topic else None
+        if len(bags) == 1:
+            return followers[0], None if leaders is None else leaders[0]
+        return followers, leaders
+
+    def _bags(self) -> list[str]:
+        """Return the bags to learn from: ``bag_paths`` (one demonstration each), else ``bag_path`` (or none)."""
+        p = self.params
+        return list(p["bag_paths"]) or ([p["bag_path"]] if p["bag_path"] else [])
 
     def _output_path(self) -> str:
         """
@@ -415,6 +472,8 @@ class LearnerNode(Node):
                                     f"nothing written, bag_path unchanged")
             else:
                 self.params.set_parameter("bag_path", rec.path)
+                if self.params["collect_recordings"]:
+                    self.params.set_parameter("bag_paths", [*self.params["bag_paths"], rec.path])
                 response.success = True
                 response.message = json.dumps({"bag": rec.path, "messages": rec.counts,
                                                "duration_s": round(duration, 3)})

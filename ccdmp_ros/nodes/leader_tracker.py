@@ -110,7 +110,8 @@ from ccdmp_ros.ros.executor import node_main, ros_now_s
 from ccdmp_ros.ros.frames import FrameLookup, parse_static_frame
 from ccdmp_ros.ros.parameters import (check_non_empty, check_non_negative, check_positive, check_topic,
                                       check_topic_list, DescribedParameters, MAX_RATE_HZ, MAX_TIMEOUT_S, MIN_RATE_HZ,
-                                      MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, TIMEOUT_CONSTRAINTS)
+                                      MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, StringListSpec,
+                                      TIMEOUT_CONSTRAINTS)
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
 from msg_adapters import accept_pose_stamped, decode_pose_stamped, diagnostic_array, pose_refusal, PoseStampedEncoder
@@ -164,26 +165,6 @@ def check_static_frames(v) -> str | None:
     return None
 
 
-class _StringListSpec(ParamSpec):
-    """
-    A string-array parameter whose default is the empty list.
-
-    An empty default gives rclpy no element type (it would declare a byte array and refuse the
-    strings of a parameter file), so the parameter is dynamically typed and its check keeps it a
-    list of strings; a parameter file's ``[]`` (which rcl reads as "not set") reads as empty.
-    """
-
-    def descriptor(self):
-        """Return the descriptor, dynamically typed."""
-        d = super().descriptor()
-        d.dynamic_typing = True
-        return d
-
-    def coerce(self, value):
-        """Return the value as a list of strings (``[]`` when unset)."""
-        return [] if value is None else [str(v) for v in value]
-
-
 PARAMS = (
     ParamSpec("partner_topics", ["/partner/pose"],
               "Partner PoseStamped topics in priority order; the first fresh one is used.",
@@ -194,11 +175,11 @@ PARAMS = (
     ParamSpec("world_frame", "world",
               "Frame of the output; input poses in other frames are transformed into it.", check_non_empty,
               constraints="non-empty frame id"),
-    _StringListSpec("static_frames", [],
-                    "Poses of other frames in world_frame: 'FRAME x y z qx qy qz qw' per frame; partner poses "
-                    "in these frames are transformed into world_frame.",
-                    check_static_frames,
-                    constraints="list of 'FRAME x y z qx qy qz qw' strings, each frame once"),
+    StringListSpec("static_frames", [],
+                   "Poses of other frames in world_frame: 'FRAME x y z qx qy qz qw' per frame; partner poses "
+                   "in these frames are transformed into world_frame.",
+                   check_static_frames,
+                   constraints="list of 'FRAME x y z qx qy qz qw' strings, each frame once"),
     ParamSpec("rate_hz", 100.0, "Output rate in Hz.", check_positive(MAX_RATE_HZ, MIN_RATE_HZ),
               constraints=RATE_CONSTRAINTS),
     ParamSpec("stale_timeout_s", 0.5,

@@ -46,6 +46,7 @@ from ccdmp_ros.core.errors import CCDMPError
 
 __all__ = [
     "ParamSpec",
+    "StringListSpec",
     "DescribedParameters",
     "check_positive",
     "check_non_negative",
@@ -321,6 +322,33 @@ class DescribedParameters:
         result = self._node.set_parameters([Parameter(name, value=value)])[0]
         if not result.successful:
             raise CCDMPError(result.reason)
+
+
+class StringListSpec(ParamSpec):
+    """
+    A string-array parameter whose default is the empty list.
+
+    An empty default gives rclpy no element type (it would declare a byte array and refuse the
+    strings of a parameter file), so the parameter is dynamically typed and its check keeps it a
+    list of strings; a parameter file's ``[]`` (which rcl reads as "not set") reads as empty.
+    """
+
+    def descriptor(self) -> ParameterDescriptor:
+        """Return the descriptor, dynamically typed."""
+        d = super().descriptor()
+        d.dynamic_typing = True
+        return d
+
+    def reason(self, value) -> str | None:
+        """One-line reason why ``value`` is refused, or None (unset reads as empty)."""
+        if value is not None and (isinstance(value, (str, bytes)) or not hasattr(value, "__len__")
+                                  or not all(isinstance(v, str) for v in value)):
+            return f"{self.name} must be a list of strings, got {value!r}"
+        return super().reason([] if value is None else list(value))
+
+    def coerce(self, value):
+        """Return the value as a list of strings (``[]`` when unset)."""
+        return [] if value is None else [str(v) for v in value]
 
 
 class FloatListSpec(ParamSpec):

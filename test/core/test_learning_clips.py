@@ -263,3 +263,16 @@ def test_a_position_only_follower_keeps_the_orientation_it_starts_with():
     doc["levels"][1]["position_only"] = "yes"
     with pytest.raises(CCDMPError, match="position_only"):
         model_from_dict(doc)
+
+
+def test_a_clip_that_ends_moving_has_no_rest():
+    """Cut out of a reach while the hand still moves at 1-2 m/s: no rest, the whole clip is learned (not 128 mm off)."""
+    t = np.arange(0.0, 2.0 + 1e-9, 1 / 30)
+    leader = poses(np.column_stack([0.8 - 0.3 * t, 0.1 * t, np.full(t.size, 1.0)]))
+    s = min_jerk(0.1 + 0.7 * t / 2.0)[:, None]  # the middle of a reach: moving at both ends
+    local = np.array([-1.2, -0.4, -0.2]) + s * np.array([1.1, 0.4, 0.2])
+    follower = poses(leader[:, :3] + local)
+    follower[:, :3] += np.random.default_rng(0).normal(0.0, 0.002, (t.size, 3))
+    assert rest_onset(t, local) is None
+    _, report = learn_ccdmp("discrete-discrete", (t, follower), (t, leader))
+    assert report["follower_end_s"] == pytest.approx(2.0) and report["rmse_m"] < 0.02

@@ -195,3 +195,76 @@ def test_record_then_learn(learner, tmp_path):
     r = h.trigger("/ccdmp_learner/record_stop")
     assert not r.success and "/silent/pose" in r.message
     assert h.get_params("ccdmp_learner", ["bag_path"]) == [bag]
+
+
+def _shifted_demo_bag(path, shift, goal_offset):
+    """Write the handover with the whole scene moved by ``shift`` and the receiver's end ``goal_offset`` off."""
+    t, leader, follower = handover_demo()
+    s = (t / t[-1])[:, None] ** 2
+    lead = leader.copy()
+    lead[:, :3] += shift
+    fol = follower.copy()
+    fol[:, :3] += shift + s * goal_offset
+    write_pose_bag(path, {"/partner/pose": (t, lead, "world"), "/robot/pose": (t, fol, "world")})
+    return path
+
+
+def test_several_demonstrations_from_bags_and_from_collected_recordings(learner, tmp_path):
+    """``bag_paths``: one model from three bags, its spread and each one's errors; the learning choices reach it."""
+    h, proc = learner
+    offsets = [np.array([0.01, 0.0, 0.0]), np.array([-0.01, 0.005, 0.0]), np.array([0.0, -0.005, 0.01])]
+    bags = [_shifted_demo_bag(str(tmp_path / f"demo{i}"), np.array([0.1 * i, -0.05 * i, 0.0]), off)
+            for i, off in enumerate(offsets)]
+    output = tmp_path / "models" / "several.yaml"
+    results = h.set_params("ccdmp_learner", {"bag_paths": bags, "output_path": str(output),
+                                             "leader_frame": "heading", "follower_end": "clip"})
+    assert all(r.successful for r in results), [r.reason for r in results]
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    res = json.loads(r.message)
+    assert res["demonstrations"] == 3 and len(res["per_demonstration"]) == 3
+    rms = float(np.sqrt(np.mean(np.sum((np.array(offsets) - np.mean(offsets, axis=0)) ** 2, axis=1))))
+    assert res["spread_end_m"] == pytest.approx(rms, abs=0.003)
+    assert res["leader_frame"]["attachment"] == "heading"
+    from ccdmp_ros.io.model_file import load_model
+
+    model = load_model(str(output))
+    t, leader, follower = handover_demo()
+    f, _, _ = model.rollout(t, leader_poses=leader, follower_start=follower[0])
+    # the mean of the three receivers' ends: 8 mm from the demonstrated one, not any single bag's
+    assert np.linalg.norm(f[-1, :3] - (follower[-1, :3] + np.mean(offsets, axis=0))) < 0.004
+    # a bag named twice, and one that is not there
+    (res_dup,) = h.set_params("ccdmp_learner", {"bag_paths": [bags[0], bags[0]]})
+    assert not res_dup.successful and "twice" in res_dup.reason
+    h.set_params("ccdmp_learner", {"bag_paths": [bags[0], str(tmp_path / "missing")]})
+    r = h.trigger("/ccdmp_learner/learn")
+    assert not r.success and "missing" in r.message and "does not exist" in r.message
+
+
+def test_collected_recordings_learn_together(learner, tmp_path):
+    """``collect_recordings``: two record_start/record_stop before one learn give a model of two demonstrations."""
+    h, proc = learner
+    assert all(r.successful for r in h.set_params("ccdmp_learner", {"collect_recordings": True}))
+    pa = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
+    pr = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
+    recorded = []
+    for shift in (0.0, 0.05):
+        assert h.trigger("/ccdmp_learner/record_start").success
+        assert h.wait_for(lambda: pa.get_subscription_count() >= 1 and pr.get_subscription_count() >= 1, 20)
+        t, leader, follower = handover_demo(duration=1.0)
+        base = time.time()
+        t0 = time.monotonic()
+        for k in range(len(t)):
+            pa.publish(pose_to_pose_stamped(leader[k] + [shift, 0, 0, 0, 0, 0, 0], base + t[k], "world"))
+            pr.publish(pose_to_pose_stamped(follower[k] + [shift, 0, 0, 0, 0, 0, 0], base + t[k], "world"))
+            time.sleep(max(0.0, t0 + (k + 1) * 0.01 - time.monotonic()))
+        time.sleep(0.3)
+        r = h.trigger("/ccdmp_learner/record_stop")
+        assert r.success, r.message
+        recorded.append(json.loads(r.message)["bag"])
+    (paths,) = h.get_params("ccdmp_learner", ["bag_paths"])
+    assert list(paths) == recorded
+    h.set_params("ccdmp_learner", {"output_path": str(tmp_path / "models" / "two.yaml")})
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    assert json.loads(r.message)["demonstrations"] == 2
