@@ -34,6 +34,11 @@
     autostart: true
     stale_timeout_s: 0.3          # lose the partner's hand for 0.3 s: the robot pauses
     wait_for_subscriber: true
+    # A human receiver's reach: real receivers' hands move at up to 3.6 m/s (median of the clips' 99th
+    # percentiles, dynamic handover dataset; KTH 2.1 m/s). At the node's default 2 m/s the goal lagged the
+    # CCDMP by 333 mm at the 95th percentile on held-out real partners, at 4 m/s by 2 mm (experiment
+    # real_handovers). Lower it for an arm that cannot follow: the goal then lags, straight, never overshoots.
+    max_linear_speed: 4.0
 
 /**/ccdmp_learner:
   ros__parameters:

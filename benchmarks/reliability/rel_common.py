@@ -78,7 +78,14 @@ def learn_handover_model(folder: str) -> str:
 
 
 def node_cmd(module: str, **params) -> list:
-    """``python -m ccdmp_ros.nodes.<module> --ros-args --params-file config/handover.yaml -p k:=v ...``."""
+    """
+    ``python -m ccdmp_ros.nodes.<module> --ros-args --params-file config/handover.yaml -p k:=v ...``.
+
+    The ccdmp node runs at the node's default :data:`MAX_LINEAR_SPEED` (the handover config ships a
+    human receiver's 4 m/s): the limits these scripts check the goal steps against.
+    """
+    if module == "ccdmp_node":
+        params = {"max_linear_speed": MAX_LINEAR_SPEED, **params}
     cmd = [sys.executable, "-m", f"ccdmp_ros.nodes.{module}", "--ros-args", "--params-file", CONFIG]
     for k, v in params.items():
         cmd += ["-p", f"{k}:={v}"]

@@ -61,6 +61,10 @@ follower_end : string, default ``rest``
 follower_position_only : bool, default false
     The follower's stream carries no orientation (a skeleton keypoint published with an identity
     quaternion): none is learned, the robot keeps its own.
+clean_recordings : bool, default false
+    Clean the bags' pose streams as :mod:`ccdmp_ros.io.recordings` cleans a motion-capture export
+    (dropouts and re-sent frames filled up to 0.1 s, tracking jumps above 10 m/s dropped); the
+    import reports are then ``follower_import`` / ``leader_import`` in the answer.
 
 Services (std_srvs/srv/Trigger)
 -------------------------------
@@ -115,6 +119,7 @@ from ccdmp_ros.core.errors import CCDMPError, first_line
 from ccdmp_ros.core.leader_frame import ATTACHMENTS, MAX_CUTOFF_HZ
 from ccdmp_ros.core.learning import FOLLOWER_ENDS
 from ccdmp_ros.io.files import check_inside, ensure_folder, folder_problem
+from ccdmp_ros.io.recordings import ImportOptions
 from ccdmp_ros.ros.executor import node_main
 from ccdmp_ros.ros.parameters import (check_int_range, check_non_empty, check_non_negative, check_one_of, check_topic,
                                       DescribedParameters, ParamSpec, StringListSpec)
@@ -177,6 +182,8 @@ PARAMS = (
               check_one_of(*FOLLOWER_ENDS), constraints=", ".join(FOLLOWER_ENDS)),
     ParamSpec("follower_position_only", False, "The follower was tracked without orientation: none is learned.",
               constraints="true or false"),
+    ParamSpec("clean_recordings", False, "Clean the bags' pose streams as motion capture (dropouts, re-sent "
+              "frames, tracking jumps; the import's default bounds).", constraints="true or false"),
 )
 
 
@@ -336,7 +343,8 @@ class LearnerNode(Node):
                                         leader_frame=p["leader_frame"],
                                         leader_cutoff_hz=p["leader_cutoff_hz"] or None,
                                         follower_end=p["follower_end"],
-                                        position_only=p["follower_position_only"] or None)
+                                        position_only=p["follower_position_only"] or None,
+                                        import_options=ImportOptions(clean=True) if p["clean_recordings"] else None)
         except CCDMPError as exc:
             return False, first_line(exc)
         except OSError as exc:  # a file system refusal the checks did not foresee: the reason, no traceback

@@ -268,3 +268,21 @@ def test_collected_recordings_learn_together(learner, tmp_path):
     r = h.trigger("/ccdmp_learner/learn")
     assert r.success, r.message + process_output(proc)
     assert json.loads(r.message)["demonstrations"] == 2
+
+
+def test_clean_recordings_drops_a_tracking_jump(learner, tmp_path):
+    """A follower bag with one sample 0.5 m off (a swapped marker): with clean_recordings it is dropped and said so."""
+    t, leader, follower = handover_demo()
+    jumped = follower.copy()
+    jumped[100, :3] += [0.5, 0.0, 0.0]
+    bag = str(tmp_path / "jump")
+    write_pose_bag(bag, {"/partner/pose": (t, leader, "world"), "/robot/pose": (t, jumped, "world")})
+    output = tmp_path / "models" / "clean.yaml"
+    h, proc = learner
+    params = {"bag_path": bag, "output_path": str(output), "clean_recordings": True}
+    assert all(r.successful for r in h.set_params("ccdmp_learner", params))
+    r = h.trigger("/ccdmp_learner/learn")
+    assert r.success, r.message + process_output(proc)
+    res = json.loads(r.message)
+    assert res["follower_import"]["jumps_dropped"] == 1 and res["leader_import"]["jumps_dropped"] == 0
+    check_handover_model(str(output))
