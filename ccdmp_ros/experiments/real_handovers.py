@@ -88,6 +88,8 @@ VARIANTS = {
 #: The choices for a handed object, the variant the claims judge (and its method name in the results).
 HANDED_VARIANT = "position, closest, partner clock"
 HANDED_OBJECT = f"CCDMP {HANDED_VARIANT}"
+#: Partners' pace relative to the model's (its follower duration over the partner's handover time), in bins.
+PACE_BINS = {"slower": (0.7, 0.9), "alike": (0.9, 1.1), "faster": (1.1, 1.6)}
 #: Goal speed limits (m/s) whose cost on real receivers is measured: the node's default and the handover config's.
 SPEED_LIMITS = (2.0, 4.0)
 #: How much better than the bar "clearly below it" is.
@@ -298,14 +300,21 @@ def _learnability(motions):
 
 
 def _variant_results(pool, held_out):
-    """Return every CCDMP variant's summary per demonstration count on the held-out partners."""
+    """
+    Return every CCDMP variant's summary per demonstration count on the held-out partners.
+
+    Every variant learns from the same draws of demonstrations, so that the variants differ only in
+    their choices. Each run's *pace* is the model's follower duration over the partner's handover
+    time (above 1: a faster partner than the demonstrations').
+    """
     rng = np.random.default_rng(SEED + 1)
+    draws = {n: [rng.choice(len(pool), size=min(n, len(pool)), replace=False) for _ in range(DRAWS[n])]
+             for n in DEMO_COUNTS}
     results = []
     for variant, (_, _, clock) in VARIANTS.items():
         for n in DEMO_COUNTS:
-            errs, rmses, refused = [], [], 0
-            for _ in range(DRAWS[n]):
-                pick = rng.choice(len(pool), size=min(n, len(pool)), replace=False)
+            errs, rmses, paces, refused = [], [], [], 0
+            for pick in draws[n]:
                 model = learn([pool[i] for i in pick], variant, position_only=True)
                 if model is None:
                     refused += 1
@@ -314,7 +323,9 @@ def _variant_results(pool, held_out):
                     e, r = scores(t, leader, follower, predict(model, clock, t, leader, follower[0]))
                     errs.append(e)
                     rmses.append(r)
-            results.append(_summary(f"CCDMP {variant}", n, errs, rmses, refused=refused))
+                    moment = float(t[handover_moment(t, leader, follower)])
+                    paces.append(model.levels[1].duration / max(moment, 1e-3))
+            results.append(_summary(f"CCDMP {variant}", n, errs, rmses, refused=refused, paces=paces))
     return results
 
 
@@ -366,14 +377,21 @@ def limit_cost(pool, held_out, rate_hz=100.0):
                      "limited_share": limited[v] / max(ticks, 1)} for v in SPEED_LIMITS}
 
 
-def _summary(method, n, errs, rmses, refused=0):
+def _summary(method, n, errs, rmses, refused=0, paces=None):
     e, r = np.asarray(errs, dtype=float), np.asarray(rmses, dtype=float)
     nan = float("nan")
-    return {"method": method, "demonstrations": n, "runs": int(e.size), "refused_models": refused,
-            "median_error_m": float(np.median(e)) if e.size else nan,
-            "p90_error_m": float(np.percentile(e, 90)) if e.size else nan,
-            "median_path_rmse_m": float(np.median(r)) if r.size else nan,
-            "p90_path_rmse_m": float(np.percentile(r, 90)) if r.size else nan}
+    out = {"method": method, "demonstrations": n, "runs": int(e.size), "refused_models": refused,
+           "median_error_m": float(np.median(e)) if e.size else nan,
+           "p90_error_m": float(np.percentile(e, 90)) if e.size else nan,
+           "median_path_rmse_m": float(np.median(r)) if r.size else nan,
+           "p90_path_rmse_m": float(np.percentile(r, 90)) if r.size else nan}
+    if paces is not None:
+        c = np.asarray(paces, dtype=float)
+        for name, (lo, hi) in PACE_BINS.items():
+            inside = (c >= lo) & (c < hi)
+            out[f"median_error_{name}_m"] = float(np.median(e[inside])) if inside.any() else nan
+            out[f"runs_{name}"] = int(inside.sum())
+    return out
 
 
 def compute(data=None):
@@ -440,7 +458,29 @@ def _dynamic_claims(r):
               ccdmp_m=several, bar_m=bar),
         claim("dynamic set: the partner clock is no worse than the time clock (median and p90, within 2 %)",
               not worse, worse_at=worse),
+        _pace_claim(r),
     ]
+
+
+def _pace_claim(r):
+    """
+    Judge the partner clock against the time clock per pace bin.
+
+    No worse in any bin (within 2 %), and below it for faster partners, where a time clock arrives late;
+    a slower partner is met alike by both at the handover moment (a follower that arrives early waits
+    on the object).
+    """
+    values, ok = {}, True
+    for n in DEMO_COUNTS:
+        part, timed = _dyn(r, HANDED_OBJECT, n), _dyn(r, "CCDMP position, closest", n)
+        for name in PACE_BINS:
+            a, b = part[f"median_error_{name}_m"], timed[f"median_error_{name}_m"]
+            values[f"{n}_{name}"] = [a, b]
+            if np.isfinite(a) and np.isfinite(b):
+                ok &= a <= b * (1.0 if name == "faster" else 1.02)
+    return claim("dynamic set: per partner pace (0.7-0.9, 0.9-1.1, 1.1-1.6 of the model's), the partner clock's "
+                 "median error is no worse than the time clock's (within 2 %) and below it for faster partners",
+                 ok, partner_vs_time_m=values)
 
 
 def _worse(a, b):
