@@ -254,7 +254,10 @@ def compare(model, bag_t, bag_poses, leader, goals):
     row = {"goals": int(len(G)), "duration_s": float(e[-1]),
            "held_before_bag_s": float(np.median(lag) - stamp[0]),
            "delivery_spread_ms": float(1e3 * (np.percentile(lag, 99) - np.percentile(lag, 1))),
-           "rate_hz": float((len(G) - 1) / e[-1]),
+           # the node's tick rate: its stamps' median period (the ticks it says it ran); what arrived is
+           # delivered_hz (a probe held back on a loaded machine loses goals the node did publish)
+           "rate_hz": float(1.0 / np.median(np.diff(stamp))),
+           "delivered_hz": float((len(G) - 1) / e[-1]),
            "local_max_error_m": float(local_err.max()),
            "node_input_age_ms": {"p50": float(1e3 * np.nanmedian(age)), "max": float(1e3 * np.nanmax(age))},
            "global_max_error_m": float(glob.max()), "global_max_error_at_s": float(e[np.argmax(glob)]),
