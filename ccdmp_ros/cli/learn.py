@@ -25,7 +25,6 @@ from ccdmp_ros.cli.convert import add_import_arguments, import_options as import
 from ccdmp_ros.core.ccdmp import MODES
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 from ccdmp_ros.core.leader_frame import ATTACHMENTS
-from ccdmp_ros.core.learning import FOLLOWER_ENDS
 
 #: Default spatial scaling of a discrete leader: frame independent (it moves in the world).
 LEADER_SCALING = "rotation"
@@ -63,7 +62,9 @@ def add_arguments(parser):
     parser.add_argument("--leader-cutoff", type=float, metavar="HZ",
                         help="low-pass the leader's orientation at HZ before it becomes the follower's frame "
                              "(removes tracking noise, delays the frame by about 1/(2 pi HZ) s)")
-    parser.add_argument("--follower-end", choices=FOLLOWER_ENDS, default="rest",
+    # no choices=: core.learning (scipy) is imported only when a verb learns; learn_ccdmp refuses
+    # anything but its FOLLOWER_ENDS in one line
+    parser.add_argument("--follower-end", default="rest", metavar="END",
                         help="where the follower's local motion ends: rest (where it comes to rest in the leader's "
                              "frame, default), closest (where it comes closest to the leader: a tracked hand that "
                              "takes an object), clip (the end of the clip)")

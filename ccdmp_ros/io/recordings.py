@@ -114,7 +114,6 @@ import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import PchipInterpolator
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
@@ -563,6 +562,8 @@ def _filled(t: NDArray, p: NDArray, idx: NDArray, first: int, last: int, positio
     """Return the poses of rows ``first..last`` with the missing ones interpolated (PCHIP, slerp)."""
     tt = t[first:last + 1]
     out = np.empty((tt.size, 7))
+    from scipy.interpolate import PchipInterpolator  # here: the command line reads this module's defaults
+
     out[:, :3] = PchipInterpolator(t[idx], p[idx, :3], axis=0)(tt)
     if position_only:
         out[:, 3:] = _IDENTITY_Q

@@ -257,10 +257,6 @@ def test_cli_learn_leader_frame_follower_end_and_cut(files, tmp_path, capsys):
     dt = float(files["t"][1] - files["t"][0])
     assert res["samples"] == pytest.approx(2.0 / dt + 1, abs=1)
     for extra, words in ((["--leader-cutoff", "0"], ("cut-off",)), (["--start", "-1"], ("start",)),
-                         (["--start", "2.9", "--end", "1"], ("keeps",)), (["--follower-end", "goal"], ("invalid",))):
-        if extra[0] == "--follower-end":
-            with pytest.raises(SystemExit):
-                main([*base, *extra])
-            assert "invalid choice" in capsys.readouterr().err
-            continue
+                         (["--start", "2.9", "--end", "1"], ("keeps",)),
+                         (["--follower-end", "goal"], ("follower end", "rest, closest, clip"))):
         refused_in_process(capsys, [*base, *extra], "learn", *words)

@@ -17,6 +17,8 @@
 import argparse
 import importlib
 import json
+import subprocess
+import sys
 
 import pytest
 
@@ -160,3 +162,12 @@ def test_an_unexpected_failure_is_one_line_too(monkeypatch, capsys):
     monkeypatch.setenv("CCDMP_DEBUG", "1")
     with pytest.raises(RuntimeError):
         cli.main(["bag", "info", "x"])
+
+
+def test_the_command_line_starts_without_scipy():
+    """Every ``ccdmp`` call builds every verb's parser: scipy (0.5 s) is imported only by a verb that needs it."""
+    code = ("import sys\nfrom ccdmp_ros.cli import main\n"
+            "try:\n    main(['learn', '--help'])\nexcept SystemExit:\n    pass\n"
+            "assert 'scipy' not in sys.modules, sorted(m for m in sys.modules if m.startswith('scipy'))[:3]\n")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stderr

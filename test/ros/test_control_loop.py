@@ -77,17 +77,37 @@ def test_deadlines_are_phase_locked_and_hold_the_rate(node):
 
 
 def test_a_stall_longer_than_a_period_skips_instead_of_bursting(node):
+    """
+    A 200 ms stall at 100 Hz: the ticks due in it are skipped, not run back to back to catch up.
+
+    Judged on the deadlines each tick served and how late it ran on the node's clock (the loop's
+    decisions), not on wall-clock gaps between ticks: a loaded machine that holds the process 10-20 ms
+    makes one tick late and the next (already due, as with rcl timers) follow it closely.
+    """
     n = node()
-    fired = []
-    loop = ControlLoop(n, 100.0, lambda: fired.append(time.monotonic_ns()))
+    clock = n.get_clock()
+    fired = []  # (the deadline the tick served, when it ran on the node's clock), ns
+    loop = ControlLoop(n, 100.0, lambda: fired.append((loop.next_ns, clock.now().nanoseconds)))
     loop.take_over()
     run_polls(loop, 1.0, stall_at=0.3, stall_s=0.2)
-    gaps = [(b - a) / 1e6 for a, b in zip(fired, fired[1:])]
-    # no burst: after the 200 ms stall ticks resume at the period, never back to back
-    assert min(gaps) > 5.0, min(gaps)
-    assert max(gaps) >= 150.0
-    # the ~20 ticks of the stall are skipped, the others kept
-    assert 70 <= len(fired) <= 85, len(fired)
+    deadlines = np.array([d for d, _ in fired])
+    late = np.array([t for _, t in fired]) - deadlines
+    steps = np.diff(deadlines)
+    period = 10_000_000
+    # on the grid, one period apart, except where a tick ran two periods late or more: then skipped
+    far_behind = late[:-1] >= 2 * period
+    assert np.all((steps == period) | (far_behind & (steps > period))), (steps[steps != period], late)
+    # no burst: never two ticks in a row a period late or more (a catching-up loop serves every missed
+    # deadline, each late, one after the other)
+    assert not np.any((late[:-1] >= period) & (late[1:] >= period)), late
+    # the stall shows as one skip of at least 15 periods (200 ms, less what the poll slept)
+    assert steps.max() >= 15 * period, steps.max()
+    # the ~20 ticks of the stall are skipped, the others kept: every period the deadlines span and
+    # the loop did not skip ran a tick
+    spanned = (deadlines[-1] - deadlines[0]) // period + 1
+    skipped = int(np.sum(steps // period - 1))
+    assert len(fired) == spanned - skipped and skipped >= 15, (len(fired), spanned, skipped)
+    assert 70 <= len(fired) + (skipped - 20 if skipped > 20 else 0) <= 85, (len(fired), skipped)
 
 
 def test_sim_time_keeps_the_rclpy_timer(node):
