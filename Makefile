@@ -25,13 +25,15 @@ demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
 # The whole suite, in TEST_WORKERS processes (pytest-xdist; two: a third loaded these two cores enough
-# to hold the system runs' processes for 0.3 s). A test file stays on one worker (the nodes a module
-# starts are shared by its tests) and the system runs share one (test/conftest.py). The slowest tests
-# are listed.
+# to hold the system runs' processes for 0.3 s), then the `solo` tests alone, one at a time (the system
+# runs over DDS, whose timing another worker's tests disturbed). A test file stays on one worker (the
+# nodes a module starts are shared by its tests). The slowest tests are listed.
 TEST_WORKERS ?= 2
 test: $(STAMP)
-	logs=$$(mktemp -d); ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 test; \
-	  rc=$$?; rm -rf "$$logs"; exit $$rc
+	logs=$$(mktemp -d); \
+	  ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 -m "not solo" test; \
+	  rc1=$$?; ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=10 -m solo test; rc2=$$?; \
+	  rm -rf "$$logs"; [ $$rc1 -eq 0 ] && [ $$rc2 -eq 0 ]
 
 # The quick inner loop: no DDS, nothing slow (the core, io, msg_adapters and the command line's files).
 .PHONY: test-quick

@@ -86,10 +86,13 @@ def pytest_collection_modifyitems(config, items):
     """
     Run the folders in :data:`RUN_ORDER` (a stable sort: the order within a file is kept), and group them.
 
-    For pytest-xdist's ``--dist loadgroup`` (``make test``): a file's tests stay on one worker (its
-    module's nodes are started once), and the system runs (each several node processes, a player, a
-    recorder) all on one worker, one after the other: two of them at once loaded these two cores
-    enough that DDS matching a new participant held a publisher for 0.3 s.
+    For pytest-xdist's ``--dist loadgroup``: a file's tests stay on one worker (its module's nodes are
+    started once), and the system runs (each several node processes, a player, a recorder) all on one
+    worker, one after the other: two of them at once loaded these two cores enough that DDS matching
+    a new participant held a publisher for 0.3 s. The system runs over DDS are also marked ``solo``:
+    ``make test`` runs them after the others, with the machine to themselves (beside another worker's
+    tests a node process was held 0.3 s, a best-effort tracker lost a fifth of a bag, a probe missed
+    the leader poses it attributes goals to: in two of three idle runs).
     """
     root = os.path.dirname(os.path.abspath(__file__))
 
@@ -100,3 +103,6 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         group = "system" if folder(item) == "system" else os.path.relpath(str(item.path), root)
         item.add_marker(pytest.mark.xdist_group(group))
+        if folder(item) == "system" and item.get_closest_marker("dds") is not None:
+            # several node processes whose timing the test measures: make test runs these alone
+            item.add_marker(pytest.mark.solo)

@@ -348,6 +348,7 @@ def partner_bag(path, t0=1000.0, duration=1.5, rate_hz=100.0):
     return t, poses
 
 
+@pytest.mark.solo  # a best-effort tracker fed by a player: beside another worker it lost a fifth of a pass
 def test_bag_played_twice_is_followed_twice(harness, tmp_path):
     """``ccdmp play`` of the same bag twice: the tracker's output follows the partner both times."""
     h = harness
