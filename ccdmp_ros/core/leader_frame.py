@@ -56,13 +56,18 @@ from numpy.typing import ArrayLike, NDArray
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 
-__all__ = ["LeaderFrame", "ATTACHMENTS", "POSE", "HEADING", "POSITION", "MAX_CUTOFF_HZ"]
+__all__ = ["LeaderFrame", "ATTACHMENTS", "POSE", "HEADING", "POSITION", "MAX_CUTOFF_HZ", "FOLLOWER_ENDS"]
 
 POSE = "pose"
 HEADING = "heading"
 POSITION = "position"
 #: The ways a follower can hang on its leader (see the module docstring).
 ATTACHMENTS = (POSE, HEADING, POSITION)
+#: Where a discrete follower's local motion in this frame ends (:func:`ccdmp_ros.core.learning.learn_ccdmp`):
+#: where it comes to rest, where it comes closest to the leader, or the clip's end. Here, with the other
+#: choices of how a follower relates to its leader, so that the nodes and the command line name them
+#: without importing the learning (scipy: 1.4 s of a learner's start-up).
+FOLLOWER_ENDS = ("rest", "closest", "clip")
 #: Highest accepted cut-off of the orientation filter (Hz); above it the filter does nothing at
 #: the rates a leader is tracked at.
 MAX_CUTOFF_HZ = 1000.0

@@ -33,7 +33,7 @@ from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.ccdmp import AmplitudeProfile, CCDMP, Level, MODES, TempoProfile
 from ccdmp_ros.core.decomposition import average_period, decompose, dominant_frequency, moving_average
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.leader_frame import LeaderFrame
+from ccdmp_ros.core.leader_frame import FOLLOWER_ENDS, LeaderFrame
 from ccdmp_ros.core.pose_dmp import (largest_turn_deg, MAX_TURN_DEG, mean_quaternion, PosePrimitive,
                                      unwrap_rotation_vectors)
 from ccdmp_ros.core.poses import angle_between, to_frame
@@ -53,9 +53,6 @@ PoseSamples = tuple[ArrayLike, ArrayLike]
 
 #: Longest default Savitzky-Golay window (s): 2 % of a long demonstration would flatten its details.
 MAX_DEFAULT_SMOOTHING_S = 0.1
-#: Where a discrete follower's local motion ends: where it comes to rest in the leader's frame, where it comes
-#: closest to the leader, or the clip's end.
-FOLLOWER_ENDS = ("rest", "closest", "clip")
 #: A follower is at rest in the leader's frame when it stays within this distance (m) of where it
 #: ends (at least; more when its tracking noise there is larger, :func:`rest_onset`) ...
 REST_RADIUS_M = 0.001
@@ -124,8 +121,7 @@ def rest_onset(t: NDArray[np.float64], positions: NDArray[np.float64]) -> tuple[
     m = max(5, int(round(REST_MIN_S / dt)))
     if n < 2 * m:
         return None
-    w = max(1, int(round(REST_MIN_S / (3.0 * dt))) | 1)
-    smooth = moving_average(positions, w) if w > 1 else positions
+    smooth = _averaged(dt, positions)
     tail_t = t[-m:] - t[-m:].mean()
     slope = (tail_t @ (smooth[-m:] - smooth[-m:].mean(axis=0))) / float(tail_t @ tail_t)
     if float(np.linalg.norm(slope)) > REST_SPEED_M_S:
@@ -358,10 +354,13 @@ def closest_approach(t: NDArray[np.float64], positions: NDArray[np.float64]) -> 
     The local positions (n, 3) are averaged over a centred window of ``REST_MIN_S / 3`` first, so that a
     tracking jump does not make the moment: a receiver's hand takes the object where it comes closest.
     """
-    dt = float(t[1] - t[0])
+    return int(np.argmin(np.linalg.norm(_averaged(float(t[1] - t[0]), positions), axis=1)))
+
+
+def _averaged(dt: float, positions: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Return positions (n, 3) sampled ``dt`` apart averaged over a centred window of ``REST_MIN_S / 3``."""
     w = max(1, int(round(REST_MIN_S / (3.0 * dt))) | 1)
-    smooth = moving_average(positions, w) if w > 1 and positions.shape[0] > w else positions
-    return int(np.argmin(np.linalg.norm(smooth, axis=1)))
+    return moving_average(positions, w) if 1 < w < positions.shape[0] else positions
 
 
 #: Largest number of demonstrations one model is fitted to.

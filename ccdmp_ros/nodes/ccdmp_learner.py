@@ -116,8 +116,7 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.discrete_dmp import SCALING_MODES
 from ccdmp_ros.core.errors import CCDMPError, first_line
-from ccdmp_ros.core.leader_frame import ATTACHMENTS, MAX_CUTOFF_HZ
-from ccdmp_ros.core.learning import FOLLOWER_ENDS
+from ccdmp_ros.core.leader_frame import ATTACHMENTS, FOLLOWER_ENDS, MAX_CUTOFF_HZ
 from ccdmp_ros.io.files import check_inside, ensure_folder, folder_problem
 from ccdmp_ros.io.recordings import ImportOptions
 from ccdmp_ros.ros.executor import node_main
