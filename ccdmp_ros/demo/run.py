@@ -175,6 +175,10 @@ def run_nodes(out: Path, env: dict, demo_bag: Path) -> Live:
         probe.children = children
         probe.wait(lambda: SERVICES <= _services(probe.node), 30.0, "the nodes' services", children)
         learn, reload_msg = learn_and_load(probe, demo_bag, out / "model.yaml")
+        # the clients of the run's services made now: a new client is a discovery in every process, and
+        # one made while the partner streams was followed by a tracker silent for a third of a second
+        for service in ("/ccdmp/start", "/ccdmp/stop"):
+            probe.session.wait_for_service(service)
         recorder = Recorder(out / "run", RUN_TOPICS)
         recorder.start()
         wait_for_readers(probe, recorder)

@@ -243,6 +243,7 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
             quiet_leader = any(a < gap[1] and gap[0] < b for a, b in leader_gaps)
             return paused and resumed and not quiet_leader
 
+        silences = {}
         for name, arrivals in (("leader", la), ("goals", ga)):
             # a new partner process whose first poses come, then stop for a while as DDS matches it to
             # its other readers (its publish() held ~0.3 s), has not yet come back: one restart silence
@@ -254,7 +255,7 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
             assert len(found) == 2, (name, [(a - t_stop, b - t_stop) for a, b in found], t_cont - t_stop,
                                      t_kill - t_stop, [(t - t_stop, text) for t, text in said],
                                      process_output(node)[-2000:])
-            freeze, restart = found
+            freeze, restart = silences[name] = found
             # each begins within stale_timeout_s (and a tick or two) of the fault, ends after the partner is back
             assert 0 < freeze[0] - t_stop < STALE_S + 0.1 and freeze[1] > t_cont, (name, freeze, t_stop, t_cont)
             assert 0 < restart[0] - t_kill < STALE_S + 0.1, (name, restart, t_kill)
@@ -270,11 +271,12 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
         assert np.all(k >= 0)
         age = ga - fresh[k]
         assert age.max() < STALE_S + 0.05, f"a goal {age.max():.3f} s after the partner's last new pose"
-        freeze_goal, restart_goal = gaps(ga, 0.1)
+        # the two fault silences of the goals (an announced late pause left out, as above)
+        freeze_goal, restart_goal = silences["goals"]
         stop_after = freeze_goal[0] - t_stop
         # ... and resume by themselves, soon after the partner is back
         resume_freeze = freeze_goal[1] - t_cont
-        resume_restart = restart_goal[1] - gaps(la, 0.1)[1][1]
+        resume_restart = restart_goal[1] - silences["leader"][1][1]
         assert resume_freeze < 0.3 and resume_restart < 0.3, (resume_freeze, resume_restart)
         # the new process's stamps (from 1000 s) are taken: the tracker restarted its ordering
         assert np.all(np.array([r[1] for r in lp if r[0] > restart[1]]) < 2000.0)
