@@ -55,6 +55,7 @@ __all__ = [
     "poses_to_path",
     "text_message",
     "accept_pose_stamped",
+    "accept_pose_stamped_in",
     "decode_pose_stamped",
     "check_pose",
     "pose_refusal",
@@ -408,5 +409,5 @@ def text_message(text: str):
 
 
 # serialized messages for the high-rate streams (see msg_adapters.cdr)
-from msg_adapters.cdr import (accept_pose_stamped, decode_pose_stamped, Float64ArrayEncoder,  # noqa: E402
-                              PoseStampedEncoder, TwistStampedEncoder)
+from msg_adapters.cdr import (accept_pose_stamped, accept_pose_stamped_in, decode_pose_stamped,  # noqa: E402
+                              Float64ArrayEncoder, PoseStampedEncoder, TwistStampedEncoder)

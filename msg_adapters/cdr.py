@@ -122,19 +122,30 @@ def accept_pose_stamped(raw, out, frame_id: bytes):
         A one-line reason.
 
     """
+    stamp_ns, _which, kind, reason = accept_pose_stamped_in(raw, out, (frame_id,))
+    return stamp_ns, kind, reason
+
+
+def accept_pose_stamped_in(raw, out, frame_ids: tuple):
+    """
+    :func:`accept_pose_stamped` for a pose that may be in one of several frames.
+
+    Returns ``(stamp_ns, which, kind, reason)``: ``which`` is the index in ``frame_ids`` (bytes) of
+    the pose's frame, None when it is refused.
+    """
     from msg_adapters import pose_refusal
 
     try:
         stamp_ns, frame = decode_pose_stamped(raw, out)
     except CCDMPError as exc:
-        return None, "malformed", str(exc)
-    if frame != frame_id:
-        return None, "frame", (f"frame_id {frame.decode('utf-8', 'replace')!r} is not "
-                               f"{frame_id.decode('utf-8', 'replace')!r}")
+        return None, None, "malformed", str(exc)
+    if frame not in frame_ids:
+        names = " or ".join(repr(f.decode("utf-8", "replace")) for f in dict.fromkeys(frame_ids))
+        return None, None, "frame", f"frame_id {frame.decode('utf-8', 'replace')!r} is not {names}"
     kind, reason = pose_refusal(out)
     if kind is not None:
-        return None, kind, reason
-    return stamp_ns, None, None
+        return None, None, kind, reason
+    return stamp_ns, frame_ids.index(frame), None, None
 
 
 class _StampedEncoder:

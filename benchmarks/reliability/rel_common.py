@@ -42,8 +42,10 @@ AGENTS = os.path.join(HERE, "agents.py")
 #: The goal limits of the ccdmp node's defaults (config/handover.yaml leaves them): m/s, rad/s.
 MAX_LINEAR_SPEED = 2.0
 MAX_ANGULAR_SPEED = 8.0
-#: Longest tick the goal limits allow for (ccdmp_ros.nodes.goal_stream.MAX_TICK_S).
-MAX_TICK_S = 0.1
+#: Longest tick the goal limits allow for, in nominal periods (ccdmp_ros.core.limits.MAX_TICK_PERIODS).
+MAX_TICK_PERIODS = 2.0
+#: A stamp gap longer than this is a pause of the goal stream (s).
+PAUSE_GAP_S = 0.1
 #: Staleness timeout of config/handover.yaml (both nodes).
 STALE_TIMEOUT_S = 0.3
 
@@ -252,8 +254,9 @@ def goal_steps(stamp, pose, pause_s: float = STALE_TIMEOUT_S) -> dict:
     Measure the goal's steps between consecutive goals: the largest (m, rad), and those over the limits.
 
     A step's limit is ``max_speed * dt`` with ``dt`` the time between the two goals' stamps up to
-    ``MAX_TICK_S``: the limiter's own tick length (after a stall of the control loop the goal moves
-    on as if that long had passed). After a gap longer than ``pause_s`` (the stream paused: its
+    ``MAX_TICK_PERIODS`` typical ticks (its median stamp period): the limiter's own longest tick (after
+    a stall of the control loop the goal catches up over the next ticks, it does not jump).
+    After a gap longer than ``pause_s`` (the stream paused: its
     leader went stale) the goal moves on from rest where it stopped, so the first step after it may
     be no longer than two of the stream's typical ticks (its median stamp period) at the speed
     limit: a goal that reappears elsewhere after a pause is a jump. ``over`` counts steps more than
@@ -266,7 +269,8 @@ def goal_steps(stamp, pose, pause_s: float = STALE_TIMEOUT_S) -> dict:
         return out
     gap = np.diff(stamp) * 1e-9
     paused = gap > pause_s
-    dt = np.where(paused, 2.0 * float(np.median(gap)), np.minimum(gap, MAX_TICK_S))
+    period = float(np.median(gap))
+    dt = np.where(paused, 2.0 * period, np.minimum(gap, MAX_TICK_PERIODS * period))
     lin = np.linalg.norm(np.diff(pose[:, :3], axis=0), axis=1)
     dots = np.abs(np.sum(pose[1:, 3:] * pose[:-1, 3:], axis=1))
     ang = 2.0 * np.arccos(np.clip(dots, 0.0, 1.0))

@@ -59,7 +59,7 @@ import time
 import netns
 import numpy as np
 from rel_common import (agent_cmd, Checks, fmt, goal_in_leader_frame, goal_steps, learn_handover_model, load_record,
-                        markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, MAX_TICK_S, node_cmd, Proc, ros_env,
+                        markdown_table, MAX_ANGULAR_SPEED, MAX_LINEAR_SPEED, node_cmd, PAUSE_GAP_S, Proc, ros_env,
                         STALE_TIMEOUT_S, stream_figures, trace_goals, wait_for)
 
 DEFAULT_PHASES = "steady:5,cut:3,steady:5,congest:5,steady:5,congest-deep:5,steady:5"
@@ -165,7 +165,7 @@ def run(args) -> tuple[bool, dict]:
     return analyse(args, rec, done, alive, left, wall_minus_mono, procs, work)
 
 
-def catching_up(goal_stamp, trace, gap_s: float = MAX_TICK_S) -> np.ndarray:
+def catching_up(goal_stamp, trace, gap_s: float = PAUSE_GAP_S) -> np.ndarray:
     """
     Mark the goals that catch up after a pause (a stamp gap over ``gap_s``: a pause can be short).
 

@@ -43,6 +43,12 @@ moves linearly to its new value over that time, so the speeds (and the follower'
 continuous too. While a ramp runs or a tempo profile is set, the progress is integrated per step by
 Simpson's rule, split at the ramps' ends: exact for the piecewise-linear speeds of ramps, and the
 same on any step pattern up to the tempo profile's curvature.
+
+Phase stopping (Ijspeert et al. 2013, Sec. 2.1.5: the canonical system slowed by the tracking error) is a
+*hold factor* ``k`` in [0, 1] that multiplies the speeds of the held dimensions: ``ds_i/dt`` becomes
+``k ds_i/dt`` (:meth:`CanonicalClock.set_hold`). Either the followers alone are held (an observed
+leader goes on: its frame still carries them) or the whole clock. ``k = 0`` stops them where they
+are, and a later ``k = 1`` goes on from there: the phases never jump.
 """
 from __future__ import annotations
 
@@ -120,6 +126,10 @@ class CanonicalClock:
         self._drive_ratios = [r / self.rates[0] for r in self.rates]
         self.time = 0.0
         self.paused = False
+        #: The hold factor of phase stopping (1: not held) and the first dimension it holds.
+        self.hold_factor = 1.0
+        self.hold_from = 1
+        self._held = [1.0] * n  # each dimension's total multiplier from the hold
 
     # --- state -------------------------------------------------------------------------------
     def reset(self, t0: float) -> None:
@@ -129,6 +139,8 @@ class CanonicalClock:
             self._anchor_progress[i] = 0.0
             self.progress[i] = 0.0
             self._t1[i] = -math.inf
+            self._held[i] = 1.0
+        self.hold_factor = 1.0
         self.paused = False
         self._refresh_constants()
 
@@ -141,9 +153,10 @@ class CanonicalClock:
     def _refresh_constants(self):
         """Speeds of the closed-form path, and whether the integrating path is needed."""
         c0 = self.rate_factors[0]
-        self._speeds[0] = self.rates[0] * c0
+        held = self._held
+        self._speeds[0] = self.rates[0] * c0 * held[0]
         for i in range(1, self._n):
-            self._speeds[i] = self.rates[i] * self.rate_factors[i] * c0
+            self._speeds[i] = self.rates[i] * self.rate_factors[i] * c0 * held[i]
         ramping = any(t1 > self.time for t1 in self._t1)
         self._integrating = ramping or any(w is not None for w in self.warps)
         # drive()'s constant ds_i / ds_0 while nothing ramps or warps
@@ -154,11 +167,12 @@ class CanonicalClock:
     def _set_speed_factors(self, t):
         c0 = self._factor(0, t)
         sf = self.speed_factors
-        sf[0] = c0
+        held = self._held
+        sf[0] = c0 * held[0]
         s0 = self.progress[0]
         for i in range(1, self._n):
             w = self.warps[i]
-            sf[i] = self._factor(i, t) * c0 * (1.0 if w is None else w(s0))
+            sf[i] = self._factor(i, t) * c0 * (1.0 if w is None else w(s0)) * held[i]
 
     def advance(self, t: float) -> list[float]:
         """
@@ -210,9 +224,10 @@ class CanonicalClock:
         r0 = self.rates[0]
         va, vm, vb = r0 * self._factor(0, a), r0 * self._factor(0, m), r0 * self._factor(0, b)
         p = self.progress
+        held = self._held
         sa = p[0]
-        sm = sa + 0.25 * h * (va + vm)       # exact: the speed is linear over [a, b]
-        sb = sa + h / 6.0 * (va + 4.0 * vm + vb)
+        sm = sa + held[0] * 0.25 * h * (va + vm)       # exact: the speed is linear over [a, b]
+        sb = sa + held[0] * h / 6.0 * (va + 4.0 * vm + vb)
         for i in range(1, self._n):
             k = self.rates[i] / r0
             w = self.warps[i]
@@ -223,7 +238,7 @@ class CanonicalClock:
                 ga *= w(sa)
                 gm *= w(sm)
                 gb *= w(sb)
-            p[i] += h / 6.0 * (ga + 4.0 * gm + gb)
+            p[i] += held[i] * h / 6.0 * (ga + 4.0 * gm + gb)
         p[0] = sb
 
     def drive(self, t: float, leader_progress: float, leader_speed: float) -> list[float]:
@@ -250,17 +265,18 @@ class CanonicalClock:
         r0 = self.rates[0]
         sf = self.speed_factors
         sf[0] = leader_speed
+        held = self._held
         if not self._integrating:
             ratios, factors = self._drive_ratios, self.rate_factors
             for i in range(1, self._n):
-                p[i] += ratios[i] * ds0
-                sf[i] = factors[i] * leader_speed
+                p[i] += ratios[i] * ds0 * held[i]
+                sf[i] = factors[i] * leader_speed * held[i]
         else:
             for i in range(1, self._n):
                 w = self.warps[i]
-                k = self.rates[i] / r0 * self._factor(i, tm)
+                k = self.rates[i] / r0 * self._factor(i, tm) * held[i]
                 p[i] += k * (1.0 if w is None else w(sm)) * ds0
-                sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0))
+                sf[i] = self._factor(i, t) * leader_speed * (1.0 if w is None else w(p[0] + ds0)) * held[i]
         p[0] += ds0
         self.time = t
         # a later advance() continues from here on time, at the demonstrated speeds
@@ -307,6 +323,29 @@ class CanonicalClock:
             raise CCDMPError("canonical clock: the leader's dimension takes no tempo profile")
         self._reanchor(self.time)
         self.warps[index] = warp
+        self._refresh_constants()
+
+    def set_hold(self, factor: float, t: float, whole_clock: bool = False) -> None:
+        """
+        Hold the followers (or, with ``whole_clock``, every dimension) by ``factor`` from time ``t`` on.
+
+        Phase stopping: the held dimensions' speeds are multiplied by ``factor`` in [0, 1] (0: they stop
+        where they are; 1: not held). A driven leader (:meth:`drive`, a partner's progress) is never held:
+        the partner sets its pace. The phases stay continuous.
+        """
+        factor = float(factor)
+        if not 0.0 <= factor <= 1.0:  # also refuses NaN
+            raise CCDMPError(f"canonical clock: hold factor must be in [0, 1], got {factor!r}")
+        first = 0 if whole_clock else 1
+        if factor == self.hold_factor and first == self.hold_from:
+            return
+        if self._driven:
+            self._check_time(t)  # drive() moved the clock to its time: its increments take the factor from here
+        else:
+            self._reanchor(t)
+        self.hold_factor, self.hold_from = factor, first
+        for i in range(self._n):
+            self._held[i] = factor if i >= first else 1.0
         self._refresh_constants()
 
     def pause(self, t: float) -> None:

@@ -381,6 +381,35 @@ class CCDMP:
             raise CCDMPError(f"leader goal: expected 3 finite numbers, got {position!r}")
         self.levels[0].primitive.set_goal_position(p)
 
+    def set_phase_stop(self, factor: float, t: float, whole_clock: bool = False) -> None:
+        """
+        Phase stopping: hold the follower's canonical clock by ``factor`` in [0, 1] from time ``t`` on.
+
+        The follower's progress (and its primitive's velocity) runs at ``factor`` times its pace; 0 stops
+        its local motion where it is while an observed leader's frame still carries it
+        (:meth:`ccdmp_ros.core.canonical_clock.CanonicalClock.set_hold`). ``whole_clock`` holds the
+        leader's dimension too: a leader the model generates waits as well.
+        """
+        self.clock.set_hold(factor, t, whole_clock=whole_clock)
+
+    def local_goal_error(self, follower_pose: ArrayLike) -> tuple[float, float] | None:
+        """
+        Return how far a follower pose (7,) is from the follower's local goal, in the frame it runs in.
+
+        ``(distance m, angle rad)`` in the leader's frame as it was at the last step (the level before,
+        for a chain); the angle is 0 for a position-only follower. None for a periodic follower: it
+        has no goal.
+        """
+        lv = self.levels[-1]
+        if lv.kind != "discrete":
+            return None
+        parent = self._frame_pose if len(self.levels) == 2 else self._level_pose[-2]
+        local = poses.to_frame(np.array(parent), poses.normalized_scalar(follower_pose, "follower pose"))
+        goal = lv.primitive.goal_pose()
+        distance = float(np.linalg.norm(local[:3] - goal[:3]))
+        angle = 0.0 if self._position_only else float(poses.angle_between(local[3:], goal[3:]))
+        return distance, angle
+
     # --- running -------------------------------------------------------------------------------
     def reset(self, t0: float, follower_start: ArrayLike | None = None,
               leader_pose: ArrayLike | None = None) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -32,6 +32,11 @@ orientation
     on the target's side of the sign ambiguity of the previous goal (``q`` and ``-q`` are one
     rotation; a controller that differences components must not see a sign flip).
 
+A tick of a control loop is ``dt`` = the time since the last goal (the target moved over all of it:
+a late tick is no faster), but at most :data:`MAX_TICK_PERIODS` nominal periods (:meth:`GoalLimiter.tick`):
+after a stall of the process the target has run ahead, and the goal follows it within the limits over
+the next ticks instead of jumping; so no published step exceeds ``v_max`` times that many periods.
+
 A limit of 0 is no limit. Each tick on which a limit changed the goal is counted
 (:class:`LimitHits`). This is the robot's last line of defence against a goal that jumps, not a
 safety rating: a robot's own controller and safety system bound what it does.
@@ -48,7 +53,10 @@ from numpy.typing import ArrayLike, NDArray
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
 
-__all__ = ["GoalLimiter", "LimitHits"]
+__all__ = ["GoalLimiter", "LimitHits", "MAX_TICK_PERIODS"]
+
+#: The longest tick the limits allow for, in nominal periods: a tick one period late still moves at full speed.
+MAX_TICK_PERIODS = 2.0
 
 
 @dataclasses.dataclass(slots=True)
@@ -109,6 +117,7 @@ class GoalLimiter:
         self.set_limits(max_linear_speed, max_angular_speed, max_linear_acceleration)
         self._sign_ref = None  # the last published orientation: its sign outlives clear()
         self._goal = None
+        self._last_ns = None  # the last tick's time (tick())
         self.clear()
 
     def set_limits(self, max_linear_speed: float, max_angular_speed: float, max_linear_acceleration: float) -> None:
@@ -129,6 +138,7 @@ class GoalLimiter:
         self._v = [0.0, 0.0, 0.0]
         self._prev_target = None
         self._turn_lagging = False
+        self._last_ns = None
 
     @property
     def has_goal(self) -> bool:
@@ -176,6 +186,19 @@ class GoalLimiter:
         self.twist[0:3] = v if (speed_hit or accel_hit or lagging) else tw[:3]
         self.twist[3:6] = w if (turn_hit or turn_lagging) else tw[3:]
         return self.pose, self.twist
+
+    def tick(self, target: ArrayLike, target_twist: ArrayLike, now_ns: int, period_s: float
+             ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """
+        :meth:`step` for a control loop's tick at ``now_ns`` (ns) of nominal period ``period_s`` (s).
+
+        The tick's length is the time since the last tick, at most :data:`MAX_TICK_PERIODS` periods;
+        the first after :meth:`hold` or :meth:`clear` is one period (it moves on from rest).
+        """
+        last = self._last_ns
+        dt = period_s if last is None else min((now_ns - last) * 1e-9, MAX_TICK_PERIODS * period_s)
+        self._last_ns = now_ns
+        return self.step(target, target_twist, dt)
 
     def _first(self, t: list, tw: list) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Take the first target after :meth:`clear` as it is, on the last goal's sign."""

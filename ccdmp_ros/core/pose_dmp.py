@@ -315,6 +315,11 @@ class PosePrimitive:
         twist[:, 3:] = angular_velocities(y[:, 3:], dy[:, 3:]) * rate_factor
         return poses, twist
 
+    def goal_pose(self) -> NDArray[np.float64]:
+        """Return the goal (discrete) or anchor (periodic) as a pose (7,) in the primitive's frame."""
+        pose, _ = self.floats_from_state(self.primitive.attractor, np.zeros(6), 1.0)
+        return np.array(pose)
+
     def set_goal_position(self, position: ArrayLike) -> None:
         """Move the goal (discrete) or anchor (periodic) position, keeping the orientation goal."""
         p = self.primitive

@@ -80,7 +80,7 @@ autostart : bool, default true
 stale_timeout_s : double, default 0.5
     The leader is stale when its last accepted message arrived longer ago (ROS clock), counting
     the time it waited in a queue on the way (its delay ``arrival - stamp`` over the smallest of
-    the last 10 s: no clock synchronisation needed, :mod:`ccdmp_ros.nodes.leader_freshness`); a
+    the last 10 s: no clock synchronisation needed, :mod:`ccdmp_ros.core.leader_freshness`); a
     stale leader pauses the run (no goals, the canonical clock stops) until it is fresh again. In
     [0.001, 86400] (1 ms to a day).
 wait_for_subscriber : bool, default true
@@ -129,7 +129,6 @@ from __future__ import annotations
 
 import copy
 import gc
-import math
 import sys
 import threading
 import time
@@ -147,12 +146,11 @@ from std_srvs.srv import Trigger
 
 from ccdmp_ros.core.ccdmp import CLOCK_SOURCES, MAX_PATTERN_REACH_M
 from ccdmp_ros.core.errors import CCDMPError, first_line
-from ccdmp_ros.core.limits import LimitHits
+from ccdmp_ros.core.follower_run import FollowerRun, RunSettings, RunStats
+from ccdmp_ros.core.limits import GoalLimiter, LimitHits
 from ccdmp_ros.core.poses import IDENTITY, normalized_scalar
 from ccdmp_ros.nodes.goal_stream import GoalStream, PathPlanner
-from ccdmp_ros.nodes.leader_freshness import LeaderDelay
-from ccdmp_ros.nodes.run_state import (ACTIVE, diagnostic_status, load_run_model, RunState, RunStats,
-                                       state_text)
+from ccdmp_ros.nodes.run_state import diagnostic_status, load_run_model
 from ccdmp_ros.ros.control_loop import ControlLoop
 from ccdmp_ros.ros.executor import node_main, ros_now_s
 from ccdmp_ros.ros.frames import FrameLookup, tf2_available
@@ -161,16 +159,13 @@ from ccdmp_ros.ros.parameters import (check_non_empty, check_non_negative, check
                                       MIN_RATE_HZ, MIN_TIMEOUT_S, ParamSpec, RATE_CONSTRAINTS, TIMEOUT_CONSTRAINTS)
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_SUB_QOS
 from ccdmp_ros.ros.throttle import Throttle
-from msg_adapters import accept_pose_stamped, diagnostic_array, text_message
+from msg_adapters import accept_pose_stamped, accept_pose_stamped_in, diagnostic_array, text_message
 
 NODE_NAME = "ccdmp"
 STATE_TOPIC = "~/state"
 DIAGNOSTICS_TOPIC = "/diagnostics"  # absolute, as every ROS diagnostics publisher
 #: How often a goal frame's pose is looked up with tf2 (Hz).
 TF2_REFRESH_HZ = 20.0
-
-IDLE, WAITING, RUNNING, PAUSED, STOPPED = (RunState.IDLE, RunState.WAITING, RunState.RUNNING,
-                                           RunState.PAUSED, RunState.STOPPED)
 
 
 def check_frame_pose(v) -> str | None:
@@ -188,6 +183,8 @@ def check_frame_pose(v) -> str | None:
 
 #: Smallest non-zero goal limit (m/s, rad/s, m/s^2).
 MIN_LIMIT = 1e-3
+#: Smallest non-zero distance of the robot-in-the-loop parameters (m).
+MIN_DISTANCE_M = 1e-3
 
 
 def _frame_or_empty(v) -> str | None:
@@ -236,17 +233,33 @@ PARAMS = (
               check_positive(MAX_TIMEOUT_S, MIN_TIMEOUT_S), constraints=TIMEOUT_CONSTRAINTS),
     ParamSpec("wait_for_subscriber", True,
               "Begin a run only once the goal topic has a subscriber."),
+    ParamSpec("follower_state_timeout_s", 0.5,
+              "The robot's pose (follower_state_topic) is stale after this long without one (s).",
+              check_positive(MAX_TIMEOUT_S, MIN_TIMEOUT_S), constraints=TIMEOUT_CONSTRAINTS),
+    ParamSpec("phase_stop_distance_m", 0.0,
+              "Phase stopping: the follower's clock slows as the robot falls this far behind its goal (m; 0: off).",
+              check_non_negative(10.0, MIN_DISTANCE_M), constraints="0, or 0.001 <= d <= 10"),
+    ParamSpec("max_tracking_error_m", 0.0,
+              "A robot farther than this from its goal aborts the run (m; 0: off).",
+              check_non_negative(100.0, MIN_DISTANCE_M), constraints="0, or 0.001 <= e <= 100"),
+    ParamSpec("goal_tolerance_m", 0.01,
+              "The follower within this distance of its local goal (and goal_tolerance_deg) has reached it (m).",
+              check_positive(10.0, 1e-6), constraints="1e-6 <= d <= 10"),
+    ParamSpec("goal_tolerance_deg", 5.0,
+              "The follower within this angle of its local goal's orientation (and goal_tolerance_m) has reached it.",
+              check_positive(180.0, 1e-6), constraints="1e-6 <= a <= 180"),
+    ParamSpec("max_pause_s", 10.0,
+              "A run paused longer (stale leader or robot) starts over instead of resuming mid-motion (s; 0: never).",
+              check_non_negative(MAX_TIMEOUT_S, MIN_TIMEOUT_S), constraints="0, or 0.001 <= t <= 86400"),
 )
 
 LIMIT_PARAMS = ("max_linear_speed", "max_angular_speed", "max_linear_acceleration")
-
-
-def _finite(pose: list, twist: list) -> bool:
-    """Whether a pose and twist are finite, their squares too (1 us: every tick)."""
-    x, y, z, qx, qy, qz, qw = pose
-    vx, vy, vz, wx, wy, wz = twist
-    return math.isfinite(x * x + y * y + z * z + qx * qx + qy * qy + qz * qz + qw * qw
-                         + vx * vx + vy * vy + vz * vz + wx * wx + wy * wy + wz * wz)
+#: The run's settings (:class:`RunSettings` fields) and the parameters they come from.
+RUN_SETTINGS = {"rate_hz": "rate_hz", "stale_timeout_s": "stale_timeout_s",
+                "robot_timeout_s": "follower_state_timeout_s", "phase_stop_distance_m": "phase_stop_distance_m",
+                "max_tracking_error_m": "max_tracking_error_m",
+                "goal_tolerance_m": "goal_tolerance_m", "goal_tolerance_deg": "goal_tolerance_deg",
+                "max_pause_s": "max_pause_s", "wait_for_subscriber": "wait_for_subscriber"}
 
 
 def goal_frame_problem(values: dict) -> str | None:
@@ -260,7 +273,7 @@ def goal_frame_problem(values: dict) -> str | None:
 
 class CCDMPNode(Node):
     """
-    The ``ccdmp`` node (see the module docstring).
+    The ``ccdmp`` node (see the module docstring): parameters, topics, services and the control loop around a run.
 
     Parameters
     ----------
@@ -269,14 +282,10 @@ class CCDMPNode(Node):
 
     Attributes
     ----------
-    state : RunState
-        ``idle``, ``waiting``, ``running``, ``paused`` or ``stopped``.
-    model : ccdmp_ros.core.ccdmp.CCDMP or None
-        The loaded model.
-    stats : RunStats
-        The counters.
+    run : FollowerRun
+        The run's logic (states, model, staleness, the robot in the loop).
     goals : GoalStream
-        The goal outputs (``goals.limiter.hits``: the limits' counts).
+        The goal outputs.
 
     """
 
@@ -284,7 +293,7 @@ class CCDMPNode(Node):
         super().__init__(NODE_NAME, **kwargs)
         self._log = self.get_logger()
         self._throttle = Throttle(self._log, period_s=5.0)
-        # the control thread and the executor's callbacks share the run state
+        # the control thread and the executor's callbacks share the run
         self._lock = threading.RLock()
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
         self.add_on_set_parameters_callback(self._check_goal_frame)
@@ -293,23 +302,18 @@ class CCDMPNode(Node):
         problem = goal_frame_problem(p.values)
         if problem is not None:
             raise CCDMPError(problem)
-        self.state = IDLE
-        self._reason = None
-        self._published_state = None
-        self.model = None
         self._plan_model = None
-        self._model_path_loaded = None
-        self._use_topic = True
-        self.stats = RunStats()
         self._reported = RunStats()
         self._hits_reported = LimitHits()
         self._report_t = time.monotonic()
         self._init_streams()
+        self.run = FollowerRun(self._run_settings(), GoalLimiter(*(p[k] for k in LIMIT_PARAMS)),
+                               on_state=self._publish_state, on_event=self._event, on_run_begun=self._plan)
+        self.run.readers = self.goals.subscription_count
         self._init_frames()
         for name, cb in (("start", self._srv_start), ("stop", self._srv_stop),
                          ("reset", self._srv_reset), ("reload", self._srv_reload)):
             self.create_service(Trigger, f"~/{name}", cb)
-        self._set_period(p["rate_hz"])
         self._loop = ControlLoop(self, p["rate_hz"], self._tick, own_thread=True)
         self.control_loops = (self._loop,)
         self._report_timer = self.create_timer(1.0, self._report,
@@ -318,65 +322,84 @@ class CCDMPNode(Node):
             JumpThreshold(min_forward=None, min_backward=Duration(nanoseconds=-1),
                           on_clock_change=False),
             post_callback=self._on_jump)
-        self._publish_state()
+        self._load_at_start()
+
+    # the run's state, model and counters, as the tests and tools read them
+    state = property(lambda self: self.run.state)
+    model = property(lambda self: self.run.model)
+    stats = property(lambda self: self.run.stats)
+
+    def _run_settings(self) -> RunSettings:
+        p = self.params
+        return RunSettings(**{field: p[name] for field, name in RUN_SETTINGS.items()},
+                           leader_topic=p["leader_topic"], robot_topic=p["follower_state_topic"],
+                           goal_topic=self.resolve_topic_name(p["goal_topic"]),
+                           temporal_factor_ratio=p["temporal_factor_ratio"], amplitude_scale=p["amplitude_scale"])
+
+    def _load_at_start(self) -> None:
+        p = self.params
         if p["model_path"]:
             ok, message, prepared = self._load(p["model_path"])
             if ok:
-                self._install(p["model_path"], prepared)
+                self._install(p["model_path"], prepared, autostart=p["autostart"])
             _log_result(self._log, ok, message)
         else:
             self._log.warning("no model_path set: set it and call ~/reload")
-        if self.model is not None and p["autostart"]:
-            self._begin_waiting()
-        elif self.model is not None:
-            self._plan(None, None, ros_now_s(self))
 
     def _init_streams(self) -> None:
         p = self.params
         # hot-path state, preallocated
-        self._frame = p["world_frame"]
-        self._frame_bytes = self._frame.encode()
-        self._stale_ns = int(p["stale_timeout_s"] * 1e9)
-        self._leader_delay = LeaderDelay(self._stale_ns)
-        self._leader = np.zeros(7)
+        self._frame_bytes = p["world_frame"].encode()
         self._leader_scratch = np.zeros(7)
-        self._leader_arrival_ns = None
-        self._follower = np.zeros(7)
-        self._follower_scratch = np.zeros(7)
-        self._have_follower = False
-        self._last_tick_ns = None
-        self.goals = GoalStream(self, p["goal_topic"], p["goal_frame"] or p["world_frame"],
-                                [p[k] for k in LIMIT_PARAMS])
+        self._robot_scratch = np.zeros(7)
+        self.goals = GoalStream(self, p["goal_topic"], p["goal_frame"] or p["world_frame"])
         self.planner = PathPlanner(self, self._log)
         self._state_pub = self.create_publisher(String, STATE_TOPIC, LATCHED_QOS)
         self._diag_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS_TOPIC, 10)
         self._leader_sub = self.create_subscription(PoseStamped, p["leader_topic"],
                                                     self._on_leader, STREAM_SUB_QOS, raw=True)
-        self._follower_sub = None
+        self._robot_sub = None
         if p["follower_state_topic"]:
-            self._follower_sub = self.create_subscription(
-                PoseStamped, p["follower_state_topic"], self._on_follower, STREAM_SUB_QOS, raw=True)
+            self._robot_sub = self.create_subscription(
+                PoseStamped, p["follower_state_topic"], self._on_robot, STREAM_SUB_QOS, raw=True)
+
+    def _publish_state(self, text: str) -> None:
+        self._state_pub.publish(text_message(text))
+
+    def _event(self, level: str, key: str | None, text: str) -> None:
+        """Log the run's lines: throttled when they have a key (a condition that lasts)."""
+        if key is not None:
+            self._throttle.warn(key, text)
+        elif level == "info":
+            self._log.info(text)
+        elif level == "warn":
+            self._log.warning(text)
+        else:
+            self._log.error(text)
 
     # ------------------------------------------------------------------ goal frame
     def _init_frames(self) -> None:
         self._frames = None  # a tf2 lookup, made when the goal frame needs one
         self._tf2_timer = None
-        self._goal_frame_known = True
         self._apply_goal_frame()
+
+    def _frame_problem_text(self) -> str:
+        return f"the pose of goal_frame {self.goals.frame_id!r} in {self.params['world_frame']!r} (tf2)"
 
     def _apply_goal_frame(self) -> None:
         """Take the goal frame from the parameters: world, a static pose, or tf2 (looked up by a timer)."""
         p = self.params
         frame = p["goal_frame"] or p["world_frame"]
         self.goals.set_frame_id(frame)
+        self._goal_frame_bytes = frame.encode()
         if frame == p["world_frame"]:
             self.goals.set_frame_pose(None)
-            self._goal_frame_known = True
+            self.run.frame_problem = None
         elif p["goal_frame_pose"]:
             self.goals.set_frame_pose(normalized_scalar(p["goal_frame_pose"], "goal_frame_pose"))
-            self._goal_frame_known = True
+            self.run.frame_problem = None
         else:
-            self._goal_frame_known = False
+            self.run.frame_problem = self._frame_problem_text()
             if self._frames is None or self._frames.world_frame != p["world_frame"]:
                 self._frames = FrameLookup(self, p["world_frame"])
             if self._tf2_timer is None:
@@ -392,7 +415,7 @@ class CCDMPNode(Node):
         if pose is not None:
             with self._lock:
                 self.goals.set_frame_pose(pose)
-                self._goal_frame_known = True
+                self.run.frame_problem = None
 
     def _check_goal_frame(self, parameters) -> SetParametersResult:
         values = dict(self.params.values)
@@ -404,7 +427,7 @@ class CCDMPNode(Node):
 
     def _check_amplitude_scale(self, parameters) -> SetParametersResult:
         """Refuse an amplitude scale that would draw the loaded model's periodic pattern out of reach."""
-        model = self.model
+        model = self.run.model
         for q in parameters:
             # an int too: `param set ... amplitude_scale 5` arrives as one
             if q.name == "amplitude_scale" and model is not None and is_number(q.value) and q.value > 0:
@@ -415,11 +438,7 @@ class CCDMPNode(Node):
                         f"anchor; at most {MAX_PATTERN_REACH_M:g} m for this model"))
         return SetParametersResult(successful=True)
 
-    # ------------------------------------------------------------------ model and runs
-    def _set_period(self, rate_hz: float) -> None:
-        self._period_s = 1.0 / rate_hz
-        self._late_ns = int(1.5e9 / rate_hz)
-
+    # ------------------------------------------------------------------ model
     def _load(self, path: str):
         """
         Read and prepare ``path`` in the caller's thread (the control loop runs on): ``(ok, message, prepared)``.
@@ -446,175 +465,66 @@ class CCDMPNode(Node):
             # (10 ms and more for 1000 basis functions), which the run's first tick would do; the
             # planner's copy is taken after it, so that the planner's thread does not build them
             # again while the run begins (CPU work in another thread slows the loop's ticks)
-            leader = self._leader.copy() if self._leader_arrival_ns is not None else IDENTITY
+            leader = self.run.leader.copy() if self.run.leader_arrival_ns is not None else IDENTITY
             model.reset(ros_now_s(self), leader_pose=leader if use_topic else None)
             plan_model = copy.deepcopy(model)
             plan_model.reset(0.0, leader_pose=leader if use_topic else None)  # plans run from t = 0
         except CCDMPError as exc:
-            keep = "keeping the running model" if self.model is not None else "no model loaded"
+            keep = "keeping the running model" if self.run.model is not None else "no model loaded"
             return False, f"cannot load {path!r} ({keep}): {first_line(exc)}", None
         src = f"topic {self.params['leader_topic']}" if use_topic else "the model's primitive"
         return True, f"loaded {path} (mode {model.mode}, leader from {src})", (model, plan_model, use_topic)
 
-    def _install(self, path: str, prepared) -> None:
-        """Make a prepared model the node's (under the lock, with the state change that follows it)."""
-        self.model, self._plan_model, self._use_topic = prepared
-        self._model_path_loaded = path
+    def _install(self, path: str, prepared, autostart: bool) -> bool:
+        """Make a prepared model the run's (under the lock); True when a run (re)starts with it."""
+        model, self._plan_model, use_topic = prepared
+        restarts = self.run.install(model, use_topic, path, self.get_clock().now().nanoseconds, autostart)
+        if not restarts:
+            self._plan(None, None, ros_now_s(self))
+        return restarts
 
     def _plan(self, follower_start, leader_pose, t: float) -> None:
         """Publish the planned path of a run starting at ``t`` (computed in the planner's thread)."""
         if self._plan_model is None:
             return
-        if leader_pose is None and self._use_topic:
-            if self._leader_arrival_ns is None:
+        if leader_pose is None and self.run.use_topic:
+            if self.run.leader_arrival_ns is None:
                 return  # no leader yet: the path comes when the run begins
-            leader_pose = self._leader.copy()
+            leader_pose = self.run.leader.copy()
         self.planner.submit(self._plan_model, t, self.goals.frame_id, self.goals.frame_pose,
                             follower_start=follower_start, leader_pose=leader_pose,
                             ratio=self.params["temporal_factor_ratio"],
                             amplitude=self.params["amplitude_scale"])
 
-    def _set_state(self, state: RunState, reason: str | None = None) -> None:
-        self.state = state
-        self._reason = reason
-        self._publish_state()
-
-    def _publish_state(self) -> None:
-        text = state_text(self.state, self._reason)
-        if text != self._published_state:
-            self._published_state = text
-            self._state_pub.publish(text_message(text))
-
-    def _begin_waiting(self) -> None:
-        self._set_state(WAITING, self._waiting_for(self.get_clock().now().nanoseconds))
-        self._last_tick_ns = None
-        self.goals.hold()
-
-    def _waiting_for(self, now_ns: int) -> str | None:
-        """Return what a waiting run still needs, or None when it can begin."""
-        if self.model is None:
-            return "a model"
-        if self._use_topic and (self._leader_arrival_ns is None
-                                or now_ns - self._leader_arrival_ns > self._stale_ns):
-            return f"a leader pose on {self.params['leader_topic']}"
-        if self._follower_sub is not None and not self._have_follower:
-            return f"the follower's pose on {self.params['follower_state_topic']}"
-        if not self._goal_frame_known:
-            return (f"the pose of goal_frame {self.goals.frame_id!r} in {self.params['world_frame']!r} "
-                    f"(tf2)")
-        if self.params["wait_for_subscriber"] and self.goals.subscription_count() == 0:
-            return f"a subscriber of {self.resolve_topic_name(self.params['goal_topic'])}"
-        return None
-
-    def _begin_run(self, t: float) -> None:
-        m = self.model
-        from_robot = self._have_follower
-        start = self._follower.copy() if from_robot else None
-        if start is None and self.goals.limiter.has_goal and m.follower.kind == "discrete":
-            # where the robot was sent last: a new approach from there (restarted at the goal, it stays)
-            start = self.goals.limiter.pose.copy()
-        leader = self._leader.copy() if self._use_topic else None
-        m.reset(t, follower_start=start, leader_pose=leader)
-        # from the run's first instant: no ramp at the beginning
-        m.set_temporal_factor_ratio(self.params["temporal_factor_ratio"], t, ramp_s=0.0)
-        m.set_amplitude_scale(self.params["amplitude_scale"], t, ramp_s=0.0)
-        if from_robot:
-            self.goals.restart()  # the run begins where the robot is
-        else:
-            self.goals.hold()  # from the last goal, if any (where a discrete run begins), within the limits
-        self._set_state(RUNNING)
-        self.stats.runs += 1
-        self._plan(start, leader, t)
-        self._log.info(f"run {self.stats.runs} started at t = {t:.3f} s")
-
     # ------------------------------------------------------------------ control loop
     def _tick(self) -> None:
-        with self._lock:
-            self._tick_locked()
-
-    def _tick_locked(self) -> None:
         c0 = time.perf_counter()
-        now_ns = self.get_clock().now().nanoseconds
-        stats = self.stats
-        last = self._last_tick_ns
-        self._last_tick_ns = now_ns
-        stats.ticks += 1
-        if last is not None and now_ns - last > self._late_ns:
-            stats.late_ticks += 1
-            gap = (now_ns - last) * 1e-9
-            if gap > stats.max_gap_s:
-                stats.max_gap_s = gap
-        if self.state is not RUNNING and not self._tick_not_running(now_ns):
-            return
-        t = now_ns * 1e-9
-        if self._use_topic and now_ns - self._leader_arrival_ns > self._stale_ns:
-            self._pause_stale(t)
-            return
-        try:
-            pose, twist = self.model.step(t, self._leader if self._use_topic else None)
-            # a goal that is not finite is never published (squares overflow beyond 1e154 m too)
-            if not _finite(pose.tolist(), twist.tolist()):
-                raise CCDMPError("the follower's pose or twist is not finite")
-        except Exception as exc:  # noqa: B902 - a model failure must not kill the node
-            self._set_state(IDLE, f"model step failed, run ended: {type(exc).__name__}: {exc}")
-            self._log.error(self._reason)
-            return
-        self.goals.publish(pose, twist, self.model.phase, now_ns, self._period_s)
-        stats.goals += 1
-        dt = time.perf_counter() - c0
-        if dt > self._period_s:
-            stats.overruns += 1
-            if dt > stats.max_callback_s:
-                stats.max_callback_s = dt
-
-    def _pause_stale(self, t: float) -> None:
-        """Pause the run, the goal at rest: the leader went stale (silent, or its poses arrive late)."""
-        self.model.pause(t)
-        self.goals.hold()
-        late = self._leader_delay.delay_ns * 1e-9
-        self._set_state(PAUSED, f"leader on {self.params['leader_topic']} stale (no pose for over "
-                                f"{self.params['stale_timeout_s']:g} s" +
-                        (f"; its poses arrive {late:.2f} s late)" if late > 0.05 else ")"))
-        self.stats.stale_pauses += 1
-
-    def _tick_not_running(self, now_ns: int) -> bool:
-        """Slow path: begin a waiting run, resume a paused one. True if it now runs."""
-        if self.state is WAITING:
-            need = self._waiting_for(now_ns)
-            if need is not None:
-                if need != self._reason:
-                    self._set_state(WAITING, need)
-                self._throttle.warn("waiting", f"waiting for {need} to start the run")
-                return False
-            try:
-                self._begin_run(now_ns * 1e-9)
-            except Exception as exc:  # noqa: B902 - a model failure must not kill the node
-                self._set_state(IDLE, f"cannot start the run: {type(exc).__name__}: {exc}")
-                self._log.error(self._reason)
-                return False
-            return True
-        if self.state is PAUSED:
-            if now_ns - self._leader_arrival_ns <= self._stale_ns:
-                self.model.resume(now_ns * 1e-9)
-                self._set_state(RUNNING)
-                self._log.info("leader fresh again: run resumed")
-                return True
-            self._throttle.warn("stale", f"{self._reason}: goals paused")
-        return False
+        with self._lock:
+            now_ns = self.get_clock().now().nanoseconds
+            run = self.run
+            if run.tick(now_ns):
+                self.goals.publish(run.goal, run.twist, run.model.phase, now_ns)
+                dt = time.perf_counter() - c0
+                if dt > run.period_s:
+                    run.stats.overruns += 1
+                    if dt > run.stats.max_callback_s:
+                        run.stats.max_callback_s = dt
 
     def _report(self) -> None:
         """Once a second (wall clock): warnings about late ticks and limits, and the diagnostics."""
         with self._lock:
             now = time.monotonic()
-            stats, hits = self.stats, self.goals.limiter.hits
+            run = self.run
+            stats, hits = run.stats, run.limiter.hits
             hits_before = self._hits_reported
             message = stats.overrun_report(self._reported, self.params["rate_hz"])
             limited = hits.total() - hits_before.total()
-            leader_age = (None if self._leader_arrival_ns is None
-                          else (self.get_clock().now().nanoseconds - self._leader_arrival_ns) * 1e-9)
+            now_ns = self.get_clock().now().nanoseconds
+            leader_age = None if run.leader_arrival_ns is None else (now_ns - run.leader_arrival_ns) * 1e-9
             level, text, values = diagnostic_status(
-                self.state, self._reason, stats, self._reported, now - self._report_t, self.params["rate_hz"],
-                leader_age, hits, hits_before, self._model_path_loaded if self.model is not None else None)
+                run.state, run.reason, stats, self._reported, now - self._report_t, self.params["rate_hz"],
+                leader_age, hits, hits_before, run.model_path if run.model is not None else None,
+                robot_age_s=run.robot_age_s(now_ns) if self.params["follower_state_topic"] else None)
             self._reported = stats.copy()
             self._hits_reported = hits.copy()
             self._report_t = now
@@ -630,43 +540,36 @@ class CCDMPNode(Node):
                 f"{self.params['max_linear_acceleration']:g} m/s^2 or max_angular_speed "
                 f"{self.params['max_angular_speed']:g} rad/s allow"))
         name = f"{self.get_fully_qualified_name()}: goal stream"
-        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, name, text, "", values)]))
+        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, name, text, name.split(":")[0], values)]))
 
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
         # serialized messages (msg_adapters.cdr): a fraction of the cost of message objects
         stamp, kind, reason = accept_pose_stamped(raw, self._leader_scratch, self._frame_bytes)
         if kind is not None:
-            self.stats.dropped_leader += 1
+            self.run.stats.dropped_leader += 1
             self._throttle.warn(f"leader_{kind}", f"dropped a leader pose: {reason}")
             return
         with self._lock:
-            self._leader[:] = self._leader_scratch
-            # a pose that waited in a queue counts as having arrived that much earlier: stale if late
-            self._leader_arrival_ns = self._leader_delay.effective_arrival_ns(
-                self.get_clock().now().nanoseconds, stamp)
-            self.stats.leader_msgs += 1
+            self.run.take_leader(self._leader_scratch, self.get_clock().now().nanoseconds, stamp)
 
-    def _on_follower(self, raw: bytes) -> None:
-        _stamp, kind, reason = accept_pose_stamped(raw, self._follower_scratch, self._frame_bytes)
+    def _on_robot(self, raw: bytes) -> None:
+        """Take the robot's pose, in world_frame or in goal_frame (then transformed as the goals are)."""
+        frames = (self._frame_bytes, self._goal_frame_bytes)
+        _stamp, which, kind, reason = accept_pose_stamped_in(raw, self._robot_scratch, frames)
+        if kind is None and which == 1 and frames[0] != frames[1] and self.goals.frame_pose is None:
+            kind, reason = "frame", f"no pose of goal_frame {self.goals.frame_id!r} yet to take it into the world"
         if kind is not None:
-            self._throttle.warn(f"follower_{kind}", f"dropped a follower state pose: {reason}")
+            self.run.stats.dropped_robot += 1
+            self._throttle.warn(f"robot_{kind}", f"dropped a robot pose: {reason}")
             return
         with self._lock:
-            self._follower[:] = self._follower_scratch
-            self._have_follower = True
+            pose = self._robot_scratch if which == 0 else self.goals.to_world(self._robot_scratch)
+            self.run.take_robot(pose, self.get_clock().now().nanoseconds)
 
     def _on_jump(self, info) -> None:
         with self._lock:
-            self._leader_arrival_ns = None
-            self._leader_delay.reset()
-            self._have_follower = False
-            self._last_tick_ns = None
-            if self.state in ACTIVE:
-                self._log.warning("ROS clock jumped back: the run restarts")
-                self._begin_waiting()
-            elif self.state is STOPPED:
-                self._set_state(IDLE)
+            self.run.clock_jumped()
 
     # ------------------------------------------------------------------ parameters
     def _on_params(self, changed) -> None:
@@ -675,79 +578,43 @@ class CCDMPNode(Node):
 
     def _apply_params(self, changed) -> None:
         t = ros_now_s(self)
+        run = self.run
         if "rate_hz" in changed:
-            self._set_period(changed["rate_hz"])
             self._loop.set_rate(changed["rate_hz"])
-            self._last_tick_ns = None
+        settings = {field: changed[name] for field, name in RUN_SETTINGS.items() if name in changed}
+        if settings:
+            run.configure(**settings)
         if "stale_timeout_s" in changed:
-            self._stale_ns = int(changed["stale_timeout_s"] * 1e9)
-            self._leader_delay.stale_ns = self._stale_ns
+            run.leader_delay.stale_ns = int(changed["stale_timeout_s"] * 1e9)
         if "world_frame" in changed:
-            self._frame = changed["world_frame"]
-            self._frame_bytes = self._frame.encode()
+            self._frame_bytes = changed["world_frame"].encode()
         if {"world_frame", "goal_frame", "goal_frame_pose"} & changed.keys():
             self._apply_goal_frame()
         if set(LIMIT_PARAMS) & changed.keys():
-            self.goals.limiter.set_limits(*(self.params[k] for k in LIMIT_PARAMS))
-        active = self.model is not None and self.state in (RUNNING, PAUSED, STOPPED)
+            run.limiter.set_limits(*(self.params[k] for k in LIMIT_PARAMS))
         try:
-            if "temporal_factor_ratio" in changed and active:
-                self.model.set_temporal_factor_ratio(changed["temporal_factor_ratio"], t)
-            if "amplitude_scale" in changed and active:
-                self.model.set_amplitude_scale(changed["amplitude_scale"], t)
+            if "temporal_factor_ratio" in changed:
+                run.set_temporal_factor_ratio(changed["temporal_factor_ratio"], t)
+            if "amplitude_scale" in changed:
+                run.set_amplitude_scale(changed["amplitude_scale"], t)
         except CCDMPError as exc:
             self._log.error(f"parameter change not applied to the model: {exc}")
 
     # ------------------------------------------------------------------ services
     def _srv_start(self, request, response):
         with self._lock:
-            return self._start(response)
-
-    def _start(self, response):
-        if self.model is None:
-            response.success = False
-            response.message = "no model loaded: set model_path and call ~/reload"
-        elif self.state in ACTIVE:
-            response.success = True
-            response.message = f"already {self.state.value}"
-        elif self.state is STOPPED:
-            t = ros_now_s(self)
-            self.model.resume(t)
-            self._set_state(RUNNING)
-            self._last_tick_ns = None
-            response.success = True
-            response.message = f"resumed at t = {t:.3f} s"
-        else:
-            self._begin_waiting()
-            need = self._waiting_for(self.get_clock().now().nanoseconds)
-            response.success = True
-            response.message = "started" + (f", waiting for {need}" if need else "")
+            response.success, response.message = self.run.start(self.get_clock().now().nanoseconds)
         return response
 
     def _srv_stop(self, request, response):
         with self._lock:
-            if self.state in (RUNNING, PAUSED):
-                if self.state is RUNNING:
-                    self.model.pause(ros_now_s(self))
-                self.goals.hold()
-                self._set_state(STOPPED, "by ~/stop: ~/start resumes, ~/reset starts over")
-                response.message = "stopped: ~/start resumes, ~/reset starts over"
-            elif self.state is WAITING:
-                self._set_state(IDLE)
-                response.message = "stopped before the run began"
-            else:
-                response.message = f"not running ({self.state.value})"
+            response.message = self.run.stop(self.get_clock().now().nanoseconds)
         response.success = True
         return response
 
     def _srv_reset(self, request, response):
         with self._lock:
-            if self.state in ACTIVE:
-                self._begin_waiting()
-                response.message = "reset: a new run starts from the beginning"
-            else:
-                self._set_state(IDLE)
-                response.message = "reset: ~/start begins from the beginning"
+            response.message = self.run.reset(self.get_clock().now().nanoseconds)
         response.success = True
         return response
 
@@ -761,14 +628,8 @@ class CCDMPNode(Node):
         response.success = ok
         if ok:
             with self._lock:  # the new model and the run's restart in one step: no tick in between
-                was_active = self.state in ACTIVE
-                self._install(path, prepared)
-                if was_active or (self.state is IDLE and self.params["autostart"]):
-                    self._begin_waiting()  # the run's start publishes the planned path
+                if self._install(path, prepared, autostart=self.params["autostart"]):
                     message += "; run restarts"
-                else:
-                    self._set_state(IDLE)
-                    self._plan(None, None, ros_now_s(self))
         response.message = message
         _log_result(self._log, ok, message)
         return response

@@ -15,8 +15,8 @@
 """
 The ``ccdmp`` node's outputs at the control rate: the bounded goal, its twist and the clock's phase.
 
-:class:`GoalStream` takes the CCDMP's pose and twist (world frame) each tick, bounds the goal's
-motion (:class:`ccdmp_ros.core.limits.GoalLimiter`), expresses goal and twist in ``goal_frame``
+:class:`GoalStream` takes each tick's goal and twist (world frame, already bounded by the run's
+:class:`ccdmp_ros.core.limits.GoalLimiter`), expresses them in ``goal_frame``
 (:class:`ccdmp_ros.core.poses.FrameChange`) and publishes them serialized from preallocated
 buffers, with the phase. :class:`PathPlanner` publishes the planned path, computed in a thread of
 its own so that the control loop never waits for a rollout.
@@ -32,7 +32,6 @@ import numpy as np
 from std_msgs.msg import Float64MultiArray
 
 from ccdmp_ros.core import poses
-from ccdmp_ros.core.limits import GoalLimiter
 from ccdmp_ros.nodes.run_state import plan_run
 from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_PUB_QOS
 from msg_adapters import (fill_float64_multi_array, Float64ArrayEncoder, poses_to_path, PoseStampedEncoder,
@@ -43,14 +42,12 @@ __all__ = ["GoalStream", "PathPlanner", "TWIST_TOPIC", "PHASE_TOPIC", "PATH_TOPI
 TWIST_TOPIC = "~/follower_twist"
 PHASE_TOPIC = "~/phase"  # private: /ccdmp/phase, /left/ccdmp/phase under a namespace
 PATH_TOPIC = "~/planned_path"
-#: Longest tick the goal limits allow for (s).
-MAX_TICK_S = 0.1
 PHASE_LABEL = "leader_phase,follower_phase,seconds_since_start,partner_phase,partner_rate_hz"
 
 
 class GoalStream:
     """
-    Publishes the limited goal, its twist and the phase, in ``frame_id`` (see the module docstring).
+    Publishes the goal, its twist and the phase, in ``frame_id`` (see the module docstring).
 
     Parameters
     ----------
@@ -58,24 +55,19 @@ class GoalStream:
     goal_topic : str
     frame_id : str
         The goals' frame (``goal_frame``).
-    limits : tuple of float
-        ``(max_linear_speed, max_angular_speed, max_linear_acceleration)``, 0: no limit.
 
     Attributes
     ----------
-    limiter : GoalLimiter
     frame_pose : ndarray (7,) or None
         The pose of ``frame_id`` in the world frame (None: it is the world frame).
 
     """
 
-    def __init__(self, node, goal_topic: str, frame_id: str, limits):
-        self.limiter = GoalLimiter(*limits)
+    def __init__(self, node, goal_topic: str, frame_id: str):
         self._frame = poses.FrameChange()
         self.frame_pose = None
         self._goal = np.zeros(7)
         self._twist = np.zeros(6)
-        self._last_ns = None
         self._goal_pub = node.create_publisher(PoseStamped, goal_topic, STREAM_PUB_QOS)
         self._twist_pub = node.create_publisher(TwistStamped, TWIST_TOPIC, STREAM_PUB_QOS)
         self._phase_pub = node.create_publisher(Float64MultiArray, PHASE_TOPIC, STREAM_PUB_QOS)
@@ -99,31 +91,15 @@ class GoalStream:
         """Readers of the goal topic."""
         return self._goal_pub.get_subscription_count()
 
-    def hold(self) -> None:
-        """Say the stream stopped (pause, stop, new run): the goal moves on from rest where it is."""
-        self.limiter.hold()
-        self._last_ns = None
+    def to_world(self, pose) -> np.ndarray:
+        """Return a pose (7,) given in the goals' frame in the world frame (a robot's pose in its base frame)."""
+        p = np.asarray(pose, dtype=float)
+        return p.copy() if self.frame_pose is None else poses.compose(self.frame_pose, p)
 
-    def restart(self) -> None:
-        """Forget the last goal: the next pose is the robot's own (a run from the follower's state)."""
-        self.limiter.clear()
-        self._last_ns = None
-
-    def publish(self, pose, twist, phase, now_ns: int, period_s: float) -> None:
-        """
-        Bound, express and publish one tick's goal, twist and phase.
-
-        ``pose`` and ``twist`` are the CCDMP's (world frame); the tick's length for the limits is
-        the time since the last goal (the target moved over all of it: a late tick is no faster),
-        at most :data:`MAX_TICK_S` (after a longer stall the goal moves as if that long had passed;
-        after a pause or a stop, :meth:`hold`, it moves on from rest).
-        """
-        last = self._last_ns
-        dt = period_s if last is None else min((now_ns - last) * 1e-9, max(2.0 * period_s, MAX_TICK_S))
-        self._last_ns = now_ns
-        goal, goal_twist = self.limiter.step(pose, twist, dt)
+    def publish(self, goal, twist, phase, now_ns: int) -> None:
+        """Express one tick's goal and twist (world frame) in the goals' frame and publish them, with the phase."""
         self._goal_pub.publish(self._goal_enc.encode_ns(self._frame.pose(goal, self._goal), now_ns))
-        self._twist_pub.publish(self._twist_enc.encode_ns(self._frame.twist(goal_twist, self._twist), now_ns))
+        self._twist_pub.publish(self._twist_enc.encode_ns(self._frame.twist(twist, self._twist), now_ns))
         self._phase_pub.publish(self._phase_enc.encode(phase))
 
 

@@ -13,78 +13,26 @@
 # limitations under the License.
 
 """
-The ``ccdmp`` node's runs, without rclpy: run states, counters, and loading a model for a run.
+The ``ccdmp`` node's runs around :class:`ccdmp_ros.core.follower_run.FollowerRun`, without rclpy.
 
-:class:`RunState` are the states of :mod:`ccdmp_ros.nodes.ccdmp_node` (``idle`` -> ``waiting`` ->
-``running`` <-> ``paused``; ``stopped``); :class:`RunStats` its counters, which the node reports
-once a second (:func:`diagnostic_status`); :func:`load_run_model` loads a model file and decides
-where its leader comes from; :func:`plan_run` is the offline rollout the node publishes as its
-planned path.
+:func:`diagnostic_status` is the node's 1 Hz report of a run's counters; :func:`load_run_model` loads
+a model file and decides where its leader comes from; :func:`plan_run` is the offline rollout the
+node publishes as its planned path.
 """
 
 from __future__ import annotations
 
-import dataclasses
-import enum
 import math
 
 import numpy as np
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.follower_run import RunState, RunStats, state_text
 
-__all__ = ["RunState", "ACTIVE", "RunStats", "leader_from_topic", "load_run_model", "state_text",
-           "diagnostic_status", "plan_run", "MAX_PLAN_POINTS"]
+__all__ = ["leader_from_topic", "load_run_model", "diagnostic_status", "plan_run", "MAX_PLAN_POINTS"]
 
 #: Poses of a planned path at most (its spacing grows for long motions).
 MAX_PLAN_POINTS = 1000
-
-
-class RunState(enum.Enum):
-    """The node's run states; ``.value`` is the name used in messages and the README."""
-
-    IDLE = "idle"
-    WAITING = "waiting"
-    RUNNING = "running"
-    PAUSED = "paused"
-    STOPPED = "stopped"
-
-
-#: States with a run in progress (a reset or reload restarts it).
-ACTIVE = (RunState.RUNNING, RunState.PAUSED, RunState.WAITING)
-
-
-@dataclasses.dataclass(slots=True)
-class RunStats:
-    """Counters of the node (read by the tests and the 1 Hz report; never reset, but the two maxima per report)."""
-
-    ticks: int = 0  #: control-loop ticks
-    goals: int = 0  #: goals published
-    leader_msgs: int = 0  #: leader poses accepted
-    overruns: int = 0  #: ticks whose callback took longer than a period
-    late_ticks: int = 0  #: gaps between ticks over 1.5 periods (ROS time)
-    max_callback_s: float = 0.0  #: the longest overrunning callback since the last report
-    max_gap_s: float = 0.0  #: the longest late gap since the last report
-    stale_pauses: int = 0  #: runs paused by a stale leader
-    dropped_leader: int = 0  #: leader poses refused (NaN, zero quaternion, frame, bytes)
-    runs: int = 0  #: runs begun
-
-    def copy(self) -> RunStats:
-        """Return a copy: the counters at the last report."""
-        return dataclasses.replace(self)
-
-    def start_report_window(self) -> None:
-        """Begin a new report interval: the longest gap and callback count from now on."""
-        self.max_callback_s = 0.0
-        self.max_gap_s = 0.0
-
-    def overrun_report(self, before: RunStats, rate_hz: float) -> str | None:
-        """Return the warning about overruns and late ticks since ``before``, or None if there were none."""
-        if self.overruns <= before.overruns and self.late_ticks <= before.late_ticks:
-            return None
-        return (f"control loop at {rate_hz:g} Hz: {self.overruns - before.overruns} overruns "
-                f"(longest callback {self.max_callback_s * 1e3:.2f} ms), "
-                f"{self.late_ticks - before.late_ticks} late ticks (longest gap "
-                f"{self.max_gap_s * 1e3:.1f} ms) since the last report")
 
 
 def leader_from_topic(model, leader_source: str) -> bool:
@@ -128,24 +76,16 @@ def load_run_model(path: str, leader_source: str):
     return model, leader_from_topic(model, leader_source)
 
 
-def state_text(state: RunState, reason: str | None = None) -> str:
-    """
-    Return the text of the ``~/state`` topic: the state's name, and what a waiting run waits for.
-
-    ``"running"``, ``"paused"``, ``"waiting for a leader pose on /ccdmp/leader_pose"``; the reasons of
-    the other states are in the diagnostics and the log.
-    """
-    return f"waiting for {reason}" if state is RunState.WAITING and reason else state.value
-
-
 def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, before: RunStats, elapsed_s: float,
-                      rate_hz: float, leader_age_s: float | None, hits, hits_before, model_path: str | None):
+                      rate_hz: float, leader_age_s: float | None, hits, hits_before, model_path: str | None,
+                      robot_age_s: float | None = None):
     """
     Return the node's diagnostic status since the last report: ``(level, message, values)``.
 
-    ``level`` is ``ok``; ``warn`` when the leader is stale, ticks were late or overran, or a limit
-    changed the goal since the last report, or no model is loaded. ``values`` are the figures a
-    ``/diagnostics`` reader (rqt_runtime_monitor, a robot's supervisor) shows.
+    ``level`` is ``ok``; ``warn`` when the run is paused or holding, ticks were late or overran, a
+    limit changed the goal since the last report, or no model is loaded; ``error`` when the run was
+    aborted. ``values`` are the figures a ``/diagnostics`` reader (rqt_runtime_monitor, a robot's
+    supervisor) shows; ``robot_age_s`` is the age of the robot's last pose when its topic is set.
     """
     elapsed_s = max(elapsed_s, 1e-9)
     late = stats.late_ticks - before.late_ticks
@@ -163,7 +103,8 @@ def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, befo
         "longest_gap_ms": round(stats.max_gap_s * 1e3, 3),
         "overruns": overruns,
         "longest_callback_ms": round(stats.max_callback_s * 1e3, 3),
-        "leader_age_s": "none" if leader_age_s is None else round(leader_age_s, 4),
+        "leader_age_s": _age(leader_age_s),
+        "robot_age_s": _age(robot_age_s),
         "dropped_leader_poses": stats.dropped_leader - before.dropped_leader,
         **{f"limited_{k}": v for k, v in limited.items()},
         "limited_total": hits.total(),
@@ -171,11 +112,18 @@ def diagnostic_status(state: RunState, reason: str | None, stats: RunStats, befo
     problems = [text for bad, text in (
         (model_path is None, "no model loaded"),
         (state is RunState.PAUSED, reason or "leader stale"),
+        (state in (RunState.HOLDING, RunState.ABORTED), state_text(state, reason)),
         (late or overruns, f"{late} late ticks, {overruns} overruns"),
         (any(limited.values()), f"goal limited on {sum(limited.values())} ticks"),
     ) if bad]
     message = "; ".join(problems) if problems else state_text(state)
-    return ("warn" if problems else "ok"), message, values
+    level = "error" if state is RunState.ABORTED else "warn" if problems else "ok"
+    return level, message, values
+
+
+def _age(seconds: float | None):
+    """Return an age for the diagnostics: seconds to 0.1 ms, or ``"none"``."""
+    return "none" if seconds is None else round(seconds, 4)
 
 
 def plan_run(model, follower_start=None, leader_pose=None, ratio: float = 1.0, amplitude: float = 1.0,

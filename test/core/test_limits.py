@@ -18,7 +18,7 @@ import pytest
 
 from ccdmp_ros.core import quaternion as quat
 from ccdmp_ros.core.errors import CCDMPError
-from ccdmp_ros.core.limits import GoalLimiter
+from ccdmp_ros.core.limits import GoalLimiter, MAX_TICK_PERIODS
 from ccdmp_ros.core.poses import angle_between, compose, FrameChange, to_frame
 
 V_MAX, W_MAX, A_MAX = 2.0, 8.0, 50.0
@@ -196,3 +196,62 @@ def test_a_new_start_keeps_the_published_quaternions_sign():
     assert float(np.dot(pose[3:], q[3:])) > 0.99
     assert float(angle_between(pose[3:], start[3:])) < 1e-12  # the same rotation, taken as it is
     assert np.allclose(pose[:3], start[:3])
+
+
+# --------------------------------------------------------------------------- the tick of a control loop
+REST = np.zeros(6)
+PERIOD_S = 0.01
+
+
+def at(x):
+    """Return a pose at ``x`` m along the world's x."""
+    return np.array([x, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
+
+
+def test_the_tick_length_is_the_time_since_the_last_goal_at_most_two_periods():
+    limiter = GoalLimiter(1.0, 0.0, 0.0)  # 1 m/s, the target 5 m away
+    now = 1_000_000_000
+    limiter.tick(at(0.0), REST, now, PERIOD_S)
+    expected = 0.0
+    for gap_ns, moved in ((20_000_000, 0.02),  # a late tick: the target moved over all 20 ms
+                          (10_000_000, 0.01),
+                          # a 5 s stall: the goal steps no farther than MAX_TICK_PERIODS periods allow, no jolt
+                          (5_000_000_000, MAX_TICK_PERIODS * PERIOD_S),
+                          (100_000_000, MAX_TICK_PERIODS * PERIOD_S)):  # nor after a 100 ms one
+        now += gap_ns
+        limiter.tick(at(5.0), REST, now, PERIOD_S)
+        expected += moved
+        assert limiter.pose[0] == pytest.approx(expected, abs=1e-12), gap_ns
+    limiter.hold()  # a pause: the next tick is one period long, whenever it comes
+    now += 3_000_000_000
+    limiter.tick(at(5.0), REST, now, PERIOD_S)
+    assert limiter.pose[0] == pytest.approx(expected + PERIOD_S, abs=1e-12)
+
+
+def test_after_a_stall_the_goal_catches_up_within_the_limits():
+    """A target moving at 0.5 m/s under a 1 m/s limit, a 91 ms stall: no step over 2 periods' worth, then caught up."""
+    limiter = GoalLimiter(1.0, 0.0, 0.0)
+    v, now, t = 0.5, 0, 0.0
+    tw = np.array([v, 0, 0, 0, 0, 0])
+    steps = []
+    for k in range(60):
+        gap = 0.091 if k == 20 else PERIOD_S
+        now += int(gap * 1e9)
+        t += gap
+        before = limiter.pose[0]
+        limiter.tick(at(v * t), tw, now, PERIOD_S)
+        steps.append(limiter.pose[0] - before)
+    assert max(steps[1:]) <= 1.0 * MAX_TICK_PERIODS * PERIOD_S + 1e-12, max(steps)
+    assert limiter.pose[0] == pytest.approx(v * t, abs=1e-9)  # caught up: the goal is the target again
+
+
+def test_a_restart_takes_the_next_pose_as_it_is_and_a_hold_keeps_the_limits():
+    limiter = GoalLimiter(0.5, 0.0, 0.0)
+    limiter.tick(at(0.0), REST, 0, PERIOD_S)
+    limiter.hold()
+    limiter.tick(at(2.0), REST, 10_000_000, PERIOD_S)
+    assert limiter.pose[0] == pytest.approx(0.005, abs=1e-12)  # from rest at 0.5 m/s over one period
+    limiter.clear()
+    limiter.tick(at(2.0), REST, 20_000_000, PERIOD_S)
+    assert limiter.pose[0] == 2.0  # a run from the robot's own state: nothing to move from
+    assert limiter.hits.linear_speed == 1

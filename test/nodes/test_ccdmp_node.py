@@ -28,7 +28,8 @@ from rclpy.parameter import Parameter
 from std_msgs.msg import Float64MultiArray
 
 from ccdmp_ros.core.ccdmp import RATIO_RAMP_S
-from ccdmp_ros.nodes.ccdmp_node import CCDMPNode, RunState
+from ccdmp_ros.core.follower_run import RunState
+from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from helpers.data import angle_between, compose, handover_demo, HANDOVER_OFFSET, partner_motion
 from helpers.nodes import PoseStreamer, process_output, REPO, RosHarness, start_node_process, stop_process
@@ -338,7 +339,7 @@ def test_model_leader_runs_without_topic(tmp_path, ros_domain):
         node = make_node(h, model_path=str(path), rate_hz=100.0)
         goals = Goals(h)
         assert h.wait_for(lambda: goals.count() > 150, 10)
-        assert node.state is RunState.RUNNING and not node._use_topic
+        assert node.state is RunState.RUNNING and not node.run.use_topic
         xy = np.array([g[2][:2] for g in goals.since(0)])
         # The wiping circle (6 cm across) is drawn around an anchor that moves along +x.
         assert 0.045 < np.ptp(xy[:, 1]) < 0.075, np.ptp(xy[:, 1])
@@ -464,6 +465,6 @@ def test_a_restart_at_the_handover_pose_stays_there(harness, handover_model):
         turn = max(angle_between(q, handover[3:]) for q in after[:, 3:])
         print(f"after ~/reset at the handover pose: farthest {dist * 1e3:.2f} mm, {np.degrees(turn):.3f} deg away")
         assert dist < 0.002 and np.degrees(turn) < 1.0
-        assert node.state is RunState.RUNNING and node.stats.runs == 2
+        assert node.state is RunState.REACHED and node.stats.runs == 2  # at the goal from its first tick
     finally:
         leader.stop()

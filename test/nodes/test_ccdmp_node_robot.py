@@ -180,7 +180,7 @@ def test_goals_in_static_base_frame_are_world_goals_transformed(model_path, ros_
         err_rad = angle_between(world[:, 3:], expected[:, 3:]).max()
         assert err_m < 1e-6 and err_rad < 1e-6, (err_m, err_rad)
         # the limits changed nothing: the CCDMP's goals, unlimited
-        assert node.goals.limiter.hits.total() == 0, node.goals.limiter.hits
+        assert node.run.limiter.hits.total() == 0, node.run.limiter.hits
         # and "base" really is another frame: the same goals differ by metres there
         assert np.linalg.norm(base[:, :3] - expected[:, :3], axis=1).min() > 0.3
         # physically the handover: from over half a metre away to 12 cm in front of the hand
@@ -256,7 +256,7 @@ def test_goal_frame_without_its_pose_is_refused_at_run_time(model_path, ros_doma
         # motion (under 1 m/s * 20 ms) from the last one in "world"
         step = np.linalg.norm(compose(BASE_POSE, rows[k][3])[:3] - rows[k - 1][3][:3])
         assert step < 0.02, step
-        assert node.goals.limiter.hits.total() == 0
+        assert node.run.limiter.hits.total() == 0
     finally:
         leader.stop()
         h.close()
@@ -284,7 +284,7 @@ def test_partner_jump_of_2_m_is_followed_within_the_limits(model_path, ros_domai
         leader.start()
         # the 2 s handover, then at rest at the handover pose
         assert h.wait_for(lambda: goals.count() > 260, 15), node.state
-        hits = node.goals.limiter.hits
+        hits = node.run.limiter.hits
         assert hits.total() == 0, f"the normal handover hit a limit: {hits}, largest tick gap " \
             f"{np.diff(rows_array(goals.snapshot(), 1)).max() * 1e-6:.1f} ms"
         rest = goals.last()[3].copy()
@@ -434,13 +434,14 @@ def test_state_diagnostics_and_planned_path(model_path, ros_domain):
         r = h.trigger("/ccdmp/reload")
         assert r.success and "run restarts" in r.message, r.message
         assert h.wait_for(lambda: paths.count() > n_paths, 5)
-        assert h.wait_for(lambda: state() == "running", 3), state()
+        # it restarts from the last goal, the handover pose: running, and at its local goal from the first tick
+        assert h.wait_for(lambda: state() == "reached", 3), state()
         assert paths.last()[1].header.frame_id == "base"
         seen = [s for _t, s in states.snapshot()]
         kinds = [s.split()[0] for s in seen]
         dedup = [k for i, k in enumerate(kinds) if i == 0 or k != kinds[i - 1]]
-        assert dedup == ["idle", "waiting", "running", "paused", "running", "stopped", "running", "waiting",
-                         "running"], seen
+        assert dedup == ["idle", "waiting", "running", "paused", "running", "stopped", "running", "reached",
+                         "waiting", "running", "reached"], seen
         assert volatile.count() >= 1  # it hears the changes once it is there
 
         # /diagnostics about once a second, with the figures of the last second

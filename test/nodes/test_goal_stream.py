@@ -33,9 +33,6 @@ from ccdmp_ros.ros.qos import LATCHED_QOS, STREAM_PUB_QOS
 from helpers.data import handover_demo, yaw_quat
 from msg_adapters import stamp_to_seconds
 
-REST = np.zeros(6)
-PERIOD_S = 0.01
-
 
 class FakePublisher:
     """Keep what is published, in order, as a publisher would send it."""
@@ -87,28 +84,18 @@ def fields(msg):
     return np.array([p.x, p.y, p.z, q.x, q.y, q.z, q.w])
 
 
-def goal_x(node):
-    """Return the x of the last goal published."""
-    return last(node, "/goal", PoseStamped).pose.position.x
-
-
-def at(x):
-    """Return a pose at ``x`` m along the world's x."""
-    return np.array([x, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0])
-
-
 def test_a_tick_publishes_goal_twist_and_phase_stamped_with_the_tick():
     node = FakeNode()
-    stream = GoalStream(node, "/goal", "world", (0.0, 0.0, 0.0))
+    stream = GoalStream(node, "/goal", "world")
     assert {t: (p.msg_type, p.qos) for t, p in node.pubs.items()} == {
         "/goal": (PoseStamped, STREAM_PUB_QOS), TWIST_TOPIC: (TwistStamped, STREAM_PUB_QOS),
         PHASE_TOPIC: (Float64MultiArray, STREAM_PUB_QOS)}
     pose = np.concatenate([[0.4, -0.1, 0.9], yaw_quat(0.3)])
     twist = np.array([0.1, 0.2, -0.3, 0.0, 0.0, 0.5])
-    stream.publish(pose, twist, np.array([0.7, 0.6, 1.25, 0.7, 0.5]), 12_345_678_901, PERIOD_S)
+    stream.publish(pose, twist, np.array([0.7, 0.6, 1.25, 0.7, 0.5]), 12_345_678_901)
     goal = last(node, "/goal", PoseStamped)
     assert (goal.header.stamp.sec, goal.header.stamp.nanosec, goal.header.frame_id) == (12, 345_678_901, "world")
-    np.testing.assert_array_equal(fields(goal), pose)  # the first goal is the pose itself
+    np.testing.assert_array_equal(fields(goal), pose)  # the goal as given
     tw = last(node, TWIST_TOPIC, TwistStamped)
     assert (tw.header.stamp.sec, tw.header.stamp.nanosec, tw.header.frame_id) == (12, 345_678_901, "world")
     assert [tw.twist.linear.x, tw.twist.linear.y, tw.twist.linear.z, tw.twist.angular.z] == [0.1, 0.2, -0.3, 0.5]
@@ -118,47 +105,15 @@ def test_a_tick_publishes_goal_twist_and_phase_stamped_with_the_tick():
     assert stream.subscription_count() == 2
 
 
-def test_the_tick_length_is_the_time_since_the_last_goal_at_most_max_tick():
-    node = FakeNode()
-    stream = GoalStream(node, "/goal", "world", (1.0, 0.0, 0.0))  # 1 m/s, the target 5 m away
-    now = 1_000_000_000
-    stream.publish(at(0.0), REST, np.zeros(5), now, PERIOD_S)
-    expected = 0.0
-    for gap_ns, moved in ((20_000_000, 0.02),  # a late tick: the target moved over all 20 ms
-                          (10_000_000, 0.01),
-                          (5_000_000_000, 0.1)):  # a 5 s stall moves the goal as far as MAX_TICK_S
-        now += gap_ns
-        stream.publish(at(5.0), REST, np.zeros(5), now, PERIOD_S)
-        expected += moved
-        assert goal_x(node) == pytest.approx(expected, abs=1e-12), gap_ns
-    stream.hold()  # a pause: the next tick is one period long, whenever it comes
-    now += 3_000_000_000
-    stream.publish(at(5.0), REST, np.zeros(5), now, PERIOD_S)
-    assert goal_x(node) == pytest.approx(expected + PERIOD_S, abs=1e-12)
-
-
-def test_a_restart_takes_the_next_pose_as_it_is_and_a_hold_keeps_the_limits():
-    node = FakeNode()
-    stream = GoalStream(node, "/goal", "world", (0.5, 0.0, 0.0))
-    stream.publish(at(0.0), REST, np.zeros(5), 0, PERIOD_S)
-    stream.hold()
-    stream.publish(at(2.0), REST, np.zeros(5), 10_000_000, PERIOD_S)
-    assert goal_x(node) == pytest.approx(0.005, abs=1e-12)  # from rest at 0.5 m/s over one period
-    stream.restart()
-    stream.publish(at(2.0), REST, np.zeros(5), 20_000_000, PERIOD_S)
-    assert goal_x(node) == 2.0  # a run from the robot's own state: nothing to move from
-    assert stream.limiter.hits.linear_speed == 1
-
-
 def test_goals_and_twists_are_expressed_in_the_goal_frame():
     node = FakeNode()
-    stream = GoalStream(node, "/goal", "world", (0.0, 0.0, 0.0))
+    stream = GoalStream(node, "/goal", "world")
     frame = np.concatenate([[1.0, 2.0, 0.5], yaw_quat(np.radians(90))])
     stream.set_frame_id("base")
     stream.set_frame_pose(frame)
     pose = np.concatenate([[1.5, 2.0, 1.5], yaw_quat(np.radians(120))])
     twist = np.array([0.2, 0.0, 0.1, 0.0, 0.0, 0.4])
-    stream.publish(pose, twist, np.zeros(5), 5_000_000_000, PERIOD_S)
+    stream.publish(pose, twist, np.zeros(5), 5_000_000_000)
     goal = last(node, "/goal", PoseStamped)
     assert goal.header.frame_id == "base"
     np.testing.assert_allclose(fields(goal), poses.to_frame(frame, pose), atol=1e-12)
@@ -173,7 +128,7 @@ def test_goals_and_twists_are_expressed_in_the_goal_frame():
                                atol=1e-12)  # a turn about z is one about the frame's z
     stream.set_frame_id("world")
     stream.set_frame_pose(None)
-    stream.publish(pose, twist, np.zeros(5), 5_010_000_000, PERIOD_S)
+    stream.publish(pose, twist, np.zeros(5), 5_010_000_000)
     goal = last(node, "/goal", PoseStamped)
     assert goal.header.frame_id == "world"
     np.testing.assert_array_equal(fields(goal), pose)

@@ -21,9 +21,9 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.core.errors import CCDMPError
+from ccdmp_ros.core.follower_run import RunState, RunStats, state_text
 from ccdmp_ros.core.limits import LimitHits
-from ccdmp_ros.nodes.run_state import (diagnostic_status, leader_from_topic, load_run_model, MAX_PLAN_POINTS,
-                                       plan_run, RunState, RunStats, state_text)
+from ccdmp_ros.nodes.run_state import diagnostic_status, leader_from_topic, load_run_model, MAX_PLAN_POINTS, plan_run
 from helpers.data import compose, handover_demo, HANDOVER_OFFSET, yaw_quat
 
 
@@ -49,7 +49,12 @@ def test_state_text_names_what_a_waiting_run_waits_for():
     assert state_text(RunState.WAITING) == "waiting"
     # the other states' reasons go to the diagnostics and the log, not the state topic
     assert state_text(RunState.PAUSED, "leader stale") == "paused"
-    assert [state_text(s) for s in RunState] == ["idle", "waiting", "running", "paused", "stopped"]
+    assert [state_text(s) for s in RunState][:5] == ["idle", "waiting", "running", "paused", "stopped"]
+    # the robot in the loop: holding says how far behind, aborted why; reached is the result
+    assert state_text(RunState.HOLDING, "robot 120 mm behind") == "holding (robot 120 mm behind)"
+    why = "the robot is 312 mm from its goal"
+    assert state_text(RunState.ABORTED, why) == f"aborted: {why}"
+    assert state_text(RunState.REACHED, "within 4 mm") == "reached"
 
 
 def test_overrun_report_counts_since_the_last_report_and_the_window_resets_only_the_maxima():

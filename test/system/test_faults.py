@@ -239,7 +239,7 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
 
         def announced_late_pause(gap):
             paused = any(text == "paused" and gap[0] - 0.05 <= t <= gap[1] for t, text in said)
-            resumed = any(text == "running" and abs(t - gap[1]) < 0.15 for t, text in said)
+            resumed = any(text in ("running", "reached") and abs(t - gap[1]) < 0.15 for t, text in said)
             quiet_leader = any(a < gap[1] and gap[0] < b for a, b in leader_gaps)
             return paused and resumed and not quiet_leader
 
@@ -294,9 +294,11 @@ def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_
             moved = np.linalg.norm(gp[i + 100, :3] - gp[i - 1, :3])
             figures.append((1e3 * step[i - 1:i + 100].max(), speed.max(), moved))
             assert speed.max() > 0.99 * V_MAX, "the limit never bound: the test would not see a jump"
-        # ~/state went paused and running again, twice
-        assert dedup([s for _t, s in states.snapshot()])[-5:] == ["running", "paused", "running", "paused",
-                                                                  "running"], states.snapshot()
+        # ~/state went paused and running again, twice (reached, the approach's end, is a running state)
+        seen = dedup([s for _t, s in states.snapshot()])
+        as_before = dedup(["running" if s == "reached" else s for s in seen])
+        assert as_before[-5:] == ["running", "paused", "running", "paused", "running"], seen
+        assert "reached" in seen[seen.index("paused"):], seen  # the approach ended after the first resume
         print(f"\nleader faults: goals stopped {stop_after * 1e3:.0f} ms after the freeze (stale_timeout_s "
               f"{STALE_S} s); resumed {resume_freeze * 1e3:.0f} ms after the thaw, {resume_restart * 1e3:.0f} ms "
               f"after the new process's first pose; largest age of the partner's last pose at a goal "

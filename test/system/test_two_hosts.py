@@ -81,7 +81,7 @@ def test_link_cut_pauses_and_recovers_within_the_limits(tmp_path, ros_domain):
     assert r["fresh_s"] < DDS_ANNOUNCEMENT_PERIOD_S, r
     assert r["following_s"] < 0.5, r
     assert after["goal"]["rate"] > 0.8 * 200 * (1 - (r["fresh_s"] + r["following_s"]) / 2.5), after["goal"]
-    assert after["states"][-1] == "running"
+    assert after["states"][-1] == "reached"  # stepping again, at the local goal it reached before the cut
     for ph in fig["phases"]:
         s = ph["steps"]
         assert s["over"] == 0 and s["nonfinite"] == 0, (ph["kind"], s)

@@ -119,6 +119,11 @@ class LeaderDelay:
         self.delay_ns = max(d - self._baseline(), 0)
         return arrival_ns - self.delay_ns
 
+    @property
+    def held(self) -> bool:
+        """Whether the last pose was the same sample again (a partner gone silent behind a republishing tracker)."""
+        return self._last_arrival is not None and self._repeated_ns != self._last_arrival
+
     def _baseline(self) -> int:
         """Return the smallest closed bucket's median delay (before the first bucket closed, the smallest delay)."""
         return min(self._medians) if self._medians else self._first_min

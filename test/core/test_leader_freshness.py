@@ -15,7 +15,7 @@
 """The leader's queueing delay from its stamps, with a clock offset between the hosts."""
 import numpy as np
 
-from ccdmp_ros.nodes.leader_freshness import LeaderDelay
+from ccdmp_ros.core.leader_freshness import LeaderDelay
 
 MS = 1_000_000
 STALE = 500 * MS
