@@ -333,7 +333,7 @@ class FollowerRun:
 
     @property
     def text(self) -> str:
-        """The ``~/state`` text."""
+        """Return the ``~/state`` text."""
         return self._text
 
     def waiting_for(self, now_ns: int) -> str | None:
