@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The ``ccdmp`` command line: learn, rollout, convert, demo, experiments, play, record, call, param, topic, bag.
+The ``ccdmp`` command line: learn, rollout, convert, demo, experiments, play, record, call, run, param, topic, bag.
 
 One module per verb (``ccdmp_ros/cli/<verb>.py``), each with ``add_arguments(parser)``, a job
 that takes keyword arguments (``learn.learn``, ``rollout.rollout``, ``demo.run``,
@@ -39,6 +39,7 @@ VERBS = {
     "play": "publish a bag's messages with their recorded timing",
     "record": "record topics into a rosbag2 bag until interrupted",
     "call": "set parameters, then call a std_srvs/Trigger service",
+    "run": "start a run on a ccdmp node and wait: 0 reached, 1 aborted or timed out",
     "param": "get, set, list or describe a node's parameters",
     "topic": "list the topics, or echo one's messages",
     "bag": "information about a bag: storage, duration, topics",

@@ -33,12 +33,12 @@ def test_each_verb_has_its_module_with_a_keyword_job(files, tmp_path, capsys):
 
     Each has ``add_arguments``, ``main`` and a job taking keyword arguments that returns what the command prints.
     """
-    from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, VERBS
+    from ccdmp_ros.cli import build_parser, demo, experiments, learn, rollout, run, VERBS
 
-    assert list(VERBS) == ["learn", "rollout", "convert", "demo", "experiments", "play", "record", "call", "param",
-                           "topic", "bag"]
+    assert list(VERBS) == ["learn", "rollout", "convert", "demo", "experiments", "play", "record", "call", "run",
+                           "param", "topic", "bag"]
     for module, job in ((learn, learn.learn), (rollout, rollout.rollout), (demo, demo.run),
-                        (experiments, experiments.run)):
+                        (experiments, experiments.run), (run, run.run)):
         assert callable(module.add_arguments) and callable(job)
     parser = build_parser()
     assert parser.parse_args(["demo"]).func is demo.main

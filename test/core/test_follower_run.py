@@ -27,7 +27,7 @@ import pytest
 
 from ccdmp_ros.core.follower_run import FollowerRun, hold_factor, RunSettings, RunState
 from ccdmp_ros.core.learning import learn_ccdmp
-from ccdmp_ros.core.limits import GoalLimiter, MAX_TICK_PERIODS
+from ccdmp_ros.core.limits import GoalLimiter
 from ccdmp_ros.core.poses import angle_between, to_frame
 from helpers.data import handover_demo, HANDOVER_OFFSET
 
@@ -37,6 +37,8 @@ LAG_S = 0.08  # the simulated arm's time constant
 V_MAX = 2.0  # m/s, the node's default
 D = 0.04  # phase_stop_distance_m
 T0_NS = 1_000 * 10**9  # the runs start at 1000 s of ROS time
+#: The README's bound on a goal step: max_linear_speed times this many nominal periods, even after a stall.
+STATED_PERIODS = 2.0
 
 
 @pytest.fixture(scope="module")
@@ -150,7 +152,7 @@ def test_a_held_arm_holds_the_goal_and_goes_on_without_a_jump_when_released(demo
     assert abs(mm - 1e3 * gap[during][-1]) < 15  # the text says how far behind
     # released: no step over the limiter's bound, and the arm closes on the handover pose without turning back
     step = np.linalg.norm(np.diff(goal[:, :3], axis=0), axis=1)
-    assert step.max() <= V_MAX * MAX_TICK_PERIODS / RATE_HZ + 1e-9
+    assert step.max() <= V_MAX * STATED_PERIODS / RATE_HZ + 1e-9
     target = to_frame(leader[-1], follower[-1])  # where the demonstration met the partner
     after = t >= hold[0] + hold[1]
     local = np.array([to_frame(leader[-1], p)[:3] for p in pos[after]])
@@ -280,7 +282,7 @@ def test_a_stall_of_the_process_gives_no_goal_step_above_the_bound(demo):
     step = np.linalg.norm(np.diff(goal[:, :3], axis=0), axis=1)
     k = np.flatnonzero(np.diff(t) > 0.05)
     assert k.size == 1  # the stall
-    bound = V_MAX * MAX_TICK_PERIODS / RATE_HZ
+    bound = V_MAX * STATED_PERIODS / RATE_HZ
     assert step.max() <= bound + 1e-9, (step.max(), bound)
     # the stall's step is the limiter's (the CCDMP ran 100 ms ahead), and the goal caught up afterwards
     assert step[k[0]] > 1.5 * np.median(step[max(0, k[0] - 5):k[0]])

@@ -456,15 +456,16 @@ def test_state_diagnostics_and_planned_path(model_path, ros_domain):
                 assert key in values, (key, values)
             assert values["model"] == model_path and float(values["rate_hz"]) == 100.0
             quiet = (values["late_ticks"] == "0" and values["overruns"] == "0" and values["limited_total"] == "0")
-            if values["state"] == "running" and quiet:
-                assert level == DiagnosticStatus.OK and message == "running", (level, message)
+            if values["state"] in ("running", "reached") and quiet:
+                assert level == DiagnosticStatus.OK and message == values["state"], (level, message)
         # the control loop keeps its rate in every state (the first report's second began before it ran)
         # Counted over the ticks the node says it ran: a second short of 100 ticks names its late ticks (a busy
         # machine can hold the process back; the loop then skips rather than bursts), and none has more.
         assert all(abs(float(v["tick_rate_hz"]) - 100.0) < 5.0 or int(v["late_ticks"]) > 0 for _t, _l, _m, v in
                    reports[1:]), reports
         assert all(float(v["tick_rate_hz"]) < 105.0 for _t, _l, _m, v in reports[1:]), reports
-        running = [v for _t, _l, _m, v in reports if v["state"] == "running"]
+        # stepping: on its way (running) or at its local goal (reached)
+        running = [v for _t, _l, _m, v in reports if v["state"] in ("running", "reached")]
         paused = [(lv, m, v) for _t, lv, m, v in reports if v["state"] == "paused"]
         assert running and paused
         assert all(float(v["leader_age_s"]) < 0.3 for v in running)
