@@ -167,6 +167,7 @@ class CCDMP:
         self._obs = [(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0), (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)]
         self._obs_t = [None, None]
         self._started = False
+        self._learned_local_goal = None  # the follower's learned goal position, before an offset moved it
         #: The demonstration on its even grid (``t``, ``leader``, ``follower``) when learned here.
         self.demonstration: dict | None = None
         #: The model file's record (:class:`ccdmp_ros.io.model_file.ModelInfo`) when loaded from one.
@@ -380,6 +381,20 @@ class CCDMP:
         if p.shape != (3,) or not np.all(np.isfinite(p)):
             raise CCDMPError(f"leader goal: expected 3 finite numbers, got {position!r}")
         self.levels[0].primitive.set_goal_position(p)
+
+    def set_local_goal_offset(self, offset: ArrayLike) -> None:
+        """
+        Place the follower's local goal (a periodic follower's anchor) at its learned one plus ``offset`` (3,).
+
+        In the frame the follower runs in (the leader's, m); a zero offset is the learned goal again.
+        """
+        d = np.asarray(offset, dtype=float)
+        if d.shape != (3,) or not np.all(np.isfinite(d)):
+            raise CCDMPError(f"local goal offset: expected 3 finite numbers, got {offset!r}")
+        prim = self.levels[-1].primitive
+        if self._learned_local_goal is None:
+            self._learned_local_goal = prim.goal_pose()[:3].copy()
+        prim.set_goal_position(self._learned_local_goal + d)
 
     def set_phase_stop(self, factor: float, t: float, whole_clock: bool = False) -> None:
         """

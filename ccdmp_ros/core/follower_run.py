@@ -32,6 +32,14 @@ when the robot is farther than ``max_tracking_error_m`` from its goal. A run pau
 ``max_pause_s`` does not resume mid-motion: it starts over (from the robot's pose when it is
 known, else from the last goal), as after a reset.
 
+Run-time goals
+--------------
+``leader_goal`` moves the goal (or a periodic leader's anchor) of the model's own leader primitive,
+``local_goal_offset`` adds an offset (in the leader's frame) to the follower's learned local goal (or
+anchor). Set before a run they apply from its start; during one they are ramped over
+:data:`GOAL_RAMP_S`, in steps of :data:`GOAL_RAMP_STEP_S` (moving a goal rescales the primitive's
+forcing table, 0.3 ms for 30 basis functions: not every tick of a fast loop), so the goal never steps.
+
 Goals
 -----
 Each tick's CCDMP pose is the target of a :class:`ccdmp_ros.core.limits.GoalLimiter` whose tick is
@@ -51,7 +59,7 @@ from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.leader_freshness import LeaderDelay
 
 __all__ = ["RunState", "ACTIVE", "STEPPING", "RunStats", "RunSettings", "FollowerRun", "state_text", "hold_factor",
-           "HOLD_TEXT_REFRESH_S"]
+           "HOLD_TEXT_REFRESH_S", "GOAL_RAMP_S", "GOAL_RAMP_STEP_S", "GoalRamp"]
 
 
 class RunState(enum.Enum):
@@ -73,6 +81,10 @@ STEPPING = (RunState.RUNNING, RunState.HOLDING, RunState.REACHED)
 ACTIVE = STEPPING + (RunState.PAUSED, RunState.WAITING)
 #: s: how often the text of ``holding (robot N mm behind)`` may change.
 HOLD_TEXT_REFRESH_S = 0.25
+#: s: a run-time goal change (``leader_goal``, ``local_goal_offset``) moves the goal over this long.
+GOAL_RAMP_S = 0.5
+#: s: the ramp's steps.
+GOAL_RAMP_STEP_S = 0.02
 
 
 def state_text(state: RunState, reason: str | None = None) -> str:
@@ -171,6 +183,56 @@ class RunSettings:
     amplitude_scale: float = 1.0
 
 
+class GoalRamp:
+    """
+    A run-time goal moved to a new value over :data:`GOAL_RAMP_S`, in steps (see the module docstring).
+
+    Parameters
+    ----------
+    value : array (3,)
+        Where it is now (a leader goal position, a local goal offset).
+    apply : callable(ndarray (3,))
+        Puts a value into the model (:meth:`CCDMP.set_leader_goal`, :meth:`CCDMP.set_local_goal_offset`).
+
+    """
+
+    def __init__(self, value, apply) -> None:
+        self.apply = apply
+        self.current = np.array(value, dtype=float)
+        self._ramp = None  # (from, to, t0)
+        self._stepped = -math.inf
+
+    def aim(self, value, t: float | None) -> None:
+        """Aim at ``value`` (3,): at once when ``t`` is None (before a run), else ramped from ``t`` on."""
+        target = np.array(value, dtype=float)
+        if t is None:
+            self._ramp = None
+            self._apply(target)
+        elif not np.array_equal(target, self._ramp[1] if self._ramp else self.current):
+            self._ramp = (self.current.copy(), target, t)
+            self._stepped = -math.inf
+
+    @property
+    def ramping(self) -> bool:
+        """Whether a ramp is under way."""
+        return self._ramp is not None
+
+    def update(self, t: float) -> None:
+        """Move the value along the ramp at ``t`` (at most every :data:`GOAL_RAMP_STEP_S`)."""
+        start, target, t0 = self._ramp
+        share = (t - t0) / GOAL_RAMP_S
+        if share >= 1.0:
+            self._ramp = None
+            self._apply(target)
+        elif t - self._stepped >= GOAL_RAMP_STEP_S:
+            self._stepped = t
+            self._apply(start + max(share, 0.0) * (target - start))
+
+    def _apply(self, value) -> None:
+        self.current = np.array(value, dtype=float)
+        self.apply(self.current)
+
+
 def _finite(pose: list, twist: list) -> bool:
     """Whether a pose and twist are finite, their squares too (1 us: every tick)."""
     x, y, z, qx, qy, qz, qw = pose
@@ -239,6 +301,10 @@ class FollowerRun:
         self._paused_ns = None
         self._hold_text_ns = None
         self._last_tick_ns = None
+        self.leader_goal = None  # the leader_goal asked for (3,), None: the model's
+        self.local_goal_offset = np.zeros(3)
+        self._leader_ramp = self._follower_ramp = None
+        self._learned_leader_goal = None
         self.configure()
         self._publish_state()
 
@@ -273,6 +339,27 @@ class FollowerRun:
         self.settings.amplitude_scale = scale
         if self._has_run():
             self.model.set_amplitude_scale(scale, t)
+
+    def set_leader_goal(self, position, t: float | None = None) -> None:
+        """
+        Move the goal of the model's own leader primitive to ``position`` (3,), None: the learned one.
+
+        Ramped from ``t`` during a run; the next run starts with it. Raises CCDMPError when the run's
+        leader is observed (it comes from the topic: it has no goal to move).
+        """
+        if position is not None and self.model is not None and self.use_topic:
+            raise CCDMPError("leader_goal moves the model's own leader primitive; this run's leader comes from "
+                             f"{self.settings.leader_topic} (leader_source)")
+        self.leader_goal = None if position is None else np.array(position, dtype=float)
+        if self._leader_ramp is not None:
+            target = self._learned_leader_goal if self.leader_goal is None else self.leader_goal
+            self._leader_ramp.aim(target, t if self._has_run() else None)
+
+    def set_local_goal_offset(self, offset, t: float | None = None) -> None:
+        """Add ``offset`` (3, m, in the leader's frame) to the follower's learned local goal (ramped during a run)."""
+        self.local_goal_offset = np.array(offset, dtype=float)
+        if self._follower_ramp is not None:
+            self._follower_ramp.aim(self.local_goal_offset, t if self._has_run() else None)
 
     def _has_run(self) -> bool:
         return self.model is not None and self.state in STEPPING + (RunState.PAUSED, RunState.STOPPED)
@@ -407,6 +494,9 @@ class FollowerRun:
             return False
         if not self._follow_robot(t, now_ns):
             return False
+        for ramp in (self._leader_ramp, self._follower_ramp):
+            if ramp is not None and ramp.ramping:
+                ramp.update(t)
         try:
             pose, twist = self.model.step(t, self.leader if self.use_topic else None)
             # a goal that is not finite is never given out (squares overflow beyond 1e154 m too)
@@ -572,10 +662,22 @@ class FollowerRun:
         """
         Make a prepared model the run's; True when a run (re)starts with it.
 
-        An active run restarts with the new model; an idle node starts one when ``autostart``.
+        An active run restarts with the new model; an idle node starts one when ``autostart``. The
+        run-time goals asked for apply to it from the start (a ``leader_goal`` with a leader from the
+        topic is the caller's to refuse: :meth:`set_leader_goal`).
         """
         was_active = self.state in ACTIVE
         self.model, self.use_topic, self.model_path = model, use_topic, path
+        # the learned goals, then the run-time ones asked for, from the start
+        self._leader_ramp = None
+        if not use_topic:
+            self._learned_leader_goal = model.leader.primitive.goal_pose()[:3].copy()
+            self._leader_ramp = GoalRamp(self._learned_leader_goal, model.set_leader_goal)
+            if self.leader_goal is not None:
+                self._leader_ramp.aim(self.leader_goal, None)
+        self._follower_ramp = GoalRamp(np.zeros(3), model.set_local_goal_offset)
+        if self.local_goal_offset.any():
+            self._follower_ramp.aim(self.local_goal_offset, None)
         if was_active or (autostart and self.state in (RunState.IDLE, RunState.ABORTED)):
             self.begin_waiting(now_ns)
             return True

@@ -129,6 +129,7 @@ from __future__ import annotations
 
 import copy
 import gc
+import math
 import sys
 import threading
 import time
@@ -178,6 +179,25 @@ def check_frame_pose(v) -> str | None:
         normalized_scalar(v, "goal_frame_pose")
     except CCDMPError as exc:
         return f"is not a pose: {exc}"
+    return None
+
+
+def check_point(allow_empty: bool = False):
+    """Check: 3 finite numbers within 100 m of the origin (or, with ``allow_empty``, none)."""
+
+    def check(v):
+        if allow_empty and not v:
+            return None
+        if len(v) != 3 or not all(is_number(x) and math.isfinite(x) and abs(x) <= 100.0 for x in v):
+            return f"must be {'empty or ' if allow_empty else ''}3 finite numbers x y z within 100 m, got {list(v)}"
+        return None
+    return check
+
+
+def check_offset(v) -> str | None:
+    """Check: 3 finite numbers, each within 2 m (a shifted handover pose, not another motion)."""
+    if len(v) != 3 or not all(is_number(x) and math.isfinite(x) and abs(x) <= 2.0 for x in v):
+        return f"must be 3 finite numbers x y z, each within 2 m, got {list(v)}"
     return None
 
 
@@ -248,6 +268,12 @@ PARAMS = (
     ParamSpec("goal_tolerance_deg", 5.0,
               "The follower within this angle of its local goal's orientation (and goal_tolerance_m) has reached it.",
               check_positive(180.0, 1e-6), constraints="1e-6 <= a <= 180"),
+    FloatListSpec("leader_goal", [], "A new goal (x y z, world frame) for the model's own leader primitive (empty: "
+                  "the learned one); ramped during a run.", check_point(allow_empty=True),
+                  constraints="empty, or 3 numbers x y z within 100 m"),
+    FloatListSpec("local_goal_offset", [0.0, 0.0, 0.0], "Added to the follower's learned local goal (x y z, m, "
+                  "in the leader's frame); ramped during a run.", check_offset,
+                  constraints="3 numbers, each within 2 m"),
     ParamSpec("max_pause_s", 10.0,
               "A run paused longer (stale leader or robot) starts over instead of resuming mid-motion (s; 0: never).",
               check_non_negative(MAX_TIMEOUT_S, MIN_TIMEOUT_S), constraints="0, or 0.001 <= t <= 86400"),
@@ -298,6 +324,7 @@ class CCDMPNode(Node):
         self.params = DescribedParameters(self, PARAMS, on_change=self._on_params)
         self.add_on_set_parameters_callback(self._check_goal_frame)
         self.add_on_set_parameters_callback(self._check_amplitude_scale)
+        self.add_on_set_parameters_callback(self._check_leader_goal)
         p = self.params
         problem = goal_frame_problem(p.values)
         if problem is not None:
@@ -310,6 +337,8 @@ class CCDMPNode(Node):
         self.run = FollowerRun(self._run_settings(), GoalLimiter(*(p[k] for k in LIMIT_PARAMS)),
                                on_state=self._publish_state, on_event=self._event, on_run_begun=self._plan)
         self.run.readers = self.goals.subscription_count
+        self.run.set_leader_goal(p["leader_goal"] or None)
+        self.run.set_local_goal_offset(p["local_goal_offset"])
         self._init_frames()
         for name, cb in (("start", self._srv_start), ("stop", self._srv_stop),
                          ("reset", self._srv_reset), ("reload", self._srv_reload)):
@@ -438,6 +467,15 @@ class CCDMPNode(Node):
                         f"anchor; at most {MAX_PATTERN_REACH_M:g} m for this model"))
         return SetParametersResult(successful=True)
 
+    def _check_leader_goal(self, parameters) -> SetParametersResult:
+        """Refuse a leader_goal while the loaded model's leader comes from the topic (it has no goal to move)."""
+        for q in parameters:
+            if q.name == "leader_goal" and q.value and self.run.model is not None and self.run.use_topic:
+                return SetParametersResult(successful=False, reason=(
+                    f"leader_goal moves the model's own leader primitive; this run's leader comes from "
+                    f"{self.params['leader_topic']} (leader_source)"))
+        return SetParametersResult(successful=True)
+
     # ------------------------------------------------------------------ model
     def _load(self, path: str):
         """
@@ -454,6 +492,9 @@ class CCDMPNode(Node):
                 model, use_topic = load_run_model(path, self.params["leader_source"])
             finally:
                 gc.enable()
+            if use_topic and self.params["leader_goal"]:
+                raise CCDMPError(f"leader_goal is set, but this model's leader comes from {self.params['leader_topic']}"
+                                 ": clear leader_goal, or use leader_source model")
             if use_topic:
                 model.set_clock_source(self.params["clock_source"])
             elif self.params["clock_source"] == "partner":
@@ -494,7 +535,9 @@ class CCDMPNode(Node):
         self.planner.submit(self._plan_model, t, self.goals.frame_id, self.goals.frame_pose,
                             follower_start=follower_start, leader_pose=leader_pose,
                             ratio=self.params["temporal_factor_ratio"],
-                            amplitude=self.params["amplitude_scale"])
+                            amplitude=self.params["amplitude_scale"],
+                            leader_goal=self.run.leader_goal if not self.run.use_topic else None,
+                            local_goal_offset=self.run.local_goal_offset.copy())
 
     # ------------------------------------------------------------------ control loop
     def _tick(self) -> None:
@@ -584,14 +627,21 @@ class CCDMPNode(Node):
         settings = {field: changed[name] for field, name in RUN_SETTINGS.items() if name in changed}
         if settings:
             run.configure(**settings)
-        if "stale_timeout_s" in changed:
-            run.leader_delay.stale_ns = int(changed["stale_timeout_s"] * 1e9)
         if "world_frame" in changed:
             self._frame_bytes = changed["world_frame"].encode()
         if {"world_frame", "goal_frame", "goal_frame_pose"} & changed.keys():
             self._apply_goal_frame()
         if set(LIMIT_PARAMS) & changed.keys():
             run.limiter.set_limits(*(self.params[k] for k in LIMIT_PARAMS))
+        self._apply_to_model(changed, t)
+
+    def _apply_to_model(self, changed, t: float) -> None:
+        """Apply the parameters a run's model takes at run time (ramped): goals, temporal factor ratio, amplitude."""
+        run = self.run
+        if "leader_goal" in changed:
+            run.set_leader_goal(changed["leader_goal"] or None, t)
+        if "local_goal_offset" in changed:
+            run.set_local_goal_offset(changed["local_goal_offset"], t)
         try:
             if "temporal_factor_ratio" in changed:
                 run.set_temporal_factor_ratio(changed["temporal_factor_ratio"], t)

@@ -25,11 +25,12 @@ import math
 import numpy as np
 import pytest
 
+from ccdmp_ros.core.errors import CCDMPError
 from ccdmp_ros.core.follower_run import FollowerRun, hold_factor, RunSettings, RunState
 from ccdmp_ros.core.learning import learn_ccdmp
 from ccdmp_ros.core.limits import GoalLimiter
 from ccdmp_ros.core.poses import angle_between, to_frame
-from helpers.data import handover_demo, HANDOVER_OFFSET
+from helpers.data import compose, handover_demo, HANDOVER_OFFSET
 
 RATE_HZ = 100.0
 PERIOD_NS = int(1e9 / RATE_HZ)
@@ -301,3 +302,50 @@ def test_phase_stopping_off_again_lets_the_clock_run(demo):
     run.configure(phase_stop_distance_m=0.0)
     drive(run, 0.5, arm, standing(leader), trace, t_start_ns=now, held=lambda t: True)
     assert run.model.phase[1] < stopped - 0.01 and not math.isnan(run.model.phase[1])
+
+
+# --------------------------------------------------------------------------- run-time goals
+def test_a_local_goal_offset_shifts_the_handover_pose_in_the_leaders_frame(demo):
+    model, leader, follower = demo
+    offset = np.array([0.0, 0.05, 0.03])  # a bigger object: 5 cm aside, 3 cm up in the partner's hand frame
+    run = make_run(model)
+    run.set_local_goal_offset(offset)
+    arm = Arm(follower[0])
+    trace = Trace()
+    run.start(T0_NS)
+    now = drive(run, 3.0, arm, standing(leader), trace)
+    local = to_frame(leader[-1], trace.array(1)[-1])
+    assert np.linalg.norm(local[:3] - (HANDOVER_OFFSET[:3] + offset)) < 0.002
+    assert trace.texts()[-1] == "reached"
+    # changed at the goal: the goal moves to the new pose over GOAL_RAMP_S, in small steps, not at once
+    n = len(trace.rows)
+    t_change = (now - T0_NS) * 1e-9
+    run.set_local_goal_offset(np.zeros(3), t_change)
+    drive(run, 1.5, arm, standing(leader), trace, t_start_ns=now)
+    t, goal = trace.array(0)[n:], trace.array(1)[n:]
+    target = compose(leader[-1], HANDOVER_OFFSET)
+    step = np.linalg.norm(np.diff(trace.array(1)[n - 1:, :3], axis=0), axis=1)
+    assert step.max() < 0.004, step.max()  # 58 mm over at least 0.4 s
+    there = t[np.flatnonzero(np.linalg.norm(goal[:, :3] - target[:3], axis=1) < 0.002)[0]]
+    assert there - t_change > 0.4
+    assert np.linalg.norm(goal[-1, :3] - target[:3]) < 0.002
+
+
+def test_a_leader_goal_moves_the_models_own_leader_and_the_follower_with_it(demo):
+    model, leader, follower = demo
+    moved = leader[-1].copy()
+    moved[:3] += [0.1, -0.05, 0.0]
+    for goal, end in ((None, leader[-1]), (moved[:3], moved)):
+        states = []
+        run = FollowerRun(RunSettings(rate_hz=RATE_HZ), GoalLimiter(V_MAX, 8.0, 250.0), on_state=states.append)
+        run.set_leader_goal(goal)
+        run.install(copy.deepcopy(model), False, "handover.yaml", T0_NS, autostart=True)  # the model's own leader
+        trace = Trace()
+        drive(run, 3.5, Arm(follower[0]), standing(leader), trace, partner_heard=lambda t: False,
+              robot_heard=lambda t: False)
+        handover = compose(end, HANDOVER_OFFSET)
+        assert np.linalg.norm(trace.array(1)[-1, :3] - handover[:3]) < 0.005, goal
+    # a leader from the topic has no goal to move
+    run = make_run(model)
+    with pytest.raises(CCDMPError, match="leader_goal moves the model's own leader primitive"):
+        run.set_leader_goal([0.5, 0.0, 1.0])

@@ -244,3 +244,30 @@ def test_a_100_ms_stall_of_the_node_process_gives_no_goal_step_over_the_bound(mo
         stop_process(proc)
         leader.stop()
         h.close()
+
+
+def test_run_time_goals_shift_the_handover_pose_ramped_and_a_topic_leader_refuses_leader_goal(model_path, ros_domain):
+    h = RosHarness(domain_id=ros_domain)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", LEADER)
+    goals = h.log("/ccdmp/follower_goal", PoseStamped, lambda m: (pose_stamped_to_array(m)[1].copy(),),
+                  qos=ALL_QOS)
+    try:
+        leader.start()
+        node = make_node(h, model_path=model_path)
+        assert h.wait_for(lambda: node.run.text == "reached", 10), node.run.text
+        offset = [0.0, 0.05, 0.03]  # a bigger object: the handover 5 cm aside and 3 cm up in the partner's hand
+        t_set = time.monotonic()
+        (res,) = h.set_params("/ccdmp", {"local_goal_offset": offset})
+        assert res.successful, res.reason
+        target = compose(LEADER, np.r_[HANDOVER_OFFSET[:3] + offset, HANDOVER_OFFSET[3:]])
+        assert h.wait_for(lambda: np.linalg.norm(goals.last()[1][:3] - target[:3]) < 0.002, 3), goals.last()
+        moved = [(a, g) for a, g in goals.since(t_set)]
+        g = np.array([p for _a, p in moved])
+        assert np.linalg.norm(np.diff(g[:, :3], axis=0), axis=1).max() < 0.004  # ramped, not a step
+        there = next(a for a, p in moved if np.linalg.norm(p[:3] - target[:3]) < 0.002)
+        assert there - t_set > 0.4
+        (res,) = h.set_params("/ccdmp", {"leader_goal": [0.5, 0.0, 1.0]})
+        assert not res.successful and "leader_goal moves the model's own leader primitive" in res.reason
+    finally:
+        leader.stop()
+        h.close()

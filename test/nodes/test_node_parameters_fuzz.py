@@ -105,9 +105,27 @@ def float_list_cases(spec):
             ([0.0] * 6, REFUSE), ([0.0] * 8, REFUSE), (["a"] * 7, REFUSE), (1.0, REFUSE)]
 
 
+def offset_cases(spec):
+    """``local_goal_offset``: 3 numbers, each within 2 m."""
+    return [([0.0, 0.0, 0.0], ACCEPT), ([0.05, -0.02, 0.1], ACCEPT), ([2.0, -2.0, 0.0], ACCEPT),
+            ([math.nextafter(2.0, 3.0), 0.0, 0.0], REFUSE), ([], REFUSE), ([math.nan, 0.0, 0.0], REFUSE),
+            ([0.0, math.inf, 0.0], REFUSE), ([0.0] * 2, REFUSE), ([0.0] * 4, REFUSE), (["a"] * 3, REFUSE),
+            (1.0, REFUSE)]
+
+
+def leader_goal_cases(spec):
+    """``leader_goal``: empty, or 3 numbers; the fuzzed node's leader comes from the topic, so it has none to move."""
+    return [([], ACCEPT), ([0.5, 0.0, 1.0], REFUSE), ([1e300, 0.0, 0.0], REFUSE), ([math.nan, 0.0, 0.0], REFUSE),
+            ([0.0] * 7, REFUSE), (["a"] * 3, REFUSE), (1.0, REFUSE)]
+
+
 def cases_of(spec):
     if spec.read_only:
         return [(spec.default, REFUSE)]
+    if spec.name == "local_goal_offset":
+        return offset_cases(spec)
+    if spec.name == "leader_goal":
+        return leader_goal_cases(spec)
     if isinstance(spec, FloatListSpec):
         return float_list_cases(spec)
     if spec.name == "static_frames":
