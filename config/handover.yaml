@@ -43,7 +43,9 @@
 /**/ccdmp_learner:
   ros__parameters:
     bag_path: ""                  # set by record_stop
-    leader_topic: /partner/pose
+    # what the tracker follows, whichever of its partner topics is live (motion capture, else vision):
+    # a demonstration recorded from one source alone is lost when only the other publishes
+    leader_topic: ccdmp/leader_pose
     follower_topic: robot/pose
     mode: discrete-discrete
     n_basis: 30

@@ -82,7 +82,13 @@ Services (std_srvs/srv/Trigger)
     leaves the demonstration up to then: a bag folder without ``metadata.yaml`` that reads as its
     lone ``.db3``); ``record_stop`` finishes it and sets ``bag_path`` to it. It fails (removes the
     bag and leaves ``bag_path`` alone) when a recorded topic got no message. A recording still
-    open at shutdown is finished too.
+    open at shutdown is finished too. ``record_start`` says which topics have publishers (and warns
+    at once about one that has none); each topic enters the bag at its first message with the QoS
+    its publishers offered. ``record_stop`` answers JSON: ``bag``, ``messages`` (per topic),
+    ``duration_s`` and ``topics``: per topic ``messages``, ``publishers`` (at the start),
+    ``duration_s``, ``first_after_s`` (its first message after ``record_start``: a publisher matched
+    late shows here and is warned about) and ``starts_moving`` / ``ends_moving`` (faster than
+    :data:`MOVING_SPEED_M_S` over the first or last :data:`END_WINDOW_S`).
 
 Threading
 ---------
@@ -122,7 +128,7 @@ from ccdmp_ros.io.recordings import ImportOptions
 from ccdmp_ros.ros.executor import node_main
 from ccdmp_ros.ros.parameters import (check_int_range, check_non_empty, check_non_negative, check_one_of, check_topic,
                                       DescribedParameters, ParamSpec, StringListSpec)
-from ccdmp_ros.ros.qos import recording_qos
+from ccdmp_ros.ros.qos import bag_qos_of_publishers, recording_qos
 
 NODE_NAME = "ccdmp_learner"
 RECORDER_NAME = "ccdmp_learner_recorder"
@@ -200,6 +206,47 @@ def _new_path(folder: str, stem: str, suffix: str = "") -> str:
 #: recording keeps the demonstration up to the last of these (the bag then has no metadata.yaml and
 #: reads as its lone .db3).
 FLUSH_S = 0.25
+#: Messages kept from each end of a recorded topic, to tell whether it starts or ends in motion.
+END_MESSAGES = 50
+#: s: the window at each end over which the speed is measured.
+END_WINDOW_S = 0.1
+#: m/s: faster than this over an end's window is "in motion" (a hand at rest jitters at mm/s).
+MOVING_SPEED_M_S = 0.05
+#: s: a first message later than this after record_start is reported (the publisher matched late).
+LATE_FIRST_S = 0.5
+
+
+def _end_speed(ends, first: bool) -> float | None:
+    """Return the speed (m/s) over the first (or last) END_WINDOW_S of ``ends`` [(log ns, raw)], None if too short."""
+    import numpy as np
+
+    from msg_adapters import decode_pose_stamped
+
+    rows = list(ends) if first else list(ends)[::-1]
+    if len(rows) < 2:
+        return None
+    out = np.zeros(7)
+    t0 = rows[0][0]
+    decode_pose_stamped(rows[0][1], out)
+    p0 = out[:3].copy()
+    for ns, raw in rows[1:]:
+        if abs(ns - t0) * 1e-9 >= END_WINDOW_S:
+            decode_pose_stamped(raw, out)
+            return float(np.linalg.norm(out[:3] - p0) / (abs(ns - t0) * 1e-9))
+    return None
+
+
+def topic_report(rec, topic: str) -> dict:
+    """Return what ``record_stop`` says of a recorded topic: count, span, first message, in motion at the ends."""
+    heads, tails = rec.heads[topic], rec.tails[topic]
+    n = rec.counts[topic]
+    report = {"messages": n, "publishers": rec.publishers[topic]}
+    if n:
+        first_s = (heads[0][0] - rec.start_ns) * 1e-9
+        report.update(duration_s=round((tails[-1][0] - heads[0][0]) * 1e-9, 3), first_after_s=round(first_s, 3))
+        for end, speed in (("starts_moving", _end_speed(heads, True)), ("ends_moving", _end_speed(tails, False))):
+            report[end] = None if speed is None else bool(speed > MOVING_SPEED_M_S)
+    return report
 
 
 class _Recording:
@@ -213,13 +260,19 @@ class _Recording:
     recording does not pile up in memory.
     """
 
-    def __init__(self, path, topics, qos):
+    def __init__(self, path, topics, qos, publishers_of, start_ns: int):
         self.path = path
         self.topics = topics
         self.qos = qos
+        self.publishers_of = publishers_of  # topic -> the graph's publisher infos (their offered QoS)
+        self.publishers = {t: len(publishers_of(t)) for t in topics}
+        self._added = set()
+        self.start_ns = start_ns
         self.subs = []
         self.pending: deque[tuple[str, int, bytes]] = deque()
         self.counts = dict.fromkeys(topics, 0)
+        self.heads = {t: [] for t in topics}  # the first END_MESSAGES (log ns, raw) of each topic
+        self.tails = {t: deque(maxlen=END_MESSAGES) for t in topics}  # and the last
         self.error: CCDMPError | None = None
         self.t_start = time.monotonic()
         self._stop = threading.Event()
@@ -242,14 +295,11 @@ class _Recording:
             raise self.error
 
     def _run(self) -> None:
-        from ccdmp_ros.io.bags import default_qos, RawBagWriter
+        from ccdmp_ros.io.bags import RawBagWriter
 
         writer = None
         try:
             writer = RawBagWriter(self.path)
-            for t in self.topics:
-                best_effort = self.qos[t].reliability == ReliabilityPolicy.BEST_EFFORT
-                writer.add_topic(t, POSE_TYPE, qos=[default_qos(best_effort=best_effort)])
             writer.flush()
             self._opened.set()
             while not self._stop.wait(FLUSH_S):
@@ -269,12 +319,26 @@ class _Recording:
                     pass
             self._opened.set()
 
+    def _add_topic(self, writer, topic: str) -> None:
+        """Add ``topic`` to the bag at its first message, with what its publishers offered (as ros2 bag record)."""
+        from ccdmp_ros.io.bags import default_qos
+
+        offered = bag_qos_of_publishers(self.publishers_of(topic))
+        best_effort = self.qos[topic].reliability == ReliabilityPolicy.BEST_EFFORT
+        writer.add_topic(topic, POSE_TYPE, qos=offered or [default_qos(best_effort=best_effort)])
+        self._added.add(topic)
+
     def _write(self, writer) -> None:
         pending, counts = self.pending, self.counts
         while pending:
             topic, ns, raw = pending.popleft()
+            if topic not in self._added:
+                self._add_topic(writer, topic)
             writer.write(topic, ns, raw)
             counts[topic] += 1
+            if counts[topic] <= END_MESSAGES:
+                self.heads[topic].append((ns, raw))
+            self.tails[topic].append((ns, raw))
         writer.flush()
 
 
@@ -430,7 +494,8 @@ class LearnerNode(Node):
             self.get_logger().error(f"record_start: {response.message}")
             return response
         qos = {t: recording_qos(self.recorder, t) for t in topics}
-        rec = _Recording(path, topics, qos)
+        rec = _Recording(path, topics, qos, self.recorder.get_publishers_info_by_topic,
+                         self.recorder.get_clock().now().nanoseconds)
         try:
             rec.start()
         except CCDMPError as exc:
@@ -452,8 +517,14 @@ class LearnerNode(Node):
                                                               raw=True))
         self._recording = rec
         response.success = True
-        response.message = f"recording {', '.join(topics)} into {path}"
+        heard = [f"{t} ({rec.publishers[t]} publisher{'s' if rec.publishers[t] != 1 else ''})" if rec.publishers[t]
+                 else f"{t} (no publisher yet)" for t in topics]
+        response.message = f"recording {', '.join(heard)} into {path}"
         self.get_logger().info(response.message)
+        missing = [t for t in topics if not rec.publishers[t]]
+        if missing:
+            self.get_logger().warning(f"record_start: nothing publishes {', '.join(missing)} yet: start it now, or the "
+                                      f"demonstration misses its beginning (record_stop says when each topic began)")
         return response
 
     def _srv_record_stop(self, request, response):
@@ -482,13 +553,27 @@ class LearnerNode(Node):
                 if self.params["collect_recordings"]:
                     self.params.set_parameter("bag_paths", [*self.params["bag_paths"], rec.path])
                 response.success = True
+                topics = {t: topic_report(rec, t) for t in rec.topics}
                 response.message = json.dumps({"bag": rec.path, "messages": rec.counts,
-                                               "duration_s": round(duration, 3)})
+                                               "duration_s": round(duration, 3), "topics": topics})
+                self._warn_about(topics)
         if response.success:
             self.get_logger().info(f"record_stop: {response.message}")
         else:
             self.get_logger().error(f"record_stop: {response.message}")
         return response
+
+    def _warn_about(self, topics: dict) -> None:
+        """Warn about a topic that began late or a demonstration that starts or ends in motion."""
+        log = self.get_logger()
+        for t, r in topics.items():
+            if r.get("first_after_s", 0.0) > LATE_FIRST_S:
+                log.warning(f"record_stop: the first message on {t} came {r['first_after_s']:.2f} s after record_start "
+                            f"(its publisher matched late): the demonstration's beginning is missing there")
+            moving = [end for end in ("starts", "ends") if r.get(f"{end}_moving")]
+            if moving:
+                log.warning(f"record_stop: {t} {' and '.join(moving)} in motion (over {MOVING_SPEED_M_S:g} m/s): "
+                            f"see follower_end, or record from rest to rest")
 
     def close(self) -> None:
         """Finish an open recording (its bag kept if it got messages), destroy the recorder."""

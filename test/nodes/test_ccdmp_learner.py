@@ -24,7 +24,7 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 
-from ccdmp_ros.io.bags import read_pose_topic, write_pose_bag
+from ccdmp_ros.io.bags import bag_topics, read_pose_topic, write_pose_bag
 from ccdmp_ros.ros.qos import STREAM_PUB_QOS
 from helpers.data import compose, handover_demo, HANDOVER_OFFSET, write_handover_bag
 from helpers.nodes import process_output, RosHarness, start_node_process, stop_process
@@ -154,6 +154,8 @@ def test_record_then_learn(learner, tmp_path):
     assert not r.success and r.message == "not recording"
     r = h.trigger("/ccdmp_learner/record_start")
     assert r.success, r.message
+    # it says at once that nothing publishes the topics yet (the publishers come below)
+    assert "/partner/pose (no publisher yet)" in r.message and "/robot/pose (no publisher yet)" in r.message, r.message
     assert not h.trigger("/ccdmp_learner/record_start").success  # already recording
     pa = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
     pr = h.node.create_publisher(PoseStamped, "/robot/pose", STREAM_PUB_QOS)
@@ -174,10 +176,18 @@ def test_record_then_learn(learner, tmp_path):
     assert r.success, r.message
     info = json.loads(r.message)
     assert info["messages"] == {"/partner/pose": len(t), "/robot/pose": len(t)}, info
+    # per topic: the count, the span, when it began after record_start, and at rest at both ends (min-jerk)
+    for topic in ("/partner/pose", "/robot/pose"):
+        rep = info["topics"][topic]
+        assert rep["messages"] == len(t) and rep["duration_s"] == pytest.approx(t[-1], abs=0.1), rep
+        assert rep["first_after_s"] > 0.0 and rep["starts_moving"] is False and rep["ends_moving"] is False, rep
     (bag,) = h.get_params("ccdmp_learner", ["bag_path"])
     assert bag == info["bag"] and bag.startswith(str(tmp_path / "models"))
     tr, poses, frame = read_pose_topic(bag, "/robot/pose")
     assert frame == "world" and len(tr) == len(t)
+    # the bag keeps what the publisher offered (reliable, depth of STREAM_PUB_QOS), not the recorder's guess
+    (offered,) = bag_topics(bag)["/robot/pose"].qos
+    assert offered.reliability.name == STREAM_PUB_QOS.reliability.name and offered.depth == STREAM_PUB_QOS.depth
     np.testing.assert_allclose(poses[:, :3], follower[:, :3], atol=1e-12)
     np.testing.assert_allclose(tr - tr[0], t, atol=1e-6)
 
