@@ -517,15 +517,20 @@ class LearnerNode(Node):
                                                               raw=True))
         self._recording = rec
         response.success = True
-        heard = [f"{t} ({rec.publishers[t]} publisher{'s' if rec.publishers[t] != 1 else ''})" if rec.publishers[t]
-                 else f"{t} (no publisher yet)" for t in topics]
-        response.message = f"recording {', '.join(heard)} into {path}"
-        self.get_logger().info(response.message)
-        missing = [t for t in topics if not rec.publishers[t]]
+        response.message = self._announce(rec)
+        return response
+
+    def _announce(self, rec) -> str:
+        """Say what is recorded and who publishes it; warn at once about a topic nobody publishes yet."""
+        heard = [f"{t} ({n} publisher{'s' if n != 1 else ''})" if n else f"{t} (no publisher yet)"
+                 for t, n in rec.publishers.items()]
+        message = f"recording {', '.join(heard)} into {rec.path}"
+        self.get_logger().info(message)
+        missing = [t for t, n in rec.publishers.items() if not n]
         if missing:
             self.get_logger().warning(f"record_start: nothing publishes {', '.join(missing)} yet: start it now, or the "
                                       f"demonstration misses its beginning (record_stop says when each topic began)")
-        return response
+        return message
 
     def _srv_record_stop(self, request, response):
         rec = self._recording
