@@ -330,6 +330,8 @@ class CCDMPNode(Node):
         if problem is not None:
             raise CCDMPError(problem)
         self._plan_model = None
+        self._planned_run = None  # (follower start, leader pose, t) of the run whose path was planned last
+        self._sim_reported = None  # (ROS time ns, ticks) at the last report, under use_sim_time
         self._reported = RunStats()
         self._hits_reported = LimitHits()
         self._report_t = time.monotonic()
@@ -532,6 +534,7 @@ class CCDMPNode(Node):
             if self.run.leader_arrival_ns is None:
                 return  # no leader yet: the path comes when the run begins
             leader_pose = self.run.leader.copy()
+        self._planned_run = (follower_start, leader_pose, t)
         self.planner.submit(self._plan_model, t, self.goals.frame_id, self.goals.frame_pose,
                             follower_start=follower_start, leader_pose=leader_pose,
                             ratio=self.params["temporal_factor_ratio"],
@@ -574,6 +577,7 @@ class CCDMPNode(Node):
             stats.start_report_window()
         if message is not None:
             self._throttle.warn("overrun", message)
+        self._check_sim_clock()
         if limited:
             self._throttle.warn("limited", (
                 f"goal limited on {limited} ticks since the last report (linear speed "
@@ -582,8 +586,24 @@ class CCDMPNode(Node):
                 f"max_linear_speed {self.params['max_linear_speed']:g} m/s, max_linear_acceleration "
                 f"{self.params['max_linear_acceleration']:g} m/s^2 or max_angular_speed "
                 f"{self.params['max_angular_speed']:g} rad/s allow"))
-        name = f"{self.get_fully_qualified_name()}: goal stream"
-        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, name, text, name.split(":")[0], values)]))
+        node = self.get_fully_qualified_name()
+        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, f"{node}: goal stream", text, node, values)]))
+
+    def _check_sim_clock(self) -> None:
+        """Under use_sim_time, say so when /clock comes slower than rate_hz: the loop ticks once per /clock message."""
+        if not self.get_parameter("use_sim_time").value:
+            return
+        now_ns, ticks = self.get_clock().now().nanoseconds, self.run.stats.ticks
+        last, self._sim_reported = self._sim_reported, (now_ns, ticks)
+        if last is None or now_ns <= last[0]:
+            return
+        sim_s = (now_ns - last[0]) * 1e-9
+        rate = (ticks - last[1]) / sim_s
+        if rate < 0.9 * self.params["rate_hz"]:
+            self._throttle.warn("sim_clock", (
+                f"use_sim_time: {ticks - last[1]} ticks in {sim_s:.2f} s of simulated time ({rate:.0f} Hz, rate_hz "
+                f"{self.params['rate_hz']:g}): the control loop ticks at most once per /clock message, so the goal "
+                f"rate is the /clock rate; publish /clock at rate_hz or faster"))
 
     # ------------------------------------------------------------------ subscriptions
     def _on_leader(self, raw: bytes) -> None:
@@ -631,6 +651,8 @@ class CCDMPNode(Node):
             self._frame_bytes = changed["world_frame"].encode()
         if {"world_frame", "goal_frame", "goal_frame_pose"} & changed.keys():
             self._apply_goal_frame()
+            if self._planned_run is not None:
+                self._plan(*self._planned_run)  # the run's path again, in the new goal frame
         if set(LIMIT_PARAMS) & changed.keys():
             run.limiter.set_limits(*(self.params[k] for k in LIMIT_PARAMS))
         self._apply_to_model(changed, t)

@@ -416,8 +416,9 @@ class LeaderTracker(Node):
                   **{f"dropped_{k}": v for k, v in dropped.items()},
                   "unstamped": self.unstamped, "fresh_orderings": self.fresh_orderings,
                   "transformed": self.transformed}
-        name = f"{self.get_fully_qualified_name()}: partner tracking"
-        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, name, text, "", values)]))
+        node = self.get_fully_qualified_name()
+        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, f"{node}: partner tracking", text, node,
+                                                                     values)]))
 
 
 def main(args=None) -> None:

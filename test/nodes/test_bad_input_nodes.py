@@ -211,7 +211,8 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         leader = h.poses("/ccdmp/leader_pose")
         goals = h.poses("/ccdmp/follower_goal")
         diagnostics = h.log("/diagnostics", DiagnosticArray, lambda m: (
-            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status},))
+            {s.name: {kv.key: kv.value for kv in s.values} for s in m.status},
+            {s.name: s.hardware_id for s in m.status}))
         partner = h.node.create_publisher(PoseStamped, "/partner/pose", STREAM_PUB_QOS)
         direct = h.node.create_publisher(PoseStamped, "/ccdmp/leader_pose", STREAM_PUB_QOS)
         assert h.wait_for(lambda: partner.get_subscription_count() >= 1 and direct.get_subscription_count() >= 1,
@@ -294,6 +295,9 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         assert int(counts["dropped_out_of_range"]) >= i // len(bad) * 4, counts  # 1e200s, 1.7e308, -1e8
         assert int(counts["dropped_non_finite"]) >= i // len(bad) * 3, counts
         assert int(counts["dropped_zero_quaternion"]) >= i // len(bad) * 2, counts
+        # each status names the node it comes from as its hardware id (a monitor groups by it)
+        ids = {name: hw for d in diagnostics.since(t1) for name, hw in d[2].items()}
+        assert ids["/leader_tracker: partner tracking"] == "/leader_tracker" and ids["/ccdmp: goal stream"] == "/ccdmp"
 
         def ccdmp_dropped():
             return sum(int(d[1][k]["dropped_leader_poses"]) for d in diagnostics.since(t0) for k in d[1]

@@ -468,3 +468,32 @@ def test_a_restart_at_the_handover_pose_stays_there(harness, handover_model):
         assert node.state is RunState.REACHED and node.stats.runs == 2  # at the goal from its first tick
     finally:
         leader.stop()
+
+
+def test_under_sim_time_a_slow_clock_is_said_to_cap_the_goal_rate(handover_model, ros_domain):
+    """/clock at 20 Hz (50 ms steps, real-time pace) for a 100 Hz loop: 20 goals a second, and the node says why."""
+    from rosgraph_msgs.msg import Clock
+
+    from msg_adapters import seconds_to_stamp
+
+    proc = start_node_process("ccdmp_node", ros_domain, {"model_path": handover_model, "use_sim_time": True})
+    h = RosHarness(domain_id=ros_domain)
+    try:
+        clock = h.node.create_publisher(Clock, "/clock", 10)
+        leader = PoseStreamer(h.node, "/ccdmp/leader_pose", [0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
+        msg = Clock()
+        sim = 100.0
+        leader.start()
+        end = time.monotonic() + 4.0
+        while time.monotonic() < end and "use_sim_time: " not in process_output(proc):
+            sim += 0.05
+            seconds_to_stamp(sim, out=msg.clock)
+            clock.publish(msg)
+            time.sleep(0.05)
+        leader.stop()
+        out = process_output(proc)
+        assert "the control loop ticks at most once per /clock message" in out, out[-2000:]
+        assert "Hz, rate_hz 100)" in out
+    finally:
+        h.close()
+        stop_process(proc)

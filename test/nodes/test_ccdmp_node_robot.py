@@ -573,3 +573,29 @@ def test_goal_stream_keeps_its_rate_through_reloads(big_model_path, ros_domain):
         sys.setswitchinterval(switch_interval)
         rc = stop_process(proc)
     assert rc == 0, process_output(proc)
+
+
+def test_the_planned_path_follows_a_change_of_goal_frame(model_path, ros_domain):
+    """~/planned_path comes again, in the new goal frame, when goal_frame changes during a run (it stayed in world)."""
+    h = RosHarness(domain_id=ros_domain)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", LEADER)
+    paths = h.log("/ccdmp/planned_path", Path, lambda m: (m,), qos=LATCHED_SUB_QOS)
+    goals = goal_log(h)
+    try:
+        leader.start()
+        make_node(h, model_path=model_path)
+        assert h.wait_for(lambda: paths.count() == 1 and goals.count() > 0, 10)
+        world = paths.last()[1]
+        assert world.header.frame_id == "world"
+        # the frame's pose first (a goal_frame without it is refused, as tf2 is not here), then the frame
+        h.set_params("/ccdmp", {"goal_frame_pose": BASE_POSE.tolist()}, check=True)
+        h.set_params("/ccdmp", {"goal_frame": "base"}, check=True)
+        assert h.wait_for(lambda: paths.last()[1].header.frame_id == "base", 5), paths.count()
+        base = paths.last()[1]
+        assert base.header.frame_id == "base" and {p.header.frame_id for p in base.poses} == {"base"}
+        w = np.array([pose_stamped_to_array(p)[1] for p in world.poses])
+        b = np.array([pose_stamped_to_array(p)[1] for p in base.poses])
+        assert len(w) == len(b) and np.allclose(world_of(BASE_POSE, b)[:, :3], w[:, :3], atol=1e-9)
+    finally:
+        leader.stop()
+        h.close()
