@@ -417,8 +417,8 @@ class LeaderTracker(Node):
                   "unstamped": self.unstamped, "fresh_orderings": self.fresh_orderings,
                   "transformed": self.transformed}
         node = self.get_fully_qualified_name()
-        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [(level, f"{node}: partner tracking", text, node,
-                                                                     values)]))
+        status = (level, f"{node}: partner tracking", text, node, values)
+        self._diag_pub.publish(diagnostic_array(ros_now_s(self), [status]))
 
 
 def main(args=None) -> None:
