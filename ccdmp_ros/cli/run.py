@@ -16,7 +16,8 @@
 ``ccdmp run NODE [--timeout S]``: start a run on a ``ccdmp`` node and wait for its result.
 
 Calls ``NODE/start`` (std_srvs/Trigger) and follows ``NODE/state`` (latched), printing each state it
-passes to stderr. Exit status: 0 once the state is ``reached`` (printed on stdout); 1 with the reason
+passes to stderr; ``--timeout`` S counts from the start (the node is waited for up to
+:data:`NODE_WAIT_S` first). Exit status: 0 once the state is ``reached`` (printed on stdout); 1 with the reason
 on ``aborted: ...``, on ``idle`` (the run ended: a model failure, a stop before it began; the node's
 log says why), on ``stopped``, or when ``--timeout`` S pass first; 2 bad usage (a bad node name, a node
 that is not there, a start the node refuses, such as no model loaded); 130 interrupted.
@@ -33,6 +34,8 @@ from ccdmp_ros.core.errors import CCDMPError
 __all__ = ["add_arguments", "run", "main", "RESULT_OK", "RESULT_FAILED"]
 
 RESULT_OK, RESULT_FAILED = 0, 1
+#: s: how long the node (its start service) is waited for: discovery, not the run.
+NODE_WAIT_S = 10.0
 #: s: how long the node's latched state is waited for before the start.
 STATE_WAIT_S = 5.0
 
@@ -41,7 +44,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the ``run`` arguments to ``parser`` (a subparser); return it."""
     parser.add_argument("node", help="the ccdmp node, e.g. /ccdmp or /left/ccdmp")
     parser.add_argument("--timeout", type=float, default=60.0, metavar="S",
-                        help="seconds to wait for the result (default 60)")
+                        help=f"seconds from the start to wait for the result (default 60; the node itself is "
+                             f"waited for up to {NODE_WAIT_S:g} s)")
     return parser
 
 
@@ -125,7 +129,7 @@ def run(node: str, timeout: float = 60.0, stop_event: threading.Event | None = N
             states = _States(session, f"{node}/state")
             from std_srvs.srv import Trigger
 
-            client = session.wait_for_service(f"{node}/start", Trigger, timeout=timeout,
+            client = session.wait_for_service(f"{node}/start", Trigger, timeout=NODE_WAIT_S,
                                               missing=f"no ccdmp node {node}: {node}/start not available")
             session.wait_for(lambda: bool(states.snapshot()), STATE_WAIT_S)
             before = (states.snapshot() or [None])[-1]

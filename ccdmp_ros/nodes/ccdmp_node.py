@@ -46,9 +46,31 @@ leader_source : ``auto`` | ``topic`` | ``model``, default ``auto``
     topic. Applies at the next start, reset or reload.
 goal_topic : string, default ``~/follower_goal`` (read-only)
 follower_state_topic : string, default empty (read-only)
-    If set, each run starts from the follower's latest pose received there (in ``world_frame``;
-    the first message is waited for); empty: from the demonstration's start. Bad poses are
-    dropped as on ``leader_topic``.
+    The robot's measured hand pose, in ``world_frame`` or in ``goal_frame`` (taken into the world
+    as goals are taken out of it), read every tick. If set, a run starts only from a fresh one
+    (younger than ``follower_state_timeout_s``), from where the robot is; a stale one pauses the
+    run; it drives phase stopping, ``max_tracking_error_m`` and ``reached``. Empty: runs start from
+    the demonstration's start (or the last goal). Bad poses are dropped as on ``leader_topic``.
+follower_state_timeout_s : double, default 0.5
+    The robot's pose is stale after this long without one (s).
+phase_stop_distance_m : double, default 0.0 (0: off)
+    Phase stopping: the follower's canonical clock runs at ``(1 - (e / 2d)^2)^2`` of its pace for a
+    tracking error ``e`` (goal to robot) and stops from ``2d`` on (:func:`ccdmp_ros.core.follower_run.hold_factor`);
+    ``~/state`` says ``holding (robot N mm behind)`` while ``e > d``.
+max_tracking_error_m : double, default 0.0 (0: off)
+    A larger tracking error aborts the run: ``aborted: <reason>``, ``/diagnostics`` ERROR.
+goal_tolerance_m, goal_tolerance_deg : double, default 0.01, 5.0
+    ``reached`` once the follower (the robot, or the goal without ``follower_state_topic``) is within
+    both of its local goal in the leader's frame; the node goes on following the leader there.
+max_pause_s : double, default 10.0 (0: no limit)
+    A run paused longer (stale leader or robot) starts over from the robot's pose (the last goal
+    without one) instead of resuming mid-motion.
+leader_goal : double array, default empty
+    ``x y z``: a new goal (a periodic leader's anchor) for the model's own leader primitive; refused
+    with a leader from the topic. Ramped over 0.5 s during a run.
+local_goal_offset : double array, default ``[0, 0, 0]``
+    Added to the follower's learned local goal (m, in the leader's frame; each within 2 m). Ramped
+    over 0.5 s during a run.
 world_frame : string, default ``world``
     Frame of the leader (others are dropped) and of the model.
 goal_frame : string, default empty (``world_frame``)
@@ -93,17 +115,20 @@ Topics
 ``~/follower_goal`` (PoseStamped), ``~/follower_twist`` (TwistStamped, the limited goal's
 velocity), in ``goal_frame``, and ``~/phase`` (Float64MultiArray: leader phase, follower phase,
 seconds since the start, the partner's estimated phase and rate), at ``rate_hz`` while running;
-``~/state`` (String, latched): ``idle``, ``waiting for <what>``, ``running``, ``paused``,
-``stopped`` (why: in the diagnostics and the log); ``~/planned_path`` (nav_msgs/Path, latched):
-the run's offline rollout, at each start and reload; ``/diagnostics`` (DiagnosticArray, 1 Hz):
-rates, late ticks and overruns since the last report, leader age, limits hit, model.
+``~/state`` (String, latched): ``idle``, ``waiting for <what>``, ``running``, ``holding (robot N mm
+behind)``, ``reached``, ``paused``, ``stopped``, ``aborted: <reason>`` (the others' reasons: in the
+diagnostics and the log); ``~/planned_path`` (nav_msgs/Path, latched): the run's offline rollout, at
+each start and reload and when ``goal_frame`` changes; ``/diagnostics`` (DiagnosticArray, 1 Hz; the
+node's name as hardware id): rates, late ticks and overruns since the last report, leader and robot
+age, limits hit, model; ERROR once a run was aborted.
 
 Run states
 ----------
-``idle`` (no run) -> ``waiting`` (start requested; waits for the model, the leader, the
-follower state, the goal frame and a goal subscriber) -> ``running`` <-> ``paused`` (stale
-leader); ``stopped`` after ``~/stop``. ``~/start`` begins a run, or resumes a stopped one
-where it stopped; ``~/reset`` discards the run (the next one starts from the beginning
+``idle`` (no run) -> ``waiting`` (start requested; waits for the model, the leader, a fresh
+robot pose, the goal frame and a goal subscriber) -> ``running`` (``holding``, ``reached``) <->
+``paused`` (stale leader or robot); ``stopped`` after ``~/stop``; ``aborted: <reason>``. The logic
+is :class:`ccdmp_ros.core.follower_run.FollowerRun`; this node wires it to ROS. ``~/start`` begins a
+run, or resumes a stopped one where it stopped; ``~/reset`` discards the run (the next one starts from the beginning
 at the current time, at once if one was active); ``~/reload`` loads ``model_path`` and
 restarts an active run with the new model, or keeps the old model and says why it failed.
 A backward jump of the ROS clock (a restarted simulation) restarts an active run. The goal

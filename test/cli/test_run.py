@@ -20,7 +20,7 @@ from rclpy.parameter import Parameter
 
 from ccdmp_ros.core.poses import to_frame
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
-from helpers.cli import ccdmp, refused
+from helpers.cli import ccdmp, ccdmp_all, refused
 from helpers.data import handover_demo, HANDOVER_OFFSET
 from helpers.nodes import PoseStreamer, RosHarness
 from helpers.robot import SimArm
@@ -83,6 +83,8 @@ def test_run_exits_0_on_a_handover_and_1_with_the_reason_when_the_arm_is_held(mo
 
 
 def test_run_refuses_bad_usage_with_exit_2(ros_domain):
-    refused(ccdmp("run", "bad name!", domain=ros_domain), "run", "not a valid ROS node name")
-    refused(ccdmp("run", "/ghost/ccdmp", "--timeout", "1", domain=ros_domain), "run", "no ccdmp node /ghost/ccdmp")
-    refused(ccdmp("run", "/ccdmp", "--timeout", "-1", domain=ros_domain), "run", "--timeout")
+    bad_name, ghost, bad_timeout = ccdmp_all(("run", "bad name!"), ("run", "/ghost/ccdmp", "--timeout", "1"),
+                                             ("run", "/ccdmp", "--timeout", "-1"), domain=ros_domain)
+    refused(bad_name, "run", "not a valid ROS node name")
+    refused(ghost, "run", "no ccdmp node /ghost/ccdmp")  # after NODE_WAIT_S: the node is not there
+    refused(bad_timeout, "run", "--timeout")

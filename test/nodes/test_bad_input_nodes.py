@@ -296,7 +296,11 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         assert int(counts["dropped_non_finite"]) >= i // len(bad) * 3, counts
         assert int(counts["dropped_zero_quaternion"]) >= i // len(bad) * 2, counts
         # each status names the node it comes from as its hardware id (a monitor groups by it)
-        ids = {name: hw for d in diagnostics.since(t1) for name, hw in d[2].items()}
+        def hardware_ids():
+            return {name: hw for d in diagnostics.since(t1) for name, hw in d[2].items()}
+
+        assert h.wait_for(lambda: "/ccdmp: goal stream" in hardware_ids(), 5), hardware_ids()
+        ids = hardware_ids()
         assert ids["/leader_tracker: partner tracking"] == "/leader_tracker" and ids["/ccdmp: goal stream"] == "/ccdmp"
 
         def ccdmp_dropped():

@@ -271,3 +271,29 @@ def test_run_time_goals_shift_the_handover_pose_ramped_and_a_topic_leader_refuse
     finally:
         leader.stop()
         h.close()
+
+
+def test_an_arm_pose_in_the_goal_frame_is_taken_as_goals_are_given(model_path, ros_domain):
+    """The arm reports its hand in its base frame (as its goals come): the run starts where it is, and reaches."""
+    base_pose = np.r_[0.4, -0.25, 0.75, 0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)]  # turned 90 degrees
+    h = RosHarness(domain_id=ros_domain)
+    leader = PoseStreamer(h.node, "/ccdmp/leader_pose", LEADER)
+    t, _lead, follower = handover_demo()
+    start_in_base = to_frame(base_pose, follower[0])
+    arm = SimArm(h, start_in_base)
+    arm.streamer.frame = "base"
+    try:
+        leader.start()
+        arm.start()
+        node = make_node(h, model_path=model_path, follower_state_topic="/robot/pose", goal_frame="base",
+                         goal_frame_pose=base_pose.tolist())
+        assert h.wait_for(lambda: arm.goals.count() > 0, 10), node.run.text
+        first = arm.goals.snapshot()[0][1]
+        assert np.linalg.norm(first[:3] - start_in_base[:3]) < 0.01  # from where the arm is, in its frame
+        assert h.wait_for(lambda: node.run.text == "reached", 8), node.run.text
+        assert node.stats.dropped_robot == 0
+        assert np.linalg.norm(compose(base_pose, arm.pose)[:3] - HANDOVER[:3]) < 0.012
+    finally:
+        arm.stop()
+        leader.stop()
+        h.close()
