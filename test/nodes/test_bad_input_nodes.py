@@ -295,6 +295,7 @@ def test_garbage_poses_leave_both_nodes_alive_and_the_goal_still(handover_model,
         assert int(counts["dropped_out_of_range"]) >= i // len(bad) * 4, counts  # 1e200s, 1.7e308, -1e8
         assert int(counts["dropped_non_finite"]) >= i // len(bad) * 3, counts
         assert int(counts["dropped_zero_quaternion"]) >= i // len(bad) * 2, counts
+
         # each status names the node it comes from as its hardware id (a monitor groups by it)
         def hardware_ids():
             return {name: hw for d in diagnostics.since(t1) for name, hw in d[2].items()}
