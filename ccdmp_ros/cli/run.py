@@ -35,7 +35,7 @@ __all__ = ["add_arguments", "run", "main", "RESULT_OK", "RESULT_FAILED"]
 
 RESULT_OK, RESULT_FAILED = 0, 1
 #: s: how long the node (its start service) is waited for: discovery, not the run.
-NODE_WAIT_S = 10.0
+NODE_WAIT_S = 5.0
 #: s: how long the node's latched state is waited for before the start.
 STATE_WAIT_S = 5.0
 

@@ -168,6 +168,7 @@ class CCDMP:
         self._obs_t = [None, None]
         self._started = False
         self._learned_local_goal = None  # the follower's learned goal position, before an offset moved it
+        self._local_goal = None  # the follower's local goal pose as floats (local_goal_error), None: to compute
         #: The demonstration on its even grid (``t``, ``leader``, ``follower``) when learned here.
         self.demonstration: dict | None = None
         #: The model file's record (:class:`ccdmp_ros.io.model_file.ModelInfo`) when loaded from one.
@@ -395,6 +396,7 @@ class CCDMP:
         if self._learned_local_goal is None:
             self._learned_local_goal = prim.goal_pose()[:3].copy()
         prim.set_goal_position(self._learned_local_goal + d)
+        self._local_goal = None
 
     def set_phase_stop(self, factor: float, t: float, whole_clock: bool = False) -> None:
         """
@@ -413,17 +415,25 @@ class CCDMP:
 
         ``(distance m, angle rad)`` in the leader's frame as it was at the last step (the level before,
         for a chain); the angle is 0 for a position-only follower. None for a periodic follower: it
-        has no goal.
+        has no goal. On floats (a control loop asks every tick): ``l = R_f^T (p - p_f)``,
+        ``q_l = q_f^* q``, the angle ``2 acos |q_l . q_g|``.
         """
         lv = self.levels[-1]
         if lv.kind != "discrete":
             return None
-        parent = self._frame_pose if len(self.levels) == 2 else self._level_pose[-2]
-        local = poses.to_frame(np.array(parent), poses.normalized_scalar(follower_pose, "follower pose"))
-        goal = lv.primitive.goal_pose()
-        distance = float(np.linalg.norm(local[:3] - goal[:3]))
-        angle = 0.0 if self._position_only else float(poses.angle_between(local[3:], goal[3:]))
-        return distance, angle
+        goal = self._local_goal
+        if goal is None:
+            goal = self._local_goal = tuple(lv.primitive.goal_pose().tolist())
+        fx, fy, fz, fqx, fqy, fqz, fqw = self._frame_pose if len(self.levels) == 2 else self._level_pose[-2]
+        x, y, z, qx, qy, qz, qw = (float(v) for v in follower_pose)
+        lx, ly, lz = poses.rotate_scalar(-fqx, -fqy, -fqz, fqw, x - fx, y - fy, z - fz)
+        distance = math.sqrt((lx - goal[0]) ** 2 + (ly - goal[1]) ** 2 + (lz - goal[2]) ** 2)
+        if self._position_only:
+            return distance, 0.0
+        n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw)
+        ax, ay, az, aw = quat.mul_scalar(-fqx, -fqy, -fqz, fqw, qx / n, qy / n, qz / n, qw / n)
+        dot = abs(ax * goal[3] + ay * goal[4] + az * goal[5] + aw * goal[6])
+        return distance, 2.0 * math.acos(min(dot, 1.0))
 
     # --- running -------------------------------------------------------------------------------
     def reset(self, t0: float, follower_start: ArrayLike | None = None,

@@ -484,7 +484,8 @@ def test_under_sim_time_a_slow_clock_is_said_to_cap_the_goal_rate(handover_model
         msg = Clock()
         sim = 100.0
         leader.start()
-        end = time.monotonic() + 4.0
+        h.wait_for_service("/ccdmp/start", timeout=30)  # the node is up: its 1 Hz reports begin
+        end = time.monotonic() + 10.0
         while time.monotonic() < end and "use_sim_time: " not in process_output(proc):
             sim += 0.05
             seconds_to_stamp(sim, out=msg.clock)
