@@ -24,11 +24,12 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
-# The whole suite, in TEST_WORKERS processes (pytest-xdist; two: a third loaded these two cores enough
-# to hold the system runs' processes for 0.3 s), then the `solo` tests alone, one at a time (the system
-# runs over DDS, whose timing another worker's tests disturbed). A test file stays on one worker (the
-# nodes a module starts are shared by its tests). The slowest tests are listed.
-TEST_WORKERS ?= 2
+# The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; three on these two cores:
+# many tests wait on DDS and node processes, 158 s against 226 s on two), then the `solo` tests alone, one
+# at a time (the system runs over DDS, whose timing another worker's tests disturbed: a third worker once
+# held their processes 0.3 s). A test file stays on one worker (the nodes a module starts are shared by its
+# tests). The slowest tests are listed.
+TEST_WORKERS ?= 3
 test: $(STAMP)
 	logs=$$(mktemp -d); \
 	  ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 -m "not solo" test; \

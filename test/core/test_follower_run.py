@@ -349,3 +349,45 @@ def test_a_leader_goal_moves_the_models_own_leader_and_the_follower_with_it(demo
     run = make_run(model)
     with pytest.raises(CCDMPError, match="leader_goal moves the model's own leader primitive"):
         run.set_leader_goal([0.5, 0.0, 1.0])
+
+
+# --------------------------------------------------------------------------- what the run says
+def test_late_ticks_count_only_while_a_run_is_active(demo):
+    model, leader, follower = demo
+    run = make_run(model)
+    for k in range(5):  # idle: ticks 50 ms apart are no late ticks (there is no deadline to miss)
+        run.tick(T0_NS + k * 50_000_000)
+    assert run.stats.late_ticks == 0 and run.state is RunState.IDLE
+    run.start(T0_NS + 10**9)
+    for k in range(5):
+        run.tick(T0_NS + 10**9 + k * 50_000_000)
+    assert run.stats.late_ticks == 4  # waiting for its leader, a run is active
+
+
+def test_a_partner_gone_silent_behind_a_republishing_tracker_is_not_called_late(demo):
+    """The tracker republishes the partner's last pose, stamp and all: stale, but not "poses arrive late"."""
+    model, leader, follower = demo
+    run = make_run(model, robot_topic="")
+    run.start(T0_NS)
+    now = T0_NS
+    for k in range(100):  # fresh, 100 Hz
+        now = T0_NS + k * PERIOD_NS
+        run.take_leader(leader[-1], now, now)
+        run.tick(now)
+    last_stamp = now
+    for k in range(1, 80):  # then the same sample again and again
+        now += PERIOD_NS
+        run.take_leader(leader[-1], now, last_stamp)
+        run.tick(now)
+    assert run.state is RunState.PAUSED
+    assert run.reason == "leader on ccdmp/leader_pose stale (no pose for over 0.5 s)", run.reason
+    # new poses that come late (a queue) are called late
+    run2 = make_run(model, robot_topic="")
+    run2.start(T0_NS)
+    for k in range(300):
+        now = T0_NS + k * PERIOD_NS
+        delay = max(0, k - 100) * 5_000_000  # a queue builds up: each pose 5 ms later than the one before
+        run2.take_leader(leader[-1], now, now - delay)
+        run2.tick(now)
+    assert run2.state is RunState.PAUSED, run2.text
+    assert "; its poses arrive 0.5" in run2.reason and run2.reason.endswith(" s late)"), run2.reason
