@@ -74,6 +74,7 @@ def _run_in_thread(func):
     return th, result
 
 
+@pytest.mark.solo  # its arrival spacing within 15 ms: beside two other workers the receiver was held 17 ms
 def test_play_keeps_recorded_timing_and_order(tmp_path, ros_domain, capsys):
     # Irregular spacing: 20, 50, 10, 100, ... ms on /a, interleaved with /b strings.
     gaps = np.array([0.0] + [0.02, 0.05, 0.01, 0.1, 0.03, 0.03, 0.2, 0.015, 0.06] * 2)
