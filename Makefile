@@ -30,10 +30,13 @@ demo: $(STAMP)
 # held their processes 0.3 s). A test file stays on one worker (the nodes a module starts are shared by its
 # tests). The slowest tests are listed.
 TEST_WORKERS ?= 3
+# The files that hold `solo` tests (test/system, and those marked in place; test_test_layout.py checks the
+# list): the second pass collects only them (2 s against 6 s for the whole tree).
+SOLO_FILES := test/system test/nodes/test_leader_tracker.py test/cli/test_play.py
 test: $(STAMP)
 	logs=$$(mktemp -d); \
 	  ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 -m "not solo" test; \
-	  rc1=$$?; ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=10 -m solo test; rc2=$$?; \
+	  rc1=$$?; ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=10 -m solo $(SOLO_FILES); rc2=$$?; \
 	  rm -rf "$$logs"; [ $$rc1 -eq 0 ] && [ $$rc2 -eq 0 ]
 
 # The quick inner loop: no DDS, nothing slow (the core, io, msg_adapters and the command line's files).

@@ -63,6 +63,8 @@ from rel_common import (agent_cmd, Checks, fmt, goal_in_leader_frame, goal_steps
                         STALE_TIMEOUT_S, stream_figures, trace_goals, wait_for)
 
 DEFAULT_PHASES = "steady:5,cut:3,steady:5,congest:5,steady:5,congest-deep:5,steady:5"
+#: s: how long each process is given to exit on SIGINT when the run was interrupted (then SIGKILL).
+INTERRUPTED_STOP_S = 3.0
 FAULTS = ("cut", "congest", "congest-deep")
 WARM_S = 3.0  # the discrete handover motion (2 s) ends before the first phase
 #: A leader sample is fresh on B when it arrives within this of its measurement.
@@ -150,15 +152,20 @@ def run(args) -> tuple[bool, dict]:
     with netns.TwoHosts() as hosts:
         names = dict(hosts.ns)
         procs = start_processes(hosts, work, model, dict(p.split(":=", 1) for p in args.ccdmp_param))
+        stop_s = INTERRUPTED_STOP_S  # unless the phases ran to their end: a process still starting may not hear SIGINT
         try:
             wait_for(lambda: procs["recorder"].last_count()[0] > 0, 60, "the first goals on host B", procs.values())
             time.sleep(WARM_S)
             done = run_phases(hosts, phases, args, procs)
             time.sleep(0.3)
             alive = {n: p.alive() for n, p in procs.items()}
+            stop_s = None
         finally:
             for p in procs.values():
-                p.stop()
+                if stop_s is None:
+                    p.stop()
+                else:
+                    p.stop(timeout=stop_s)
     left = [n for n in names.values() if n in netns.namespaces()]
     wall_minus_mono = time.time_ns() - time.monotonic_ns()
     rec = load_record(os.path.join(work, "rec.npz"))
