@@ -42,7 +42,8 @@ AGENTS = os.path.join(HERE, "agents.py")
 #: The goal limits of the ccdmp node's defaults (config/handover.yaml leaves them): m/s, rad/s.
 MAX_LINEAR_SPEED = 2.0
 MAX_ANGULAR_SPEED = 8.0
-#: Longest tick the goal limits allow for, in nominal periods (ccdmp_ros.core.limits.MAX_TICK_PERIODS).
+#: The stated bound (README): a goal step at most the speed limit times this many nominal periods (stated here,
+#: not imported: the check must not take its bound from the code it checks).
 MAX_TICK_PERIODS = 2.0
 #: A stamp gap longer than this is a pause of the goal stream (s).
 PAUSE_GAP_S = 0.1

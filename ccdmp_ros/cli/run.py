@@ -49,31 +49,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     return parser
 
 
-class _States:
-    """The node's ``~/state`` texts as they arrive (a latched topic: the current one first)."""
-
-    def __init__(self, session, topic: str):
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from std_msgs.msg import String
-
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
-        self.texts = []
-        self._lock = threading.Lock()
-        session.node.create_subscription(String, topic, self._on_state, qos)
-
-    def _on_state(self, msg) -> None:
-        from ccdmp_ros.ros.tool_support import info
-
-        with self._lock:
-            self.texts.append(msg.data)
-        info(f"state: {msg.data}")
-
-    def snapshot(self) -> list:
-        with self._lock:
-            return list(self.texts)
-
-
 def _verdict(text: str) -> int | None:
     """Return the exit status a state text decides, or None while the run goes on."""
     if text == "reached":
@@ -83,16 +58,23 @@ def _verdict(text: str) -> int | None:
     return None
 
 
-def _wait_result(session, states: _States, since: int, before: str | None, timeout: float) -> tuple[int, str]:
+def _wait_result(session, states, since: int, before: str | None, timeout: float) -> tuple[int, str]:
     """
-    Follow the states to a result: ``(exit status, the state text that decided it)``.
+    Follow the states (a TopicLog of texts) to a result: ``(exit status, the state text that decided it)``.
 
-    Every state that arrived after the start (index ``since`` on) counts, in order (a run may pass
-    ``reached``, then be stopped); the current one too when it is not the old ``before``.
+    Every state that arrived after the start (row ``since`` on) counts, in order (a run may pass
+    ``reached``, then be stopped); the current one too when it is not the old ``before``. Each state is
+    printed to stderr as it is seen.
     """
+    from ccdmp_ros.ros.tool_support import info
+
     end = time.monotonic() + timeout
+    shown = 0
     while True:
-        texts = states.snapshot()
+        texts = [row[1] for row in states.snapshot()]
+        for text in texts[shown:]:
+            info(f"state: {text}")
+        shown = len(texts)
         new = texts[since:]
         if not new and texts and texts[-1] != before:
             new = texts[-1:]
@@ -126,14 +108,18 @@ def run(node: str, timeout: float = 60.0, stop_event: threading.Event | None = N
         timeout = positive_option("--timeout", timeout)
         node = normalise_name(node, "node")
         with stop_on_signals(stop), RosSession(unique_name("ccdmp_run"), stop=stop, spin_thread=True) as session:
-            states = _States(session, f"{node}/state")
+            from std_msgs.msg import String
+
+            from ccdmp_ros.ros.qos import LATCHED_SUB_QOS
+
+            states = session.log(f"{node}/state", String, lambda m: (m.data,), qos=LATCHED_SUB_QOS)
             from std_srvs.srv import Trigger
 
             client = session.wait_for_service(f"{node}/start", Trigger, timeout=NODE_WAIT_S,
                                               missing=f"no ccdmp node {node}: {node}/start not available")
-            session.wait_for(lambda: bool(states.snapshot()), STATE_WAIT_S)
-            before = (states.snapshot() or [None])[-1]
-            since = len(states.snapshot())
+            session.wait_for(lambda: states.count() > 0, STATE_WAIT_S)
+            last = states.last()
+            before, since = (last[1] if last else None), states.count()
             response = session.call(client, Trigger.Request(), timeout, f"{node}/start")
             if not response.success:
                 raise CCDMPError(f"{node}/start refused: {' '.join(response.message.split())}")

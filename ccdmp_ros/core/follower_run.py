@@ -137,7 +137,6 @@ class RunStats:
     runs: int = 0  #: runs begun
     restarts: int = 0  #: runs started over after a pause longer than max_pause_s
     aborts: int = 0  #: runs aborted (tracking error)
-    held_ticks: int = 0  #: ticks the follower's clock was held (phase stopping)
 
     def copy(self) -> RunStats:
         """Return a copy: the counters at the last report."""
@@ -161,18 +160,18 @@ class RunStats:
 @dataclasses.dataclass(slots=True)
 class RunSettings:
     """
-    What a run is told by the node's parameters (SI units; 0 turns a limit off).
+    What a run is told by the node's parameters, under their names (SI units; 0 turns a limit off).
 
-    ``robot_topic`` is the robot's pose topic (``follower_state_topic``), empty when there is none;
-    ``leader_topic`` and ``goal_topic`` name the others in messages.
+    ``follower_state_topic`` is the robot's pose topic, empty when there is none; it and ``leader_topic``
+    and ``goal_topic`` name the streams in messages.
     """
 
     rate_hz: float = 100.0
     stale_timeout_s: float = 0.5
     leader_topic: str = "ccdmp/leader_pose"
     goal_topic: str = "~/follower_goal"
-    robot_topic: str = ""
-    robot_timeout_s: float = 0.5
+    follower_state_topic: str = ""
+    follower_state_timeout_s: float = 0.5
     phase_stop_distance_m: float = 0.0
     max_tracking_error_m: float = 0.0
     goal_tolerance_m: float = 0.01
@@ -296,7 +295,6 @@ class FollowerRun:
         self.leader_delay = LeaderDelay(int(settings.stale_timeout_s * 1e9))
         self.robot = np.zeros(7)
         self.robot_arrival_ns = None
-        self.tracking_error_m = None
         self._reached = False
         self._paused_ns = None
         self._hold_text_ns = None
@@ -318,7 +316,7 @@ class FollowerRun:
         self._late_ns = int(1.5e9 / s.rate_hz)
         self._stale_ns = int(s.stale_timeout_s * 1e9)
         self.leader_delay.stale_ns = self._stale_ns
-        self._robot_stale_ns = int(s.robot_timeout_s * 1e9)
+        self._robot_stale_ns = int(s.follower_state_timeout_s * 1e9)
         self._max_pause_ns = int(s.max_pause_s * 1e9) if s.max_pause_s > 0 else None
         self._tolerance_rad = math.radians(s.goal_tolerance_deg)
         if "rate_hz" in changes:
@@ -347,13 +345,20 @@ class FollowerRun:
         Ramped from ``t`` during a run; the next run starts with it. Raises CCDMPError when the run's
         leader is observed (it comes from the topic: it has no goal to move).
         """
-        if position is not None and self.model is not None and self.use_topic:
-            raise CCDMPError("leader_goal moves the model's own leader primitive; this run's leader comes from "
-                             f"{self.settings.leader_topic} (leader_source)")
+        problem = self.leader_goal_problem(self.use_topic) if position is not None and self.model is not None else None
+        if problem is not None:
+            raise CCDMPError(problem)
         self.leader_goal = None if position is None else np.array(position, dtype=float)
         if self._leader_ramp is not None:
             target = self._learned_leader_goal if self.leader_goal is None else self.leader_goal
             self._leader_ramp.aim(target, t if self._has_run() else None)
+
+    def leader_goal_problem(self, use_topic: bool) -> str | None:
+        """Why a ``leader_goal`` cannot apply to a model whose leader comes from the topic (``use_topic``), or None."""
+        if not use_topic:
+            return None
+        return (f"leader_goal moves the model's own leader primitive; this run's leader comes from "
+                f"{self.settings.leader_topic} (leader_source)")
 
     def set_local_goal_offset(self, offset, t: float | None = None) -> None:
         """Add ``offset`` (3, m, in the leader's frame) to the follower's learned local goal (ramped during a run)."""
@@ -389,7 +394,7 @@ class FollowerRun:
         return None if self.robot_arrival_ns is None else (now_ns - self.robot_arrival_ns) * 1e-9
 
     def _robot_stale(self, now_ns: int) -> bool:
-        return (bool(self.settings.robot_topic)
+        return (bool(self.settings.follower_state_topic)
                 and (self.robot_arrival_ns is None or now_ns - self.robot_arrival_ns > self._robot_stale_ns))
 
     def _stale_reason(self, now_ns: int) -> str | None:
@@ -402,8 +407,8 @@ class FollowerRun:
             return (f"leader on {s.leader_topic} stale (no pose for over {s.stale_timeout_s:g} s"
                     + (f"; its poses arrive {late:.2f} s late)" if late > 0.05 and not delay.held else ")"))
         if self._robot_stale(now_ns):
-            return (f"robot pose on {s.robot_topic} stale (none for over {s.robot_timeout_s:g} s): the robot is "
-                    f"not heard, no goal is sent")
+            return (f"robot pose on {s.follower_state_topic} stale (none for over {s.follower_state_timeout_s:g} s): "
+                    f"the robot is not heard, no goal is sent")
         return None
 
     # ------------------------------------------------------------------ states
@@ -430,11 +435,12 @@ class FollowerRun:
             return "a model"
         if self.use_topic and self.leader_stale(now_ns):
             return f"a leader pose on {s.leader_topic}"
-        if s.robot_topic and self.robot_arrival_ns is None:
-            return f"the robot's pose on {s.robot_topic}"
+        if s.follower_state_topic and self.robot_arrival_ns is None:
+            return f"the robot's pose on {s.follower_state_topic}"
         if self._robot_stale(now_ns):
-            return (f"a fresh robot pose on {s.robot_topic} (the last is {self.robot_age_s(now_ns):.1f} s old, "
-                    f"follower_state_timeout_s {s.robot_timeout_s:g})")
+            return (f"a fresh robot pose on {s.follower_state_topic} "
+                    f"(the last is {self.robot_age_s(now_ns):.1f} s old, "
+                    f"follower_state_timeout_s {s.follower_state_timeout_s:g})")
         if self.frame_problem:
             return self.frame_problem
         if s.wait_for_subscriber and self.readers() == 0:
@@ -449,7 +455,7 @@ class FollowerRun:
 
     def _begin_run(self, t: float) -> None:
         m = self.model
-        from_robot = bool(self.settings.robot_topic)
+        from_robot = bool(self.settings.follower_state_topic)
         start = self.robot.copy() if from_robot else None
         if start is None and self.limiter.has_goal and m.follower.kind == "discrete":
             # where the robot was sent last: a new approach from there (restarted at the goal, it stays)
@@ -464,7 +470,6 @@ class FollowerRun:
         else:
             self.limiter.hold()  # from the last goal, if any (where a discrete run begins), within the limits
         self._reached = False
-        self.tracking_error_m = None
         self._set_state(RunState.RUNNING)
         self.stats.runs += 1
         self.on_run_begun(start, leader, t)
@@ -561,7 +566,7 @@ class FollowerRun:
         limit = self._max_pause_ns
         if limit is not None and now_ns - self._paused_ns > limit:
             self.stats.restarts += 1
-            where = "the robot's pose" if self.settings.robot_topic else "the last goal"
+            where = "the robot's pose" if self.settings.follower_state_topic else "the last goal"
             self.on_event("warn", None, f"paused {paused_s:.1f} s, over max_pause_s {self.settings.max_pause_s:g} s: "
                                         f"the run starts over from {where}, not mid-motion")
             self.begin_waiting(now_ns)
@@ -579,10 +584,9 @@ class FollowerRun:
         pose. False when the run was aborted.
         """
         s = self.settings
-        if not s.robot_topic or not self.limiter.has_goal:
+        if not s.follower_state_topic or not self.limiter.has_goal:
             return True
         e = float(np.linalg.norm(self.limiter.pose[:3] - self.robot[:3]))
-        self.tracking_error_m = e
         if s.max_tracking_error_m and e > s.max_tracking_error_m:
             self.stats.aborts += 1
             self._end(RunState.ABORTED, f"the robot is {e * 1e3:.0f} mm from its goal, over max_tracking_error_m "
@@ -593,8 +597,6 @@ class FollowerRun:
             return True
         k = hold_factor(e, d)
         self.model.set_phase_stop(k, t, whole_clock=not self.use_topic)
-        if k < 1.0:
-            self.stats.held_ticks += 1
         if e > d:
             refresh = self._hold_text_ns is None or now_ns - self._hold_text_ns > HOLD_TEXT_REFRESH_S * 1e9
             if self.state is not RunState.HOLDING or refresh:
@@ -610,7 +612,7 @@ class FollowerRun:
         if self._reached:
             return
         s = self.settings
-        follower = self.robot if s.robot_topic else self.limiter.pose
+        follower = self.robot if s.follower_state_topic else self.limiter.pose
         error = self.model.local_goal_error(follower)
         if error is None or error[0] > s.goal_tolerance_m or error[1] > self._tolerance_rad:
             return

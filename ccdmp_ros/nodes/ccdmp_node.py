@@ -305,12 +305,12 @@ PARAMS = (
 )
 
 LIMIT_PARAMS = ("max_linear_speed", "max_angular_speed", "max_linear_acceleration")
-#: The run's settings (:class:`RunSettings` fields) and the parameters they come from.
-RUN_SETTINGS = {"rate_hz": "rate_hz", "stale_timeout_s": "stale_timeout_s",
-                "robot_timeout_s": "follower_state_timeout_s", "phase_stop_distance_m": "phase_stop_distance_m",
-                "max_tracking_error_m": "max_tracking_error_m",
-                "goal_tolerance_m": "goal_tolerance_m", "goal_tolerance_deg": "goal_tolerance_deg",
-                "max_pause_s": "max_pause_s", "wait_for_subscriber": "wait_for_subscriber"}
+#: Run settings a run takes ramped, through its own setters.
+RAMPED = ("temporal_factor_ratio", "amplitude_scale")
+#: The parameters that are the run's settings (:class:`RunSettings` fields of the same names).
+RUN_SETTINGS = ("rate_hz", "stale_timeout_s", "follower_state_timeout_s", "phase_stop_distance_m",
+                "max_tracking_error_m", "goal_tolerance_m", "goal_tolerance_deg", "max_pause_s", "wait_for_subscriber",
+                "follower_state_topic", "leader_topic", "temporal_factor_ratio", "amplitude_scale")
 
 
 def goal_frame_problem(values: dict) -> str | None:
@@ -387,10 +387,8 @@ class CCDMPNode(Node):
 
     def _run_settings(self) -> RunSettings:
         p = self.params
-        return RunSettings(**{field: p[name] for field, name in RUN_SETTINGS.items()},
-                           leader_topic=p["leader_topic"], robot_topic=p["follower_state_topic"],
-                           goal_topic=self.resolve_topic_name(p["goal_topic"]),
-                           temporal_factor_ratio=p["temporal_factor_ratio"], amplitude_scale=p["amplitude_scale"])
+        return RunSettings(**{name: p[name] for name in RUN_SETTINGS},
+                           goal_topic=self.resolve_topic_name(p["goal_topic"]))
 
     def _load_at_start(self) -> None:
         p = self.params
@@ -497,10 +495,10 @@ class CCDMPNode(Node):
     def _check_leader_goal(self, parameters) -> SetParametersResult:
         """Refuse a leader_goal while the loaded model's leader comes from the topic (it has no goal to move)."""
         for q in parameters:
-            if q.name == "leader_goal" and q.value and self.run.model is not None and self.run.use_topic:
-                return SetParametersResult(successful=False, reason=(
-                    f"leader_goal moves the model's own leader primitive; this run's leader comes from "
-                    f"{self.params['leader_topic']} (leader_source)"))
+            if q.name == "leader_goal" and q.value and self.run.model is not None:
+                problem = self.run.leader_goal_problem(self.run.use_topic)
+                if problem is not None:
+                    return SetParametersResult(successful=False, reason=problem)
         return SetParametersResult(successful=True)
 
     # ------------------------------------------------------------------ model
@@ -519,9 +517,9 @@ class CCDMPNode(Node):
                 model, use_topic = load_run_model(path, self.params["leader_source"])
             finally:
                 gc.enable()
-            if use_topic and self.params["leader_goal"]:
-                raise CCDMPError(f"leader_goal is set, but this model's leader comes from {self.params['leader_topic']}"
-                                 ": clear leader_goal, or use leader_source model")
+            problem = self.run.leader_goal_problem(use_topic) if self.params["leader_goal"] else None
+            if problem is not None:
+                raise CCDMPError(f"{problem}: clear leader_goal, or use leader_source model")
             if use_topic:
                 model.set_clock_source(self.params["clock_source"])
             elif self.params["clock_source"] == "partner":
@@ -669,7 +667,8 @@ class CCDMPNode(Node):
         run = self.run
         if "rate_hz" in changed:
             self._loop.set_rate(changed["rate_hz"])
-        settings = {field: changed[name] for field, name in RUN_SETTINGS.items() if name in changed}
+        # the ramped ones (temporal factor ratio, amplitude) reach the model through _apply_to_model
+        settings = {name: changed[name] for name in RUN_SETTINGS if name in changed and name not in RAMPED}
         if settings:
             run.configure(**settings)
         if "world_frame" in changed:

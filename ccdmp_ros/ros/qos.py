@@ -79,6 +79,10 @@ MEASUREMENT_SUB_QOS = _profile(reliable=True, transient=False, depth=1000)
 #: Latched state: the last message is given to every subscriber that joins later.
 LATCHED_QOS = _profile(reliable=True, transient=True, depth=1)
 
+#: A reader of a latched topic that must see every change after it subscribed (``ccdmp run`` following
+#: ``~/state``: ``running`` and ``reached`` can come one tick apart), the current value first.
+LATCHED_SUB_QOS = _profile(reliable=True, transient=True, depth=100)
+
 
 def recording_qos(node, topic: str, depth: int = 1000) -> QoSProfile:
     """

@@ -21,7 +21,7 @@ from rclpy.parameter import Parameter
 from ccdmp_ros.core.poses import to_frame
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
 from helpers.cli import ccdmp, ccdmp_all, refused
-from helpers.data import handover_demo, HANDOVER_OFFSET
+from helpers.data import handover_demo, HANDOVER_OFFSET, learn_handover_model_file
 from helpers.nodes import PoseStreamer, RosHarness
 from helpers.robot import SimArm
 
@@ -32,13 +32,7 @@ LEADER = np.array([0.6, 0.0, 1.1, 0.0, 0.0, 0.0, 1.0])
 
 @pytest.fixture(scope="module")
 def model_path(tmp_path_factory):
-    from ccdmp_ros.io import jobs
-
-    path = tmp_path_factory.mktemp("cli_run") / "handover.yaml"
-    t, leader, follower = handover_demo()
-    jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader), n_basis=30,
-                       output=str(path))
-    return str(path)
+    return learn_handover_model_file(tmp_path_factory.mktemp("cli_run") / "handover.yaml")
 
 
 def node_with_arm(h, model_path, **params):

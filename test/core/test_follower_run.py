@@ -79,7 +79,7 @@ class Trace:
 
 
 def make_run(model, **settings):
-    values = {"rate_hz": RATE_HZ, "robot_topic": "/robot/pose", "goal_topic": "/ccdmp/follower_goal"}
+    values = {"rate_hz": RATE_HZ, "follower_state_topic": "/robot/pose", "goal_topic": "/ccdmp/follower_goal"}
     values.update(settings)
     states = []
     run = FollowerRun(RunSettings(**values), GoalLimiter(V_MAX, 8.0, 250.0), on_state=states.append)
@@ -223,7 +223,7 @@ def test_reached_is_said_once_within_the_tolerances_of_the_local_goal(demo):
 
 def test_a_stale_robot_pose_never_starts_or_continues_a_run(demo):
     model, leader, follower = demo
-    run = make_run(model, robot_timeout_s=0.3)
+    run = make_run(model, follower_state_timeout_s=0.3)
     arm = Arm(follower[0])
     trace = Trace()
     run.start(T0_NS)
@@ -367,7 +367,7 @@ def test_late_ticks_count_only_while_a_run_is_active(demo):
 def test_a_partner_gone_silent_behind_a_republishing_tracker_is_not_called_late(demo):
     """The tracker republishes the partner's last pose, stamp and all: stale, but not "poses arrive late"."""
     model, leader, follower = demo
-    run = make_run(model, robot_topic="")
+    run = make_run(model, follower_state_topic="")
     run.start(T0_NS)
     now = T0_NS
     for k in range(100):  # fresh, 100 Hz
@@ -382,7 +382,7 @@ def test_a_partner_gone_silent_behind_a_republishing_tracker_is_not_called_late(
     assert run.state is RunState.PAUSED
     assert run.reason == "leader on ccdmp/leader_pose stale (no pose for over 0.5 s)", run.reason
     # new poses that come late (a queue) are called late
-    run2 = make_run(model, robot_topic="")
+    run2 = make_run(model, follower_state_topic="")
     run2.start(T0_NS)
     for k in range(300):
         now = T0_NS + k * PERIOD_NS

@@ -85,6 +85,16 @@ def handover_demo(duration: float = 2.0, rate_hz: float = 100.0):
     return t, leader, follower
 
 
+def learn_handover_model_file(path, n_basis: int = 30) -> str:
+    """Learn a discrete-discrete model from :func:`handover_demo` into the model file ``path``; return its path."""
+    from ccdmp_ros.io import jobs
+
+    t, leader, follower = handover_demo()
+    jobs.learn_to_file("discrete-discrete", follower=(t, follower), leader=(t, leader), n_basis=n_basis,
+                       output=str(path))
+    return str(path)
+
+
 def write_handover_bag(path, duration: float = 2.0, rate_hz: float = 100.0):
     """Write :func:`handover_demo` as /partner/pose and /robot/pose into a new bag ``path``."""
     from ccdmp_ros.io.bags import write_pose_bag

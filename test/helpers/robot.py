@@ -48,7 +48,8 @@ class SimArm:
 
     def stop(self):
         self._stop.set()
-        self._thread.join()
+        if self._thread.is_alive():
+            self._thread.join()
         self.streamer.stop()
 
     def _run(self):
