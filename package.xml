@@ -26,7 +26,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
 
-  <!-- the ROS package gates (test/test_flake8.py, test_pep257.py, test_copyright.py) and the suite;
+  <!-- the ROS package gates (test/package/test_flake8.py: flake8 and pep257 in one pass, test_copyright.py) and the suite;
        the peer libraries test_core_dmp.py compares against come from requirements-dev.txt (pip) -->
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>
