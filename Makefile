@@ -24,12 +24,12 @@ $(STAMP): requirements.txt requirements-dev.txt setup.py setup.cfg
 demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
-# The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; three on these two cores:
-# many tests wait on DDS and node processes, 158 s against 226 s on two), then the `solo` tests alone, one
+# The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; four on these two cores:
+# many tests wait on DDS and node processes, 170 s against 182 s on three, 226 s on two), then the `solo` tests alone, one
 # at a time (the system runs over DDS, whose timing another worker's tests disturbed: a third worker once
 # held their processes 0.3 s). A test file stays on one worker (the nodes a module starts are shared by its
 # tests). The slowest tests are listed.
-TEST_WORKERS ?= 3
+TEST_WORKERS ?= 4
 # The files that hold `solo` tests (test/system, and those marked in place; test_test_layout.py checks the
 # list): the second pass collects only them (2 s against 6 s for the whole tree).
 SOLO_FILES := test/system test/nodes/test_leader_tracker.py test/cli/test_play.py

@@ -26,7 +26,7 @@ import pytest
 
 from ccdmp_ros.cli.call import call
 from ccdmp_ros.ros.remote_parameters import format_value
-from helpers.cli import ccdmp, refused, start_exe
+from helpers.cli import ccdmp_in_process, refused, start_exe
 from helpers.domains import ros_env
 from helpers.nodes import ParamTarget, process_output, REPO, RosHarness, stop_process
 
@@ -123,22 +123,24 @@ def test_call_set_is_all_or_nothing_across_nodes(ros_domain):
                 raise AssertionError(f"{exc}\n{process_output(tracker)}\n{process_output(node)}") from exc
 
         assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("1.0", "100.0")
-        # the last value is refused by the node: nothing of the list is set, on either node
-        r = ccdmp("call", "/ccdmp/stop", "--set", "leader_tracker:rate_hz=50", "--set", "ccdmp:temporal_factor_ratio=2",
-                  "--set", "ccdmp:rate_hz=-1", domain=ros_domain)
+        # the last value is refused by the node: nothing of the list is set, on either node (the command in
+        # process: test_call_subprocess_prints_json runs it end to end)
+        r = ccdmp_in_process("call", "/ccdmp/stop", "--set", "leader_tracker:rate_hz=50", "--set",
+                             "ccdmp:temporal_factor_ratio=2",
+                             "--set", "ccdmp:rate_hz=-1")
         line = refused(r, "call", "rate_hz=-1", "refused", "nothing set")
         assert "temporal_factor_ratio" in line  # the node's set, named, and why
         # the tracker's value was set first, then put back
         assert get(("/ccdmp", "temporal_factor_ratio"), ("/ccdmp", "rate_hz"), ("/leader_tracker", "rate_hz")) == (
             "1.0", "100.0", "100.0")
         # a value of the wrong type is found before anything is set
-        r = ccdmp("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set", "ccdmp:autostart=maybe",
-                  domain=ros_domain)
+        r = ccdmp_in_process("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set",
+                             "ccdmp:autostart=maybe")
         refused(r, "call", "autostart", "bool")
         assert get(("/ccdmp", "temporal_factor_ratio")) == ("1.0",)
         # all good: all set, then the service is called
-        r = ccdmp("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set", "leader_tracker:rate_hz=50",
-                  domain=ros_domain)
+        r = ccdmp_in_process("call", "/ccdmp/stop", "--set", "ccdmp:temporal_factor_ratio=2", "--set",
+                             "leader_tracker:rate_hz=50")
         assert r.returncode in (0, 1) and '"success"' in r.stdout, r.stderr
         assert get(("/ccdmp", "temporal_factor_ratio"), ("/leader_tracker", "rate_hz")) == ("2.0", "50.0")
     finally:

@@ -12,7 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""`ccdmp param get|set|list|describe` against live nodes over localhost DDS, also in a namespace."""
+"""
+`ccdmp param get|set|list|describe` against live nodes over localhost DDS, also in a namespace.
+
+The verbs' behaviour is tested in process (``ccdmp_ros.cli.main`` on the test's domain: each call
+still discovers the node over DDS, without an interpreter's start-up); the namespace test runs the
+installed command end to end.
+"""
 
 import time
 
@@ -20,7 +26,7 @@ import numpy as np
 import pytest
 
 from ccdmp_ros.ros.session import RosSession
-from helpers.cli import ccdmp, ccdmp_all, refused, start_exe
+from helpers.cli import ccdmp, ccdmp_in_process, refused, start_exe
 from helpers.nodes import PoseStreamer, process_output, stop_process
 from helpers.rates import tick_rate
 
@@ -56,12 +62,11 @@ def _rate(log, seconds=1.5):
 
 
 def test_param_get_set_list_describe_on_a_live_tracker(tracker):
-    domain, session, log, proc = tracker
+    _domain, session, log, proc = tracker  # the domain is this process's (ros_domain): the calls use it
     node = "/leader_tracker"
-    # the reads are independent: side by side (each command waits for its own discovery)
-    r, described, described_topics, rate, frame = ccdmp_all(
+    r, described, described_topics, rate, frame = (ccdmp_in_process(*c) for c in (
         ("param", "list", node), ("param", "describe", node, "rate_hz"), ("param", "describe", node, "partner_topics"),
-        ("param", "get", node, "rate_hz"), ("param", "get", node, "world_frame"), domain=domain)
+        ("param", "get", node, "rate_hz"), ("param", "get", node, "world_frame")))
     assert r.returncode == 0, r.stderr
     rows = {line.split()[0]: line.split(None, 1)[1] for line in r.stdout.splitlines()}
     assert rows["rate_hz"].split() == ["double", "100.0"]
@@ -79,18 +84,19 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
     assert rate.stdout.strip() == "100.0" and frame.stdout.strip() == "world"
     assert 80 < _rate(log) < 120  # the tracker publishes at its rate_hz, 100 Hz
     # set changes what the node reports and what it does
-    r = ccdmp("param", "set", node, "rate_hz", "20", domain=domain)
+    r = ccdmp_in_process("param", "set", node, "rate_hz", "20")
     assert r.returncode == 0 and r.stdout.strip() == "set leader_tracker:rate_hz=20", r.stderr
-    assert ccdmp("param", "get", node, "rate_hz", domain=domain).stdout.strip() == "20.0"
+    assert ccdmp_in_process("param", "get", node, "rate_hz").stdout.strip() == "20.0"
     assert 15 < _rate(log) < 25
 
     # refusals: one line with the reason, and the value stays
-    negative, word, read_only = ccdmp_all(("param", "set", node, "rate_hz", "-5"), ("param", "set", node, "rate_hz",
-                                          "fast"), ("param", "set", node, "partner_topics", "[/a]"), domain=domain)
+    negative, word, read_only = (ccdmp_in_process(*c) for c in (
+        ("param", "set", node, "rate_hz", "-5"), ("param", "set", node, "rate_hz", "fast"),
+        ("param", "set", node, "partner_topics", "[/a]")))
     refused(negative, "param", "rate_hz", "> 0")
     refused(word, "param", "rate_hz", "double")
     refused(read_only, "param", "read-only")
-    assert ccdmp("param", "get", node, "rate_hz", domain=domain).stdout.strip() == "20.0"
+    assert ccdmp_in_process("param", "get", node, "rate_hz").stdout.strip() == "20.0"
     assert 15 < _rate(log, 1.0) < 25
     calls = {("param", "get", node, "no_such_param"): "no parameter 'no_such_param'",
              ("param", "describe", node, "no_such_param"): "no_such_param",
@@ -98,7 +104,8 @@ def test_param_get_set_list_describe_on_a_live_tracker(tracker):
              ("param", "get", "/ghost", "rate_hz", "--timeout", "1"): "/ghost not found",
              ("param", "list", "/ghost", "--timeout", "1"): "/ghost not found",
              ("param", "get", "bad name!", "x"): "not a valid ROS node name"}
-    for r, words in zip(ccdmp_all(*calls, domain=domain), calls.values()):
+    for args, words in calls.items():
+        r = ccdmp_in_process(*args)
         refused(r, "param", words)
 
 

@@ -252,10 +252,13 @@ def test_goal_frame_without_its_pose_is_refused_at_run_time(model_path, ros_doma
         assert not res.successful and "goal_frame_pose" in res.reason, res.reason
         rows = goals.snapshot()
         k = next(i for i, r in enumerate(rows) if r[2] == "base")
-        # the same physical goal stream: the first goal in "base", in the world, is one tick's
-        # motion (under 1 m/s * 20 ms) from the last one in "world"
+        # the same physical goal stream: the first goal in "base", in the world, is the motion of the
+        # ticks between them from the last one in "world": under 20 mm a tick (2 m/s, the default
+        # max_linear_speed, over their stamps: a tick the loaded machine skipped puts two periods
+        # between two messages)
         step = np.linalg.norm(compose(BASE_POSE, rows[k][3])[:3] - rows[k - 1][3][:3])
-        assert step < 0.02, step
+        dt = 1e-9 * (rows[k][1] - rows[k - 1][1])
+        assert 0 < dt < 0.1 and step < 0.02 * round(dt / 0.01), (step, dt)
         assert node.run.limiter.hits.total() == 0
     finally:
         leader.stop()
