@@ -90,6 +90,7 @@ def get(node: str, name: str, timeout: float = DEFAULT_TIMEOUT):
 
     node = _node(node)
     with _session(timeout) as session:
+        session.prepare_parameter_services(node, ("list_parameters", "get_parameters"), timeout, name)
         _declared(session, node, name, timeout)
         (value,) = session.get_parameter_values(node, [name], timeout, f"get {name}")
     return parameter_value(name, value)
@@ -116,6 +117,8 @@ def list_params(node: str, timeout: float = DEFAULT_TIMEOUT) -> list[tuple[str, 
 
     node = _node(node)
     with _session(timeout) as session:
+        session.prepare_parameter_services(node, ("list_parameters", "get_parameters", "describe_parameters"),
+                                           timeout, "list")
         names = session.list_parameter_names(node, timeout, "list")
         values = session.get_parameter_values(node, names, timeout, "list") if names else []
         descriptors = session.describe_parameter_msgs(node, names, timeout, "list") if names else []
@@ -134,6 +137,8 @@ def describe(node: str, name: str, timeout: float = DEFAULT_TIMEOUT) -> dict:
 
     node = _node(node)
     with _session(timeout) as session:
+        session.prepare_parameter_services(node, ("list_parameters", "describe_parameters", "get_parameters"),
+                                           timeout, name)
         _declared(session, node, name, timeout)
         (d,) = session.describe_parameter_msgs(node, [name], timeout, name)
         (value,) = session.get_parameter_values(node, [name], timeout, name)

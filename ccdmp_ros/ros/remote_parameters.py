@@ -220,6 +220,8 @@ def _prepare(session, node: str, entries, timeout: float, flag: str) -> _NodeSet
     out = _NodeSets(node)
     what = f"{flag}{node.lstrip('/')}"
     names = [name for name, _, _ in entries]
+    session.prepare_parameter_services(node, ("list_parameters", "describe_parameters", "get_parameter_types",
+                                              "get_parameters", "set_parameters_atomically"), timeout, what)
     declared = set(session.list_parameter_names(node, timeout, what))
     for name in names:
         if name not in declared:

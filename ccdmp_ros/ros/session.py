@@ -53,12 +53,19 @@ from ccdmp_ros.ros.streams import pose_fields, pose_fields_with_frame, PosePubli
 __all__ = ["RosSession", "PARAMETER_RESEND_S", "SETTLE_S"]
 
 #: Parameter requests unanswered for this long are sent again (setting a value twice is
-#: harmless): a service can be discovered before its request reader has matched the client,
-#: and a request sent in that window is lost.
-PARAMETER_RESEND_S = 2.0
+#: harmless, and one client's requests arrive in order): a service can be discovered before its
+#: request reader has matched the client, and a request sent in that window is lost. A node
+#: answers in a few milliseconds here; a lost request cost 2 s at the old figure of 2 s (one call
+#: in three in a run of 17 ``ccdmp param`` calls).
+PARAMETER_RESEND_S = 0.5
 #: A new client waits this long after its service appears before it is used, for the same
 #: reason (Trigger services are not always idempotent, so they are not sent twice).
 SETTLE_S = 0.2
+#: A node's parameter services: the service name's last part and its ``rcl_interfaces/srv`` type.
+PARAMETER_SERVICES = {"get_parameters": "GetParameters", "set_parameters": "SetParameters",
+                      "list_parameters": "ListParameters", "describe_parameters": "DescribeParameters",
+                      "get_parameter_types": "GetParameterTypes",
+                      "set_parameters_atomically": "SetParametersAtomically"}
 #: How often a wait for a service looks at the graph (rclpy's own ``wait_for_service`` sleeps
 #: 0.25 s between looks: most of a command-line call's time once discovery took 50-200 ms).
 SERVICE_POLL_S = 0.01
@@ -307,6 +314,31 @@ class RosSession:
             self.spin_until_time(time.monotonic() + SETTLE_S)
         return client
 
+    def wait_for_services(self, services, timeout: float = 15.0, missing: str | None = None) -> list:
+        """
+        Return clients of ``(name, srv_type)`` pairs once every service is available, made together.
+
+        What :meth:`wait_for_service` does for each, with one :data:`SETTLE_S` for all the new
+        clients instead of one each (their readers match side by side): a verb that calls several
+        services of a node (``ccdmp param set``: five) waits once.
+        """
+        fresh = False
+        clients = []
+        for name, srv_type in services:
+            client = self._clients.get((name, srv_type))
+            if client is None:
+                client = self._clients[(name, srv_type)] = self.node.create_client(srv_type, name)
+                fresh = True
+            clients.append(client)
+        end = time.monotonic() + timeout
+        for (name, _), client in zip(services, clients):
+            if not self._wait_for_server(client, max(0.0, end - time.monotonic())):
+                self._check_health()
+                raise self.error_type(missing or f"service {name} not available within {timeout:g} s")
+        if fresh:
+            self.spin_until_time(time.monotonic() + SETTLE_S)
+        return clients
+
     def _wait_for_server(self, client, timeout: float) -> bool:
         """Poll ``client.service_is_ready()`` every :data:`SERVICE_POLL_S` until true or ``timeout`` s passed."""
         end = time.monotonic() + timeout
@@ -361,6 +393,21 @@ class RosSession:
         return response
 
     # ------------------------------------------------------------------ another node's parameters
+    def prepare_parameter_services(self, node_name: str, suffixes, timeout: float = 15.0,
+                                   what: str | None = None) -> None:
+        """
+        Make the clients of node ``node_name``'s parameter services ``suffixes`` together (one settle).
+
+        ``suffixes``: names in :data:`PARAMETER_SERVICES` (``"get_parameters"``, ...). The calls
+        below then reuse them; a node that does not answer is refused as they refuse it.
+        """
+        import rcl_interfaces.srv as srv
+
+        node = "/" + node_name.lstrip("/")
+        pairs = [(f"{node}/{suffix}", getattr(srv, PARAMETER_SERVICES[suffix])) for suffix in suffixes]
+        missing = f"{what or suffixes[0]}: node {node} not found (no {pairs[0][0]})"
+        self.wait_for_services(pairs, timeout, missing=missing)
+
     def _parameter_call(self, node_name: str, srv_type, suffix: str, request, timeout: float,
                         what: str | None):
         node = "/" + node_name.lstrip("/")

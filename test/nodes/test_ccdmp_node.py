@@ -236,12 +236,18 @@ def test_reload_with_broken_file_keeps_model(harness, handover_model, tmp_path):
         assert not r.success and "missing.yaml" in r.message
         # A good file is loaded and the run restarts with it.
         (res,) = h.set_params("ccdmp", {"model_path": handover_model})
+        asked = time.monotonic()
         r = h.trigger("/ccdmp/reload")
         assert r.success, r.message
         assert node.model is not model_before
         t0 = time.monotonic()
         assert h.wait_for(lambda: len(goals.phases_since(t0)) > 5, 5)
-        assert goals.phases_since(t0)[0][2] < 0.1
+        # the run restarted within the reload: the first phase after it counts its seconds_since_start
+        # from no earlier than the request (under 0.1 s here when the tick is on time; a loaded machine
+        # that holds the tick 0.3 s adds those 0.3 s to both)
+        arrived, first = goals.phases.since(t0)[0]
+        assert 0.0 <= first[2] <= arrived - asked + 0.005 and (first[2] < 0.1 or arrived - t0 > 0.05), \
+            (first[2], arrived - asked, arrived - t0)
     finally:
         leader.stop()
 

@@ -178,6 +178,10 @@ class Nodes:
         """Return every node's current values as Python values."""
         return {n: {k: parameter_value(k, v) for k, v in p.items()} for n, p in self.values.items()}
 
+    def prepare_parameter_services(self, node, suffixes, timeout, what):
+        if node not in self.values:
+            raise CCDMPError(f"{what}: node {node} not found")
+
     def list_parameter_names(self, node, timeout, what):
         if node not in self.values:
             raise CCDMPError(f"{what}: node {node} not found")

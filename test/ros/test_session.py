@@ -80,3 +80,26 @@ def test_session_drives_a_node_without_a_thread(ros_domain):
     finally:
         s.close()
         target.close()
+
+
+def test_a_nodes_parameter_services_are_readied_together_with_one_settle(ros_domain):
+    """``ccdmp param set`` calls five of a node's services: made together, they wait one SETTLE_S, not five."""
+    from ccdmp_ros.ros.remote_parameters import set_parameters_checked
+    from ccdmp_ros.ros.session import SETTLE_S
+
+    target = ParamTarget()
+    s = RosSession("settle_probe")
+    settles = []
+    spin_until_time = s.spin_until_time
+    s.spin_until_time = lambda end: (settles.append(end), spin_until_time(end))[1]
+    try:
+        assert set_parameters_checked(s, [("/param_target", "gain", 4.0, "4")], timeout=10.0) == ["param_target:gain=4"]
+        assert s.get_params("param_target", ["gain"], timeout=5.0) == [4.0]
+        assert len(settles) == 1, settles  # list, describe, types, get and set_atomically: one wait
+        assert len(s._clients) == 5
+        with pytest.raises(CCDMPError, match=r"^set: node /nobody not found \(no /nobody/list_parameters\)$"):
+            s.prepare_parameter_services("nobody", ("list_parameters", "get_parameters"), timeout=0.3, what="set")
+        assert len(settles) == 1 and SETTLE_S > 0
+    finally:
+        s.close()
+        target.close()
