@@ -42,6 +42,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from std_msgs.msg import String
 
 from ccdmp_ros.core import quaternion as quat
+from ccdmp_ros.core.limits import MAX_TICK_PERIODS
 from ccdmp_ros.core.poses import angle_between
 from ccdmp_ros.nodes import ccdmp_node
 from ccdmp_ros.nodes.ccdmp_node import CCDMPNode
@@ -332,9 +333,13 @@ def test_partner_jump_of_2_m_is_followed_within_the_limits(model_path, ros_domai
         v = np.diff(pose[:, :3], axis=0) / dt[:, None]
         dv = np.linalg.norm(np.diff(v, axis=0), axis=1)
         assert np.all(dv <= A_MAX * dt[1:] + 1e-6), (dv / dt[1:]).max()
-        # While a limit binds, the twist published is that velocity.
+        # While a limit binds, the twist published is that velocity: the step over the limiter's tick,
+        # the time since the last goal but at most MAX_TICK_PERIODS periods (a tick the loaded machine
+        # held 2.05 periods moved two periods' worth, at the speed limit, not 2/2.05 of it)
         binding = slice(k_jump, k_arrive - 1)
-        assert np.abs(tw[binding, :3] - v[k_jump - 1:k_arrive - 2]).max() < 1e-6
+        tick = np.minimum(dt, MAX_TICK_PERIODS / node.params["rate_hz"])
+        v_tick = np.diff(pose[:, :3], axis=0) / tick[:, None]
+        assert np.abs(tw[binding, :3] - v_tick[k_jump - 1:k_arrive - 2]).max() < 1e-6
         assert np.linalg.norm(tw[binding, :3], axis=1).max() == pytest.approx(V_MAX)
         assert np.linalg.norm(pose[-1, :3] - target[:3]) < 0.005
         assert angle_between(pose[-1, 3:], target[3:]) < np.radians(2.0)
