@@ -289,8 +289,13 @@ def test_partner_jump_of_2_m_is_followed_within_the_limits(model_path, ros_domai
         # the 2 s handover, then at rest at the handover pose
         assert h.wait_for(lambda: goals.count() > 260, 15), node.state
         hits = node.run.limiter.hits
-        assert hits.total() == 0, f"the normal handover hit a limit: {hits}, largest tick gap " \
-            f"{np.diff(rows_array(goals.snapshot(), 1)).max() * 1e-6:.1f} ms"
+        # none, but where the machine held a tick past MAX_TICK_PERIODS periods: then the limiter bounds
+        # the catch-up by design (an acceleration up and down: at most two hits a held tick)
+        total = hits.total()  # before the goals are read: a later held tick only adds to the allowance
+        ns_before = rows_array(goals.snapshot(), 1)
+        held = int(np.sum(np.diff(ns_before) * 1e-9 > MAX_TICK_PERIODS / node.params["rate_hz"]))
+        assert total <= 2 * held, f"the normal handover hit a limit: {hits}, largest tick gap " \
+            f"{np.diff(ns_before).max() * 1e-6:.1f} ms, {held} ticks held past {MAX_TICK_PERIODS:g} periods"
         rest = goals.last()[3].copy()
         np.testing.assert_allclose(rest[:3], compose(LEADER, HANDOVER_OFFSET)[:3], atol=0.005)
         n_before = goals.count()
@@ -389,6 +394,11 @@ def test_state_diagnostics_and_planned_path(model_path, ros_domain):
             last = states.last()
             return last[1] if last else None
 
+        def said_since(t0, text):
+            # a loaded machine may hold this process past a short state: the approach's end,
+            # ``reached``, can follow ``running`` before a poll sees it
+            return any(r[1] == text for r in states.since(t0))
+
         assert h.wait_for(lambda: (state() or "").startswith("waiting"), 5), state()
         assert state() == "waiting for a leader pose on ccdmp/leader_pose", state()
         time.sleep(0.3)
@@ -410,15 +420,17 @@ def test_state_diagnostics_and_planned_path(model_path, ros_domain):
         leader.stop()  # the leader goes stale: paused (why: in the diagnostics)
         assert h.wait_for(lambda: state() == "paused", 3), state()
         time.sleep(1.2)  # a report while paused
+        t_back = time.monotonic()
         leader.start()
-        assert h.wait_for(lambda: state() == "running", 3), state()
+        assert h.wait_for(lambda: said_since(t_back, "running"), 3), state()
         time.sleep(0.3)
         assert h.trigger("/ccdmp/stop").success
         assert h.wait_for(lambda: state() == "stopped", 3), state()
         time.sleep(0.3)
+        t_start = time.monotonic()
         r = h.trigger("/ccdmp/start")
         assert r.success and "resumed" in r.message, r.message
-        assert h.wait_for(lambda: state() == "running", 3), state()
+        assert h.wait_for(lambda: said_since(t_start, "running"), 3), state()
         # the rest of the motion: the final goal at the handover pose
         time.sleep(2.0)
 

@@ -490,6 +490,7 @@ def _private_mounts() -> bool:
 
 
 @pytest.mark.skipif(not _private_mounts(), reason="a full model_dir needs root and mount namespaces (unshare -m)")
+@pytest.mark.shares_cores  # files and answers, no timing
 def test_model_dir_full(tmp_path, ros_domain):
     """
     ``model_dir`` a 64 KiB tmpfs (in the learner's own mount namespace), a model of 190 KiB learned into it.
@@ -544,6 +545,7 @@ def learned_from(path, bag):
     load_model(path)
 
 
+@pytest.mark.shares_cores  # answers and files; its two durations are printed, not bounded
 def test_two_learns_at_once(tmp_path, ros_domain):
     """
     Two learn calls at once: to one learner (the second waits for the first), and to two learners sharing model_dir.

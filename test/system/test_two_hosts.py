@@ -93,6 +93,7 @@ def test_link_cut_pauses_and_recovers_within_the_limits(tmp_path, ros_domain):
     assert p.returncode == 0, text[-3000:]
 
 
+@pytest.mark.shares_cores  # the clean-up after SIGTERM, no timing
 def test_namespaces_removed_when_terminated(tmp_path, ros_domain):
     p = subprocess.Popen([sys.executable, SCRIPT, "--phases", "steady:30"], env=ros_env(ros_domain),
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
