@@ -714,6 +714,46 @@ def write_pose_bag(bag_path: str | os.PathLike, topics: dict, storage: str = "sq
     return path
 
 
+def _write_metadata_so_far(writer) -> None:
+    """
+    Write ``metadata.yaml`` (rosbag2 version :data:`BAG_VERSION`) for what the open rosbags ``writer`` holds.
+
+    The fields rosbags' own ``Writer.close`` writes (its counts, times, connections and offered QoS),
+    for a sqlite3 bag still being written; written to a temporary file and renamed over the last one.
+    """
+    import yaml
+    from rosbags.rosbag2.metadata import dump_qos_v9
+
+    storage_file = writer.storage.path.name
+    count = sum(writer.counts.values())
+    start = writer.min_timestamp if count else 0
+    duration = max(0, writer.max_timestamp - writer.min_timestamp) if count else 0
+    info = {
+        "version": writer.version,
+        "storage_identifier": "sqlite3",
+        "relative_file_paths": [storage_file],
+        "duration": {"nanoseconds": duration},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": count,
+        "topics_with_message_count": [
+            {"topic_metadata": {"name": c.topic, "type": c.msgtype,
+                                "serialization_format": c.ext.serialization_format,
+                                "offered_qos_profiles": dump_qos_v9(c.ext.offered_qos_profiles),
+                                "type_description_hash": c.digest},
+             "message_count": writer.counts[c.id]}
+            for c in writer.connections],
+        "compression_format": "",
+        "compression_mode": "",
+        "files": [{"path": storage_file, "starting_time": {"nanoseconds_since_epoch": start},
+                   "duration": {"nanoseconds": duration}, "message_count": count}],
+        "custom_data": writer.custom_data or None,
+        "ros_distro": "rosbags",
+    }
+    tmp = writer.metapath.with_suffix(".yaml.tmp")
+    tmp.write_text(yaml.safe_dump({"rosbag2_bagfile_information": info}, default_flow_style=False), "utf-8")
+    tmp.replace(writer.metapath)
+
+
 def _find_msg_definition(msgtype: str) -> str | None:
     """Find the .msg text of a message type in the ament prefixes."""
     pkg, _, name = msgtype.partition("/msg/")
@@ -857,16 +897,19 @@ class RawBagWriter:
         """
         Make the messages written so far outlive the process: a bag whose writer dies after this reads up to here.
 
-        sqlite3 storage commits its transaction: the ``.db3`` then holds every message written, and the
-        folder, without the ``metadata.yaml`` that only :meth:`close` writes, still reads as that lone
-        ``.db3`` (``ccdmp bag info``, :func:`read_pose_topic`). mcap storage has its index written at
+        sqlite3 storage commits its transaction, then ``metadata.yaml`` is written (replaced at once) for
+        what was committed: a recording killed after this is a whole rosbag2 bag, which rosbags, ``ros2
+        bag`` and every ``ccdmp`` verb open as it is, up to this flush (messages written after it and
+        committed by a later transaction are in the ``.db3`` too; the metadata's counts are those of
+        the flush). :meth:`close` writes the final one. mcap storage has its index written at
         :meth:`close` only: there is nothing to do.
         """
         conn = getattr(self._writer.storage, "conn", None) if not self._closed else None
         if conn is not None:
             try:
                 conn.commit()
-            except Exception as exc:  # noqa: B902 - sqlite3 errors (a full disk) become a CCDMPError, chained
+                _write_metadata_so_far(self._writer)
+            except Exception as exc:  # noqa: B902 - sqlite3 and file errors (a full disk) become a CCDMPError
                 raise CCDMPError(f"bag {str(self.path)!r}: cannot write its messages ({first_line(exc)})") from exc
 
     def close(self) -> None:

@@ -320,3 +320,43 @@ def test_bagio_does_not_import_rclpy():
         "assert 'rclpy' not in sys.modules, 'rclpy was imported'\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, env=dict(os.environ), timeout=60)
+
+
+_KILLED_WRITER = """
+import os, signal, sys
+from geometry_msgs.msg import PoseStamped
+from rclpy.serialization import serialize_message
+from ccdmp_ros.io.bags import RawBagWriter
+
+w = RawBagWriter(sys.argv[1])
+w.add_topic("/a", "geometry_msgs/msg/PoseStamped")
+w.add_topic("/b", "std_msgs/msg/String")
+for k in range(int(sys.argv[2]) + int(sys.argv[3])):
+    if k == int(sys.argv[2]):
+        w.flush()  # the messages before this are committed; the rest never are
+    msg = PoseStamped()
+    msg.header.stamp.sec, msg.header.frame_id = k + 1, "world"
+    msg.pose.position.x, msg.pose.orientation.w = float(k), 1.0
+    w.write("/a", (k + 1) * 1_000_000_000, serialize_message(msg))
+os.kill(os.getpid(), signal.SIGKILL)
+"""
+
+
+def test_a_writer_killed_after_a_flush_leaves_a_bag_rosbags_opens(tmp_path):
+    """SIGKILL after 30 flushed and 12 unflushed messages: rosbags opens the folder, with the 30 and their metadata."""
+    from rosbags.rosbag2 import Reader
+
+    bag = tmp_path / "killed"
+    done = subprocess.run([sys.executable, "-c", _KILLED_WRITER, str(bag), "30", "12"], capture_output=True,
+                          text=True, timeout=60)
+    assert done.returncode == -9, done.stderr
+    with Reader(bag) as reader:  # refused before: "Expected metadata file ... does not exist"
+        counted = {c.topic: (c.msgtype, c.msgcount) for c in reader.connections}
+        stamps = [t for c, t, _raw in reader.messages() if c.topic == "/a"]
+        assert (reader.start_time, reader.end_time) == (1_000_000_000, 30_000_000_001)
+    assert counted == {"/a": ("geometry_msgs/msg/PoseStamped", 30), "/b": ("std_msgs/msg/String", 0)}
+    assert stamps == [(k + 1) * 1_000_000_000 for k in range(30)]
+    t, poses, frame = bags.read_pose_topic(bag, "/a")
+    assert frame == "world" and np.array_equal(poses[:, 0], np.arange(30.0)) and t[-1] == 30.0
+    info = bags.bag_info(bag)
+    assert info.message_count == 30 and info.topics["/a"].count == 30 and info.storage == "sqlite3"

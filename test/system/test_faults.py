@@ -461,7 +461,10 @@ def test_ccdmp_record_killed(tmp_path, ros_domain):
     """
     ``ccdmp record`` killed (SIGKILL) 1 s into a recording: the bag up to the kill, less at most its last ``FLUSH_S``.
 
-    It kept nothing before (sqlite3 committed at the close only: a .db3 with no message).
+    It kept nothing before (sqlite3 committed at the close only: a .db3 with no message), and then a
+    folder with no ``metadata.yaml``, which rosbags refused to open ("Expected metadata file ... does
+    not exist"). Each flush now writes the metadata of what it committed: rosbags opens the folder as
+    it is, with the counts ``ccdmp bag info`` prints and the samples the pose reader reads.
     """
     from ccdmp_ros.ros.recorder import FLUSH_S as RECORD_FLUSH_S
 
@@ -475,11 +478,22 @@ def test_ccdmp_record_killed(tmp_path, ros_domain):
     finally:
         h.close()
         stop_process(proc)
-    assert not (out / "metadata.yaml").exists()  # what a killed writer cannot write
     tr, poses, _frame = read_pose_topic(str(out), "/robot/pose")
     n = len(tr)
     np.testing.assert_allclose(poses[:, :3], sent[:n, :3], atol=1e-12)
     assert len(sent) - n <= RECORD_FLUSH_S * 100 + 5, (len(sent), n)
+    # the folder is a whole bag: rosbags itself opens it, and its metadata counts what the flush
+    # committed (a kill between the commit and the metadata's rename leaves the counts one flush behind)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(out) as reader:
+        counted = {c.topic: c.msgcount for c in reader.connections}
+        read = sum(1 for c, _t, _raw in reader.messages() if c.topic == "/robot/pose")
+    assert read == n and n - RECORD_FLUSH_S * 100 - 5 <= counted["/robot/pose"] <= n, (counted, read, n)
+    assert set(counted) == {"/partner/pose", "/robot/pose"}
+    cli = subprocess.run([sys.executable, "-m", "ccdmp_ros.cli", "bag", "info", str(out)], env=ros_env(domain),
+                         capture_output=True, text=True, timeout=60)
+    assert cli.returncode == 0 and "/robot/pose" in cli.stdout, cli.stdout + cli.stderr
     print(f"\nccdmp record killed 1 s in: {n} of {len(sent)} samples a topic kept")
 
 
