@@ -27,9 +27,10 @@ demo: $(STAMP)
 # The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; four on these two cores:
 # many tests wait on DDS and node processes, 160-185 s against 182-186 s on three, 226 s on two), then
 # the `solo` tests (the system runs over DDS, timing several processes) two at a time, one file per
-# worker (54-63 s against 102-125 s one at a time; like a busy core beside them, which they pass), then
-# the `alone` ones, one at a time with the machine to themselves (the partner's freeze and restart: its
-# silences are counted to the tick, and beside another system run it failed once in six). A test file
+# worker (50-63 s against 102-125 s one at a time; like a busy core beside them, which they pass), then
+# the `alone` ones, one at a time with the machine to themselves (each failed once in nine paired runs:
+# the partner's freeze and restart, its silences counted to the tick; the nodes experiment, whose probe
+# joined 4 s late and missed the leader poses it attributes goals to). A test file
 # stays on one worker (the nodes a module starts are shared by its tests). The slowest tests are listed.
 TEST_WORKERS ?= 4
 SOLO_WORKERS ?= 2

@@ -815,9 +815,10 @@ class RawBagWriter:
 
     Notes
     -----
-    Use as a context manager, or call :meth:`close` (which writes
-    ``metadata.yaml``) when done. Topics are added with :meth:`add_topic`
-    before their first :meth:`write`.
+    Use as a context manager, or call :meth:`close` (which writes the final
+    ``metadata.yaml``; each :meth:`flush` of a sqlite3 bag writes one for what it
+    committed) when done. Topics are added with :meth:`add_topic` before their
+    first :meth:`write`.
 
     """
 

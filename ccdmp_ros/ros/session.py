@@ -55,8 +55,7 @@ __all__ = ["RosSession", "PARAMETER_RESEND_S", "SETTLE_S"]
 #: Parameter requests unanswered for this long are sent again (setting a value twice is
 #: harmless, and one client's requests arrive in order): a service can be discovered before its
 #: request reader has matched the client, and a request sent in that window is lost. A node
-#: answers in a few milliseconds here; a lost request cost 2 s at the old figure of 2 s (one call
-#: in three in a run of 17 ``ccdmp param`` calls).
+#: answers in milliseconds, so a lost request costs about this long.
 PARAMETER_RESEND_S = 0.5
 #: A new client waits this long after its service appears before it is used, for the same
 #: reason (Trigger services are not always idempotent, so they are not sent twice).
@@ -300,25 +299,13 @@ class RosSession:
         """
         if srv_type is None:
             from std_srvs.srv import Trigger as srv_type
-        key = (name, srv_type)
-        client = self._clients.get(key)
-        if client is None:
-            client = self._clients[key] = self.node.create_client(srv_type, name)
-            fresh = True
-        else:
-            fresh = False
-        if not self._wait_for_server(client, timeout):
-            self._check_health()
-            raise self.error_type(missing or f"service {name} not available within {timeout:g} s")
-        if fresh:
-            self.spin_until_time(time.monotonic() + SETTLE_S)
-        return client
+        return self.wait_for_services([(name, srv_type)], timeout, missing)[0]
 
     def wait_for_services(self, services, timeout: float = 15.0, missing: str | None = None) -> list:
         """
         Return clients of ``(name, srv_type)`` pairs once every service is available, made together.
 
-        What :meth:`wait_for_service` does for each, with one :data:`SETTLE_S` for all the new
+        What :meth:`wait_for_service` does for one, with one :data:`SETTLE_S` for all the new
         clients instead of one each (their readers match side by side): a verb that calls several
         services of a node (``ccdmp param set``: five) waits once.
         """
