@@ -25,25 +25,20 @@ demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
 # The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; four on these two cores:
-# many tests wait on DDS and node processes, 160-185 s against 182-186 s on three, 226 s on two), then
-# the `solo` tests (the system runs over DDS, timing several processes) two at a time, one file per
-# worker (50-63 s against 102-125 s one at a time; like a busy core beside them, which they pass), then
-# the `alone` ones, one at a time with the machine to themselves (each failed once in nine paired runs:
-# the partner's freeze and restart, its silences counted to the tick; the nodes experiment, whose probe
-# joined 4 s late and missed the leader poses it attributes goals to). A test file
-# stays on one worker (the nodes a module starts are shared by its tests). The slowest tests are listed.
+# many tests wait on DDS and node processes, 126-186 s against 166-186 s on three, 226 s on two), then the
+# `solo` tests alone, one at a time (the system runs over DDS, whose timing another worker's tests
+# disturbed: a third worker once held their processes 0.3 s; two of them side by side, each on a worker,
+# failed two runs in eleven). A test file stays on one worker (the nodes a module starts are shared by
+# its tests). The slowest tests are listed.
 TEST_WORKERS ?= 4
-SOLO_WORKERS ?= 2
 # The files that hold `solo` tests (test/system, and those marked in place; test_test_layout.py checks the
-# list): the later passes collect only them (2 s against 6 s for the whole tree).
+# list): the second pass collects only them (2 s against 6 s for the whole tree).
 SOLO_FILES := test/system test/nodes/test_leader_tracker.py test/cli/test_play.py
 test: $(STAMP)
 	logs=$$(mktemp -d); \
 	  ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(TEST_WORKERS) --dist loadgroup --durations=20 -m "not solo" test; \
-	  rc1=$$?; ROS_LOG_DIR=$$logs $(PY) -m pytest -q -n $(SOLO_WORKERS) --dist loadfile --durations=10 \
-	    -m "solo and not alone" $(SOLO_FILES); rc2=$$?; \
-	  ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=5 -m alone $(SOLO_FILES); rc3=$$?; \
-	  rm -rf "$$logs"; [ $$rc1 -eq 0 ] && [ $$rc2 -eq 0 ] && [ $$rc3 -eq 0 ]
+	  rc1=$$?; ROS_LOG_DIR=$$logs $(PY) -m pytest -q --durations=10 -m solo $(SOLO_FILES); rc2=$$?; \
+	  rm -rf "$$logs"; [ $$rc1 -eq 0 ] && [ $$rc2 -eq 0 ]
 
 # The quick inner loop: no DDS, nothing slow (the core, io, msg_adapters and the command line's files).
 .PHONY: test-quick

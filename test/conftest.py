@@ -90,11 +90,10 @@ def pytest_collection_modifyitems(config, items):
     started once), and the system runs (each several node processes, a player, a recorder) all on one
     worker, one after the other: two of them at once loaded these two cores enough that DDS matching
     a new participant held a publisher for 0.3 s. The system runs over DDS are also marked ``solo``:
-    ``make test`` runs them after the others, apart from the other workers' tests (beside another worker's
+    ``make test`` runs them after the others, with the machine to themselves (beside another worker's
     tests a node process was held 0.3 s, a best-effort tracker lost a fifth of a bag, a probe missed
     the leader poses it attributes goals to: in two of three idle runs). A system run marked
-    ``shares_cores`` measures no timing (clean-up, files, answers) and runs with the others. ``make test``
-    runs the solo tests two at a time, then those marked ``alone`` (solo too) one at a time.
+    ``shares_cores`` measures no timing (clean-up, files, answers) and runs with the others.
     """
     root = os.path.dirname(os.path.abspath(__file__))
 
@@ -105,8 +104,7 @@ def pytest_collection_modifyitems(config, items):
     for item in items:
         group = "system" if folder(item) == "system" else os.path.relpath(str(item.path), root)
         item.add_marker(pytest.mark.xdist_group(group))
-        if item.get_closest_marker("alone") is not None or (
-                folder(item) == "system" and item.get_closest_marker("dds") is not None
+        if (folder(item) == "system" and item.get_closest_marker("dds") is not None
                 and item.get_closest_marker("shares_cores") is None):
             # several node processes whose timing the test measures: make test runs these alone
             item.add_marker(pytest.mark.solo)

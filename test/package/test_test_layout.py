@@ -73,13 +73,12 @@ def test_basenames_are_unique():
 
 
 def test_the_solo_pass_collects_every_solo_test():
-    """``make test``'s later passes collect only SOLO_FILES: every file with a solo or alone test is among them."""
+    """``make test``'s second pass collects only SOLO_FILES: every file with a test marked ``solo`` is among them."""
     import re
 
     make = (TEST.parent / "Makefile").read_text(encoding="utf-8")
     listed = re.search(r"^SOLO_FILES := (.+)$", make, re.M).group(1).split()
-    # a decorator, or a module mark (``alone`` is solo too)
-    solo = re.compile(r"^\s*(@pytest\.mark\.(solo|alone)\b|pytestmark\b.*\b(solo|alone)\b)", re.M)
+    solo = re.compile(r"^\s*(@pytest\.mark\.solo\b|pytestmark\b.*\bsolo\b)", re.M)  # a decorator, or a module mark
     marked = {str(p.relative_to(TEST.parent)) for p in _test_modules() if solo.search(p.read_text("utf-8"))}
     covered = [m for m in marked if not any(m == f or m.startswith(f.rstrip("/") + "/") for f in listed)]
     assert not covered, f"tests marked solo outside SOLO_FILES (the solo pass would not run them): {covered}"

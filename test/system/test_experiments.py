@@ -324,7 +324,6 @@ def test_partner_clock_keeps_phase_and_arrival_where_the_time_clock_does_not():
 
 
 @pytest.mark.dds
-@pytest.mark.alone  # beside another system run its probe once joined 4 s late and missed the leader poses
 def test_nodes_over_dds_match_the_offline_rollout(node_run):
     x = node_run
     why = json.dumps(x)  # all of it: the node's input age tells a stalled stream from a wrong step

@@ -181,7 +181,6 @@ V_MAX = 0.5  # m/s: the goal's speed limit in the leader test, low enough to bin
 STALE_S = 0.3
 
 
-@pytest.mark.alone  # its silences are counted to the tick: beside another system run it failed once in six
 def test_leader_stream_stops_resumes_and_restarts_from_another_process(handover_model, ros_domain):
     """
     Partner process frozen 1.2 s (SIGSTOP / SIGCONT), then killed and replaced by one whose stamps start at 1000 s.
