@@ -25,7 +25,7 @@ demo: $(STAMP)
 	ROS_LOG_DIR=$$(mktemp -d) $(VENV)/bin/ccdmp demo --out ccdmp-demo
 
 # The whole suite but the `solo` tests in TEST_WORKERS processes (pytest-xdist; four on these two cores:
-# many tests wait on DDS and node processes, 126-186 s against 166-186 s on three, 226 s on two), then the
+# many tests wait on DDS and node processes, 126-186 s against 182-186 s on three, 226 s on two), then the
 # `solo` tests alone, one at a time (the system runs over DDS, whose timing another worker's tests
 # disturbed: a third worker once held their processes 0.3 s; two of them side by side, each on a worker,
 # failed two runs in eleven). A test file stays on one worker (the nodes a module starts are shared by

@@ -381,34 +381,30 @@ class RosSession:
 
     # ------------------------------------------------------------------ another node's parameters
     def prepare_parameter_services(self, node_name: str, suffixes, timeout: float = 15.0,
-                                   what: str | None = None) -> None:
+                                   what: str | None = None) -> list:
         """
-        Make the clients of node ``node_name``'s parameter services ``suffixes`` together (one settle).
+        Return the clients of node ``node_name``'s parameter services ``suffixes``, made together (one settle).
 
         ``suffixes``: names in :data:`PARAMETER_SERVICES` (``"get_parameters"``, ...). The calls
-        below then reuse them; a node that does not answer is refused as they refuse it.
+        below make theirs here too, one at a time, and reuse those made before.
         """
         import rcl_interfaces.srv as srv
 
         node = "/" + node_name.lstrip("/")
         pairs = [(f"{node}/{suffix}", getattr(srv, PARAMETER_SERVICES[suffix])) for suffix in suffixes]
         missing = f"{what or suffixes[0]}: node {node} not found (no {pairs[0][0]})"
-        self.wait_for_services(pairs, timeout, missing=missing)
+        return self.wait_for_services(pairs, timeout, missing=missing)
 
-    def _parameter_call(self, node_name: str, srv_type, suffix: str, request, timeout: float,
-                        what: str | None):
-        node = "/" + node_name.lstrip("/")
-        service = f"{node}/{suffix}"
-        client = self.wait_for_service(service, srv_type, timeout,
-                                       missing=f"{what or suffix}: node {node} not found (no {service})")
-        return self.call(client, request, timeout, what or f"{service}", resend_s=PARAMETER_RESEND_S)
+    def _parameter_call(self, node_name: str, suffix: str, request, timeout: float, what: str | None):
+        (client,) = self.prepare_parameter_services(node_name, (suffix,), timeout, what)
+        return self.call(client, request, timeout, what or client.srv_name, resend_s=PARAMETER_RESEND_S)
 
     def get_parameter_values(self, node_name: str, names, timeout: float = 15.0,
                              what: str | None = None) -> list:
         """``rcl_interfaces/msg/ParameterValue`` of ``names`` on node ``node_name``."""
         from rcl_interfaces.srv import GetParameters
 
-        return list(self._parameter_call(node_name, GetParameters, "get_parameters",
+        return list(self._parameter_call(node_name, "get_parameters",
                                          GetParameters.Request(names=list(names)), timeout,
                                          what).values)
 
@@ -427,7 +423,7 @@ class RosSession:
         """
         from rcl_interfaces.srv import SetParameters
 
-        return list(self._parameter_call(node_name, SetParameters, "set_parameters",
+        return list(self._parameter_call(node_name, "set_parameters",
                                          SetParameters.Request(parameters=list(msgs)), timeout,
                                          what).results)
 
@@ -435,7 +431,7 @@ class RosSession:
         """Return the names of every parameter node ``node_name`` declared (sorted)."""
         from rcl_interfaces.srv import ListParameters
 
-        response = self._parameter_call(node_name, ListParameters, "list_parameters",
+        response = self._parameter_call(node_name, "list_parameters",
                                         ListParameters.Request(depth=ListParameters.Request.DEPTH_RECURSIVE),
                                         timeout, what)
         return sorted(response.result.names)
@@ -449,7 +445,7 @@ class RosSession:
         """
         from rcl_interfaces.srv import DescribeParameters
 
-        return list(self._parameter_call(node_name, DescribeParameters, "describe_parameters",
+        return list(self._parameter_call(node_name, "describe_parameters",
                                          DescribeParameters.Request(names=list(names)), timeout,
                                          what).descriptors)
 
@@ -458,7 +454,7 @@ class RosSession:
         """Return the ``ParameterType`` of the current values of ``names`` (empty when one is not declared)."""
         from rcl_interfaces.srv import GetParameterTypes
 
-        return list(self._parameter_call(node_name, GetParameterTypes, "get_parameter_types",
+        return list(self._parameter_call(node_name, "get_parameter_types",
                                          GetParameterTypes.Request(names=list(names)), timeout,
                                          what).types)
 
@@ -471,7 +467,7 @@ class RosSession:
         """
         from rcl_interfaces.srv import SetParametersAtomically
 
-        return self._parameter_call(node_name, SetParametersAtomically, "set_parameters_atomically",
+        return self._parameter_call(node_name, "set_parameters_atomically",
                                     SetParametersAtomically.Request(parameters=list(msgs)), timeout,
                                     what).result
 
